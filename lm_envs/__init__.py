@@ -1,0 +1,30 @@
+"""lm_envs: Gymnasium environments for the planar locomotion-and-manipulation robots
+R1, R2, R3 of Bouyarmane & Kheddar, "Non-Decoupled Locomotion and Manipulation
+Planning for Low-Dimensional Systems", J. Intell. Robot. Syst. 91 (2018), backed by
+Pymunk physics.
+
+Importing the package registers ``LMRobot-R1-v0``, ``LMRobot-R2-v0`` and
+``LMRobot-R3-v0``.
+"""
+from __future__ import annotations
+
+from gymnasium.envs.registration import register, registry
+
+from lm_envs.observation import decode_observation, obs_fields
+from lm_envs.params import RobotParams
+from lm_envs.robot import Mode, RobotModel
+from lm_envs.robots import R1Env, R2Env, R3Env
+
+__all__ = ["Mode", "RobotParams", "RobotModel", "decode_observation", "obs_fields",
+           "R1Env", "R2Env", "R3Env", "ENV_IDS", "MAX_EPISODE_STEPS"]
+__version__ = "0.1.0"
+
+# Long enough for the stroke oracle to finish every default task (see README).
+MAX_EPISODE_STEPS = {"R1": 400, "R2": 400, "R3": 800}
+ENV_IDS = tuple(f"LMRobot-{r}-v0" for r in ("R1", "R2", "R3"))
+
+for _robot, _cls in (("R1", "R1Env"), ("R2", "R2Env"), ("R3", "R3Env")):
+    _id = f"LMRobot-{_robot}-v0"
+    if _id not in registry:
+        register(id=_id, entry_point=f"lm_envs.robots:{_cls}",
+                 max_episode_steps=MAX_EPISODE_STEPS[_robot])

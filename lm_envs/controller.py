@@ -1,0 +1,337 @@
+"""The low-level controller: realises a contact mode, or raw torques, through the physics.
+
+It runs at every physics substep (``RobotParams.physics_hz``) and is written in
+plain ``math`` on Python floats, since it is the hot path of ``env.step``.
+
+Phases of the mode controller:
+
+* CONTACT: the foot is on the surface. The controller wants d(delta)/dt =
+  leaf_rate(th1) * u1, asks for f_x = m_red * k_vel * (wanted - measured), chooses
+  f inside the friction cone with margin and the torque box
+  (:meth:`RobotModel.allocate_contact_force`) and applies tau = -J^T f. The motors
+  are off. A command that would carry theta1 across the fold (pi/2, foot under
+  the shoulder, where Pymunk cannot hold the contact) is braked to stop with the
+  foot ``fold_guard`` from the shoulder; closer than fold_guard / 2 no traction
+  is asked at all (the sliders coast). Any slip of the foot is measured (contact-point speed relative
+  to the surface), never corrected away.
+* FREE: the motors servo the joint rates to u, projected so that the foot never
+  goes below ``clearance`` and theta1 stays inside (0, pi).
+* LIFTOFF / TOUCHDOWN: the motors move the foot vertically (damped least squares
+  on the foot Jacobian) up to ``clearance`` / down onto the surface at its current
+  horizontal position; touch-down ends when the foot is within CONTACT_GAP.
+
+The brakes follow the mode: FREE, LIFTOFF and TOUCHDOWN brake the sliders (R1/R2
+only when ``stabiliser`` is on); contact modes release what ``RobotModel.released``
+says. Torques never exceed tau_max: the motors have ``max_force = tau_max`` and
+the explicit torques are saturated by the allocation.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from enum import IntEnum
+
+from lm_envs.physics import Scene
+from lm_envs.robot import Mode, RobotModel
+
+CONTACT_GAP = 2.0e-3          # foot-centre height [m] counted as "on the surface" (stratum S1)
+TOUCH_GAP = 2.0e-4            # touch-down completes when the foot centre reaches this height [m]
+LOST_CONTACT_GAP = 1.0e-3     # foot-centre height [m] at which CONTACT falls back to TOUCHDOWN
+FORCE_FILTER = 0.02           # [s] time constant of the contact-force demand filter
+CLEARANCE_GAIN = 5.0          # [1/s] rate at which FREE approaches the clearance height
+THETA1_MARGIN = 0.1           # [rad] FREE keeps theta1 in [margin, pi - margin]
+SLIP_SPEED = 5.0e-3           # [m/s] contact-point speed counted as a slip substep
+DLS_DAMPING = 0.05            # [m] damping of the foot-Jacobian inverse
+
+
+class Phase(IntEnum):
+    CONTACT = 0
+    FREE = 1
+    TOUCHDOWN = 2
+    LIFTOFF = 3
+
+
+@dataclass
+class StepStats:
+    """What happened during one env step (all substeps)."""
+
+    slip: float = 0.0               # contact-point travel relative to the surface [m]
+    slip_substeps: int = 0          # substeps in contact with slip speed > SLIP_SPEED
+    contact_substeps: int = 0
+    saturation: float = 1.0         # smallest allocation scale (1 = never saturated)
+    fold_guard: bool = False        # the contact command was limited to stop short of the fold
+    torque: tuple[float, float] = (0.0, 0.0)       # last substep's joint torques [N*m]
+    torque_peak: tuple[float, float] = (0.0, 0.0)  # max |tau_i| over the substeps
+    effort: float = 0.0             # mean of (tau1^2 + tau2^2) / tau_max^2 over substeps
+    extra: dict = field(default_factory=dict)
+
+
+def brakes_for(model: RobotModel, mode: Mode, phase: Phase) -> tuple[bool, bool]:
+    """(base braked, platform braked) for a mode in a controller phase."""
+    if phase == Phase.CONTACT and mode != Mode.FREE:
+        base_rel, plat_rel = model.released(mode)
+        return (model.has_base and not base_rel), (model.has_platform and not plat_rel)
+    hold = model.params.stabiliser or model.name == "R3"
+    return model.has_base and hold, model.has_platform and hold
+
+
+class LowLevelController:
+    """Runs the substeps of one env step on a :class:`Scene`."""
+
+    def __init__(self, scene: Scene, mode: Mode, phase: Phase, touchdown_x: float | None = None):
+        self.scene = scene
+        self.model: RobotModel = scene.model
+        self.mode = mode
+        self.phase = phase
+        self.touchdown_x = touchdown_x
+        self.fx_filtered = 0.0
+        self._apply_phase_actuation()
+
+    def _apply_phase_actuation(self) -> None:
+        sc = self.scene
+        on = self.phase != Phase.CONTACT
+        f = self.model.params.tau_max if on else 0.0
+        sc.motor1.max_force = f
+        sc.motor2.max_force = f
+        sc.set_brakes(*brakes_for(self.model, self.mode, self.phase))
+
+    def _set_phase(self, phase: Phase) -> None:
+        self.fx_filtered = 0.0
+        if phase == Phase.TOUCHDOWN:
+            l1, l2 = self.scene.link1, self.scene.link2
+            l = self.model.params.l
+            self.touchdown_x = l * math.cos(l1.angle) + l * math.cos(l2.angle)
+        self.phase = phase
+        self._apply_phase_actuation()
+
+    def set_mode(self, mode: Mode) -> None:
+        """Switch mode at the start of an env step (lift-off / touch-down as needed)."""
+        self.mode = mode
+        if mode == Mode.FREE:
+            if self.phase in (Phase.CONTACT, Phase.TOUCHDOWN):
+                self._set_phase(Phase.LIFTOFF)
+            else:
+                self._apply_phase_actuation()
+        else:
+            if self.phase in (Phase.FREE, Phase.LIFTOFF):
+                self._set_phase(Phase.TOUCHDOWN)
+            else:
+                self._apply_phase_actuation()
+
+    # ---------------------------------------------------------- mode control
+    def step_mode(self, mode: Mode, u1: float, u2: float) -> StepStats:
+        self.set_mode(mode)
+        sc, model = self.scene, self.model
+        p = model.params
+        l, r, dt = p.l, p.foot_radius, p.dt
+        tau_max = p.tau_max
+        space, link1, link2 = sc.space, sc.link1, sc.link2
+        base = sc.base if model.has_base else None
+        plat = sc.platform
+        m1, m2 = sc.motor1, sc.motor2
+        stats = StepStats()
+        peak1 = peak2 = 0.0
+        effort = 0.0
+        t1 = t2 = 0.0
+        m_red = model.reduced_mass(mode) if mode != Mode.FREE else 0.0
+        k_vel = p.k_vel
+        f_alpha = min(1.0, dt / FORCE_FILTER)
+        grav = p.gravity
+        fold_guard = p.fold_guard
+        a_brake = 0.0
+        if mode != Mode.FREE:
+            # braking toward the fold uses at most half of what the torque cone allows
+            th1_now = link1.angle
+            a_brake = 0.5 * model.max_contact_fx(th1_now, -math.cos(th1_now)) / m_red
+        inv_tau2 = 1.0 / (tau_max * tau_max)
+        n = 0
+        while n < p.substeps:
+            th1 = link1.angle
+            th12 = link2.angle
+            w1 = link1.angular_velocity
+            w12 = link2.angular_velocity
+            s1, c1 = math.sin(th1), math.cos(th1)
+            s12, c12 = math.sin(th12), math.cos(th12)
+            h = l * s1 + l * s12
+            phase = self.phase
+            if phase == Phase.CONTACT and h > LOST_CONTACT_GAP:
+                # the foot left the surface: torques would spin a free arm; recover
+                self._set_phase(Phase.TOUCHDOWN)
+                stats.extra["lost_contact"] = stats.extra.get("lost_contact", 0) + 1
+                phase = Phase.TOUCHDOWN
+            if phase == Phase.CONTACT:
+                vb = base.velocity.x if base is not None else 0.0
+                vp = plat.velocity.x if plat is not None else 0.0
+                # slip: contact-point velocity relative to the surface
+                v_cp = vb - l * s1 * w1 - l * s12 * w12 + r * w12 - vp
+                slip_speed = abs(v_cp)
+                stats.slip += slip_speed * dt
+                stats.contact_substeps += 1
+                if slip_speed > SLIP_SPEED:
+                    stats.slip_substeps += 1
+                want = (2.0 * l * s1 + r) * u1
+                off = l * c1 + l * c12   # foot offset from the shoulder; d(off)/dt = -d(delta)/dt
+                if off * want > 0.0:     # heading for the fold: brake to stop at fold_guard
+                    room = abs(off) - fold_guard - abs(vb - vp) / k_vel  # loop lag
+                    vlim = math.sqrt(2.0 * a_brake * room) if room > 0.0 else 0.0
+                    if abs(want) > vlim:
+                        want = math.copysign(vlim, want)
+                        stats.fold_guard = True
+                if abs(off) < 0.5 * fold_guard:
+                    fx_w = 0.0           # no normal force to be had at the fold: coast
+                    stats.fold_guard = True
+                else:
+                    fx_w = m_red * k_vel * (want - (vb - vp))
+                # smooth the demand: steps in torque on a stiff light chain lift the foot
+                fx_w = self.fx_filtered = self.fx_filtered + f_alpha * (fx_w - self.fx_filtered)
+                th2 = th12 - th1
+                fx, fy, t1, t2, scale = model.allocate_contact_force(th1, th2, fx_w)
+                if scale < stats.saturation:
+                    stats.saturation = scale
+                if grav:
+                    g1, g2 = self._gravity_torques(c1, c12)
+                    t1 = max(-tau_max, min(tau_max, t1 + g1))
+                    t2 = max(-tau_max, min(tau_max, t2 + g2))
+                link1.torque = t1 - t2
+                link2.torque = t2
+                space.step(dt)
+            else:
+                jy1 = l * c1 + l * c12
+                jy2 = l * c12
+                if phase == Phase.FREE:
+                    umax = p.u_max
+                    a = max(-umax, min(umax, u1))
+                    b = max(-umax, min(umax, u2))
+                    vy = jy1 * a + jy2 * b
+                    vmin = CLEARANCE_GAIN * (p.clearance - h)
+                    if vy < vmin:
+                        corr = (vmin - vy) / (jy1 * jy1 + jy2 * jy2 + 1e-9)
+                        a += corr * jy1
+                        b += corr * jy2
+                    lo = THETA1_MARGIN - th1
+                    hi = math.pi - THETA1_MARGIN - th1
+                    a = max(CLEARANCE_GAIN * lo, min(CLEARANCE_GAIN * hi, a))
+                    a = max(-2 * umax, min(2 * umax, a))
+                    b = max(-2 * umax, min(2 * umax, b))
+                else:
+                    jx1 = -l * s1 - l * s12
+                    jx2 = -l * s12
+                    if phase == Phase.LIFTOFF:
+                        vx, vy = 0.0, p.lift_speed
+                        if h >= p.clearance:
+                            self._set_phase(Phase.FREE)
+                    else:  # TOUCHDOWN
+                        xr = l * c1 + l * c12
+                        vx = 5.0 * (self.touchdown_x - xr)
+                        vy = -max(0.05, min(p.lift_speed, 10.0 * h))
+                        if h <= TOUCH_GAP:
+                            self._set_phase(Phase.CONTACT)
+                            m1.rate = 0.0
+                            m2.rate = 0.0
+                            continue  # same substep, now as CONTACT
+                    # damped least squares: qdot = J^T (J J^T + lam^2 I)^-1 v
+                    lam2 = DLS_DAMPING * DLS_DAMPING
+                    a11 = jx1 * jx1 + jx2 * jx2 + lam2
+                    a12 = jx1 * jy1 + jx2 * jy2
+                    a22 = jy1 * jy1 + jy2 * jy2 + lam2
+                    det = a11 * a22 - a12 * a12
+                    z1 = (a22 * vx - a12 * vy) / det
+                    z2 = (a11 * vy - a12 * vx) / det
+                    a = jx1 * z1 + jy1 * z2
+                    b = jx2 * z1 + jy2 * z2
+                    umax = 2.0 * p.u_max
+                    a = max(-umax, min(umax, a))
+                    b = max(-umax, min(umax, b))
+                m1.rate = -a
+                m2.rate = -b
+                space.step(dt)
+                t1 = -m1.impulse * p.physics_hz
+                t2 = -m2.impulse * p.physics_hz
+            n += 1
+            if abs(t1) > peak1:
+                peak1 = abs(t1)
+            if abs(t2) > peak2:
+                peak2 = abs(t2)
+            effort += (t1 * t1 + t2 * t2) * inv_tau2
+        stats.torque = (t1, t2)
+        stats.torque_peak = (peak1, peak2)
+        stats.effort = effort / p.substeps
+        return stats
+
+    def settle(self, seconds: float = 0.1) -> None:
+        """Press the foot with the preload, sliders braked, so that a fresh scene
+        starts with an established contact (used by reset; not part of an episode)."""
+        sc, model = self.scene, self.model
+        p = model.params
+        sc.set_brakes(model.has_base, model.has_platform)
+        sc.motor1.max_force = 0.0
+        sc.motor2.max_force = 0.0
+        for _ in range(max(1, int(round(seconds * p.physics_hz)))):
+            th1 = sc.link1.angle
+            th2 = sc.link2.angle - th1
+            _, _, t1, t2, _ = model.allocate_contact_force(th1, th2, 0.0)
+            sc.link1.torque = t1 - t2
+            sc.link2.torque = t2
+            sc.space.step(p.dt)
+        self._apply_phase_actuation()
+
+    def _gravity_torques(self, c1: float, c12: float) -> tuple[float, float]:
+        """Joint torques that hold the links' weight (tau = -sum J_com^T m g)."""
+        p = self.model.params
+        l, m, g = p.l, p.link_mass, p.gravity
+        # link1 COM at l/2 along link1; link2 COM at l along link1 + l/2 along link2
+        g1 = m * g * (0.5 * l * c1) + m * g * (l * c1 + 0.5 * l * c12)
+        g2 = m * g * (0.5 * l * c12)
+        return g1, g2
+
+    # -------------------------------------------------------- torque control
+    def step_torque(self, tau1: float, tau2: float, base_braked: bool | None,
+                    platform_braked: bool | None) -> StepStats:
+        """Raw torques (clipped to tau_max) held for one env step; no controller.
+
+        R3 sets the brakes explicitly; for R1/R2 (None) the stabiliser brakes the
+        slider while the foot is off the surface, if enabled.
+        """
+        sc, model = self.scene, self.model
+        p = model.params
+        l, r, dt = p.l, p.foot_radius, p.dt
+        tau_max = p.tau_max
+        t1 = max(-tau_max, min(tau_max, tau1))
+        t2 = max(-tau_max, min(tau_max, tau2))
+        sc.motor1.max_force = 0.0
+        sc.motor2.max_force = 0.0
+        auto = base_braked is None
+        if not auto:
+            sc.set_brakes(bool(base_braked) and model.has_base, bool(platform_braked) and model.has_platform)
+        space, link1, link2 = sc.space, sc.link1, sc.link2
+        base = sc.base if model.has_base else None
+        plat = sc.platform
+        stats = StepStats()
+        stab = auto and p.stabiliser
+        for _ in range(p.substeps):
+            th1 = link1.angle
+            th12 = link2.angle
+            s1, s12 = math.sin(th1), math.sin(th12)
+            h = l * s1 + l * s12
+            touching = h <= CONTACT_GAP
+            if stab:
+                want = (model.has_base and not touching, model.has_platform and not touching)
+                if want != (sc.base_braked, sc.platform_braked):
+                    sc.set_brakes(*want)
+            if touching:
+                w1 = link1.angular_velocity
+                w12 = link2.angular_velocity
+                vb = base.velocity.x if base is not None else 0.0
+                vp = plat.velocity.x if plat is not None else 0.0
+                v_cp = vb - l * s1 * w1 - l * s12 * w12 + r * w12 - vp
+                stats.slip += abs(v_cp) * dt
+                stats.contact_substeps += 1
+                if abs(v_cp) > SLIP_SPEED:
+                    stats.slip_substeps += 1
+            link1.torque = t1 - t2
+            link2.torque = t2
+            space.step(dt)
+        stats.torque = (t1, t2)
+        stats.torque_peak = (abs(t1), abs(t2))
+        stats.effort = (t1 * t1 + t2 * t2) / (tau_max * tau_max)
+        return stats

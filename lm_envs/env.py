@@ -1,0 +1,399 @@
+"""Gymnasium environments LMRobot-R1/R2/R3-v0 (one base class, one class per robot)."""
+from __future__ import annotations
+
+import math
+from typing import Any, Mapping, Sequence
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from lm_envs.controller import CONTACT_GAP, LowLevelController, Phase, StepStats, brakes_for
+from lm_envs.observation import goal_fields, obs_fields, state_fields
+from lm_envs.params import RobotParams
+from lm_envs.physics import Scene
+from lm_envs.robot import Mode, RobotModel, wrap_angle
+
+CONTROLS = ("mode", "torque")
+OBS_FORMATS = ("flat", "goal")
+RENDER_MODES = ("rgb_array", "human")
+
+PROGRESS_WEIGHT = 10.0   # reward per metre of progress toward the goal
+SUCCESS_BONUS = 10.0     # reward on the success step
+SLIP_WEIGHT = 100.0      # penalty per metre of foot slip
+EFFORT_WEIGHT = 0.005    # penalty per step of mean (tau/tau_max)^2 summed over joints
+
+VALID_KWARGS = ("control", "obs_format", "params", "render_mode", "goal_range", "start_range",
+                "theta1_range", "tolerance", "velocity_tolerance")
+_START_KEYS = {"R1": ("xi", "theta1"), "R2": ("alpha", "theta1"), "R3": ("xi", "alpha", "theta1")}
+
+
+def _finite_pair(value: Any, name: str) -> tuple[float, float]:
+    try:
+        lo, hi = (float(v) for v in value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a pair (low, high) of numbers, got {value!r}") from None
+    if not (math.isfinite(lo) and math.isfinite(hi) and lo <= hi):
+        raise ValueError(f"{name} must be finite with low <= high, got {value!r}")
+    return lo, hi
+
+
+class LMRobotEnv(gym.Env):
+    """Shared implementation; use :class:`R1Env`, :class:`R2Env`, :class:`R3Env`.
+
+    See the robot classes for the full documentation.
+    """
+
+    metadata = {"render_modes": list(RENDER_MODES), "render_fps": 10}
+    robot: str = ""
+
+    def __init__(
+        self,
+        control: str = "mode",
+        obs_format: str = "flat",
+        params: RobotParams | Mapping[str, Any] | None = None,
+        render_mode: str | None = None,
+        goal_range: Sequence[float] = (0.05, 2.0),
+        start_range: float = 1.0,
+        theta1_range: Sequence[float] = (0.6, math.pi - 0.6),
+        tolerance: float = 0.02,
+        velocity_tolerance: float = 0.01,
+        **unknown: Any,
+    ):
+        if unknown:
+            raise ValueError(f"unknown argument(s) {sorted(unknown)} for {type(self).__name__}; valid: "
+                             f"{sorted(VALID_KWARGS)}")
+        if control not in CONTROLS:
+            raise ValueError(f"control={control!r} is not valid; choose one of {list(CONTROLS)}")
+        if obs_format not in OBS_FORMATS:
+            raise ValueError(f"obs_format={obs_format!r} is not valid; choose one of {list(OBS_FORMATS)}")
+        if render_mode is not None and render_mode not in RENDER_MODES:
+            raise ValueError(f"render_mode={render_mode!r} is not valid; choose None or one of {list(RENDER_MODES)}")
+        self.params = RobotParams.from_any(params)
+        self.model = RobotModel(self.robot, self.params)
+        self.control = control
+        self.obs_format = obs_format
+        self.render_mode = render_mode
+        self.goal_range = _finite_pair(goal_range, "goal_range")
+        if self.goal_range[0] < 0:
+            raise ValueError(f"goal_range must be non-negative magnitudes, got {goal_range!r}")
+        self.theta1_range = _finite_pair(theta1_range, "theta1_range")
+        if not (0.0 < self.theta1_range[0] and self.theta1_range[1] < math.pi):
+            raise ValueError(f"theta1_range must lie inside (0, pi), got {theta1_range!r}")
+        for name, v in (("start_range", start_range), ("tolerance", tolerance),
+                        ("velocity_tolerance", velocity_tolerance)):
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+                raise ValueError(f"{name} must be a finite number >= 0, got {v!r}")
+        if tolerance <= 0 or velocity_tolerance <= 0:
+            raise ValueError("tolerance and velocity_tolerance must be > 0")
+        self.start_range = float(start_range)
+        self.tolerance = float(tolerance)
+        self.velocity_tolerance = float(velocity_tolerance)
+        self.metadata = dict(self.metadata, render_fps=self.params.control_hz)
+
+        m = self.model
+        self.modes = m.modes
+        self.sliders = m.sliders
+        if control == "mode":
+            n = len(self.modes) + 2
+        else:
+            n = 4 if self.robot == "R3" else 2
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(n,), dtype=np.float32)
+        flat_n = len(obs_fields(self.robot))
+        if obs_format == "flat":
+            self.observation_space = spaces.Box(-np.inf, np.inf, shape=(flat_n,), dtype=np.float32)
+        else:
+            k = len(self.sliders)
+            self.observation_space = spaces.Dict({
+                "observation": spaces.Box(-np.inf, np.inf, shape=(len(state_fields(self.robot)),), dtype=np.float32),
+                "achieved_goal": spaces.Box(-np.inf, np.inf, shape=(k,), dtype=np.float32),
+                "desired_goal": spaces.Box(-np.inf, np.inf, shape=(k,), dtype=np.float32),
+            })
+        if obs_format == "goal":
+            self.compute_reward = self._goal_reward
+        self._scene: Scene | None = None
+        self._ctl: LowLevelController | None = None
+        self._goal = np.zeros(len(self.sliders))
+        self._renderer = None
+        self._last_info: dict[str, Any] = {}
+        self._contact = (False, 0.0, 0.0)
+
+    # ================================================================ actions
+    def encode_action(self, mode: Mode | int | str, u: Sequence[float] = (0.0, 0.0)) -> np.ndarray:
+        """(mode, u [rad/s]) -> action vector of the mode-control Box.
+
+        The chosen mode gets score +1, the others -1; u is divided by u_max and
+        clipped to [-1, 1]. In contact modes only u[0] matters (theta1 rate).
+        """
+        if self.control != "mode":
+            raise ValueError("encode_action is for control='mode'; in control='torque' the action "
+                             "is the torques / tau_max (R3: plus base and platform brake scores)")
+        if isinstance(mode, str):
+            try:
+                mode = Mode[mode.upper()]
+            except KeyError:
+                raise ValueError(f"unknown mode {mode!r}; valid: {[m.name for m in self.modes]}") from None
+        mode = self.model.check_mode(mode)
+        u = np.asarray(u, dtype=np.float64).reshape(-1)
+        if u.shape != (2,) or not np.all(np.isfinite(u)):
+            raise ValueError(f"u must be 2 finite joint rates [rad/s], got {u!r}")
+        a = -np.ones(self.action_space.shape[0], dtype=np.float32)
+        a[self.modes.index(mode)] = 1.0
+        a[-2:] = np.clip(u / self.params.u_max, -1.0, 1.0)
+        return a
+
+    def decode_action(self, action: Any) -> tuple[Mode, np.ndarray]:
+        """Action vector -> (Mode, u [rad/s]) for control='mode'."""
+        if self.control != "mode":
+            raise ValueError("decode_action is for control='mode'")
+        a = self._check_action(action)
+        k = len(self.modes)
+        mode = self.modes[int(np.argmax(a[:k]))]
+        return mode, np.clip(a[k:], -1.0, 1.0) * self.params.u_max
+
+    def _check_action(self, action: Any) -> np.ndarray:
+        try:
+            a = np.asarray(action, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise ValueError(f"action must be numeric with shape {self.action_space.shape}, got {action!r}") from None
+        if a.shape != self.action_space.shape:
+            raise ValueError(f"action has shape {a.shape}; {self.spec.id if self.spec else self.robot} "
+                             f"({self.control} control) expects {self.action_space.shape}")
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"action contains NaN or inf: {a!r}")
+        return a
+
+    # ================================================================== reset
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        start, goal = self._task(options)
+        th1 = start["theta1"]
+        state = {
+            "xi": start.get("xi", 0.0), "alpha": start.get("alpha", 0.0),
+            "theta1": th1, "theta2": self.model.s1_theta2(th1),
+            "mode": int(self.model.contact_modes[0]), "phase": int(Phase.CONTACT),
+            "goal": goal, "elapsed_steps": 0,
+        }
+        self._build(state)
+        self._ctl.settle()
+        self._contact = self._scene.contact()
+        self._prev_distance = self._distance()
+        self._elapsed = 0
+        obs = self._obs()
+        info = self._info(StepStats())
+        self._last_info = info
+        return obs, info
+
+    def _task(self, options: dict[str, Any] | None) -> tuple[dict[str, float], dict[str, float]]:
+        rng = self.np_random
+        options = dict(options or {})
+        unknown = sorted(set(options) - {"start", "goal"})
+        if unknown:
+            raise ValueError(f"unknown reset option(s) {unknown}; valid: ['start', 'goal']")
+        valid_start = _START_KEYS[self.robot]
+        user_start = self._check_option(options.get("start"), "start", valid_start)
+        user_goal = self._check_option(options.get("goal"), "goal", self.sliders)
+        start = {s: float(rng.uniform(-self.start_range, self.start_range)) for s in self.sliders}
+        start["theta1"] = self._sample_theta1(rng)
+        disp = {s: float(rng.uniform(*self.goal_range)) * (1.0 if rng.random() < 0.5 else -1.0)
+                for s in self.sliders}
+        start.update(user_start)
+        # sliders without a user goal keep the sampled displacement from the start
+        goal = {s: start[s] + disp[s] for s in self.sliders}
+        goal.update(user_goal)
+        th1 = start["theta1"]
+        if not (0.05 < th1 < math.pi - 0.05):
+            raise ValueError(f"start theta1 = {th1} must lie in (0.05, pi - 0.05) (inside C_free with the foot down)")
+        return start, goal
+
+    def _sample_theta1(self, rng: np.random.Generator) -> float:
+        """Uniform on theta1_range minus the fold band (where contact cannot be held)."""
+        lo, hi = self.theta1_range
+        flo, fhi = self.model.fold_limits()
+        parts = [(a, b) for a, b in ((lo, min(hi, flo)), (max(lo, fhi), hi)) if b > a]
+        if not parts:
+            return float(rng.uniform(lo, hi))
+        total = sum(b - a for a, b in parts)
+        x = float(rng.uniform(0.0, total))
+        for a, b in parts:
+            if x <= b - a:
+                return a + x
+            x -= b - a
+        return parts[-1][1]
+
+    def _check_option(self, value: Any, name: str, valid: Sequence[str]) -> dict[str, float]:
+        if value is None:
+            return {}
+        if not isinstance(value, Mapping):
+            raise ValueError(f"options[{name!r}] must be a dict with keys from {list(valid)}, got {value!r}")
+        out = {}
+        for k, v in value.items():
+            if k not in valid:
+                raise ValueError(f"options[{name!r}] key {k!r} is not valid for {self.robot}; valid: {list(valid)}")
+            try:
+                fv = float(v)
+            except (TypeError, ValueError):
+                raise ValueError(f"options[{name!r}][{k!r}] must be a number, got {v!r}") from None
+            if not math.isfinite(fv):
+                raise ValueError(f"options[{name!r}][{k!r}] must be finite, got {v!r}")
+            out[k] = fv
+        return out
+
+    def _build(self, state: dict[str, Any]) -> None:
+        mode = self.model.check_mode(state["mode"])
+        phase = Phase(int(state.get("phase", Phase.CONTACT)))
+        braked = brakes_for(self.model, mode, phase)
+        build_state = dict(state)
+        build_state["base_braked"], build_state["platform_braked"] = braked
+        self._scene = Scene(self.model, build_state)
+        self._ctl = LowLevelController(self._scene, mode, phase, state.get("touchdown_x"))
+        self._goal = np.array([float(state["goal"][s]) for s in self.sliders])
+
+    # =================================================================== step
+    def step(self, action: Any):
+        if self._scene is None:
+            raise RuntimeError("call reset() before step()")
+        a = self._check_action(action)
+        ctl = self._ctl
+        if self.control == "mode":
+            k = len(self.modes)
+            mode = self.modes[int(np.argmax(a[:k]))]
+            u = np.clip(a[k:], -1.0, 1.0) * self.params.u_max
+            stats = ctl.step_mode(mode, float(u[0]), float(u[1]))
+        else:
+            t = np.clip(a[:2], -1.0, 1.0) * self.params.tau_max
+            if self.robot == "R3":
+                stats = ctl.step_torque(float(t[0]), float(t[1]), bool(a[2] > 0), bool(a[3] > 0))
+            else:
+                stats = ctl.step_torque(float(t[0]), float(t[1]), None, None)
+        self._elapsed += 1
+        self._contact = self._scene.contact()
+        obs = self._obs()
+        info = self._info(stats)
+        dist = info["distance"]
+        success = info["is_success"]
+        if self.obs_format == "goal":
+            reward = float(self._goal_reward(obs["achieved_goal"], obs["desired_goal"], info))
+        else:
+            reward = PROGRESS_WEIGHT * (self._prev_distance - dist)
+            reward -= SLIP_WEIGHT * stats.slip + EFFORT_WEIGHT * stats.effort
+            if success:
+                reward += SUCCESS_BONUS
+        self._prev_distance = dist
+        self._last_info = info
+        if self.render_mode == "human":
+            self.render()
+        return obs, float(reward), bool(success), False, info
+
+    def _goal_reward(self, achieved_goal: Any, desired_goal: Any, info: Any) -> np.ndarray | float:
+        """``compute_reward`` (bound only for obs_format="goal", as SB3 detects goal envs
+        by that attribute). Goal-format reward: minus the Euclidean goal distance [m]; vectorised over
+        leading axes (HER relabelling). Slip and effort penalties are not included
+        (they do not depend on the goal)."""
+        d = np.linalg.norm(np.asarray(achieved_goal, dtype=np.float64)
+                           - np.asarray(desired_goal, dtype=np.float64), axis=-1)
+        return -d
+
+    # ======================================================== obs and info
+    def _positions(self) -> np.ndarray:
+        s = self._state_now
+        return np.array([s[k] for k in self.sliders])
+
+    def _distance(self) -> float:
+        self._state_now = self._scene.read()
+        return float(np.linalg.norm(self._goal - self._positions()))
+
+    def _obs(self):
+        s = self._scene.read()
+        if not all(math.isfinite(v) for v in s.values()):
+            raise RuntimeError(f"physics diverged (non-finite state {s}); please report with the seed and actions")
+        self._state_now = s
+        m = self.model
+        h = m.foot_height(s["theta1"], s["theta2"])
+        vals = [s[k] for k in self.sliders] + [s[k + "_dot"] for k in self.sliders]
+        vals += [s["theta1"], s["theta2"], s["theta1_dot"], s["theta2_dot"], h,
+                 1.0 if self._contact[0] else 0.0]
+        vals += [1.0 if md == self._ctl.mode else 0.0 for md in self.modes]
+        state_vec = np.asarray(vals, dtype=np.float32)
+        pos = np.array([s[k] for k in self.sliders])
+        if self.obs_format == "flat":
+            return np.concatenate([state_vec, self._goal.astype(np.float32),
+                                   (self._goal - pos).astype(np.float32)])
+        return {"observation": state_vec, "achieved_goal": pos.astype(np.float32),
+                "desired_goal": self._goal.astype(np.float32)}
+
+    def _info(self, stats: StepStats) -> dict[str, Any]:
+        s = self._state_now
+        pos = np.array([s[k] for k in self.sliders])
+        vel = np.array([s[k + "_dot"] for k in self.sliders])
+        err = self._goal - pos
+        success = bool(np.all(np.abs(err) <= self.tolerance) and np.all(np.abs(vel) <= self.velocity_tolerance))
+        touching, ft, fn = self._contact
+        mu = self.params.mu
+        margin = 1.0 - abs(ft) / (mu * fn) if (touching and fn > 1e-9) else 1.0
+        return {
+            "is_success": success,
+            "distance": float(np.linalg.norm(err)),
+            "mode": self._ctl.mode,
+            "phase": self._ctl.phase.name,
+            "stratum": "S1" if (touching or self.model.foot_height(s["theta1"], s["theta2"]) <= CONTACT_GAP) else "S0",
+            "contact": bool(touching),
+            "contact_force": np.array([ft, fn]),
+            "friction_margin": float(margin),
+            "slip": float(stats.slip),
+            "slip_event": bool(stats.slip_substeps > 0),
+            "saturation": float(stats.saturation),
+            "fold_guard": bool(stats.fold_guard),
+            "torque": np.array(stats.torque),
+            "torque_peak": np.array(stats.torque_peak),
+            "effort": float(stats.effort),
+        }
+
+    # ================================================================= state
+    def get_state(self) -> dict[str, Any]:
+        """Positions, velocities, mode, phase, goal and brake anchors (named fields)."""
+        if self._scene is None:
+            raise RuntimeError("call reset() before get_state()")
+        s = dict(self._scene.read())
+        if not self.model.has_base:
+            s.pop("xi"), s.pop("xi_dot")
+        if not self.model.has_platform:
+            s.pop("alpha"), s.pop("alpha_dot")
+        s.update(mode=self._ctl.mode, phase=int(self._ctl.phase), touchdown_x=self._ctl.touchdown_x,
+                 goal={k: float(v) for k, v in zip(self.sliders, self._goal)},
+                 brake_anchors=self._scene.brake_anchors(), elapsed_steps=self._elapsed)
+        return s
+
+    def set_state(self, state: Mapping[str, Any]) -> None:
+        """Rebuild the physics from a state of :meth:`get_state` (same state, same rollout)."""
+        if not isinstance(state, Mapping):
+            raise ValueError("state must be a dict from get_state()")
+        required = {"theta1", "theta2", "mode", "goal"} | set(self.sliders)
+        missing = sorted(required - set(state))
+        if missing:
+            raise ValueError(f"state lacks {missing}")
+        goal = state["goal"]
+        if not isinstance(goal, Mapping) or set(goal) != set(self.sliders):
+            raise ValueError(f"state['goal'] must have exactly the keys {list(self.sliders)}")
+        self._build(dict(state))
+        self._elapsed = int(state.get("elapsed_steps", 0))
+        self._contact = self._scene.contact()
+        self._prev_distance = self._distance()
+
+    # ================================================================ render
+    def render(self):
+        if self.render_mode is None:
+            gym.logger.warn("render() called with render_mode=None; pass render_mode='rgb_array' or 'human'")
+            return None
+        if self._scene is None:
+            raise RuntimeError("call reset() before render()")
+        from lm_envs.rendering import Renderer
+        if self._renderer is None:
+            self._renderer = Renderer(self.model, self.render_mode)
+        return self._renderer.draw(self._scene.read(), dict(zip(self.sliders, self._goal)),
+                                   self._ctl.mode, self._last_info, self.params.control_hz)
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None

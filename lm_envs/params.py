@@ -1,0 +1,137 @@
+"""Physical and simulation parameters (SI units throughout: m, kg, s, rad, N, N*m).
+
+The defaults are the paper's Table 1 (l = 1 m, m0 = 2 kg, tau_max = 1 N*m,
+mu = 1/2, m_xi = 8 kg, m_alpha = 4 kg) plus the choices the paper leaves open
+(link masses, foot radius, rates, brake force, controller gains), each documented
+here and in ``docs/architecture.md``.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import Any, Mapping
+
+
+@dataclass(frozen=True)
+class RobotParams:
+    """All parameters of the robots, their physics and their low-level controller.
+
+    Paper (Table 1)
+        l: link length [m] (both links).
+        m0: mass of R1's sliding base and of R2's sliding platform [kg].
+        m_xi, m_alpha: R3's base and platform masses [kg].
+        tau_max: joint torque limit [N*m], enforced at every physics substep.
+        mu: Coulomb friction coefficient between foot and surface.
+
+    Physics model (the paper's links are massless; Pymunk needs positive masses)
+        link_mass: mass of each link [kg]. 0.02 kg keeps the link inertia terms
+            below ~3 % of tau_max at the accelerations the controller uses.
+        foot_radius: radius r of the foot disc [m]. The contact surface lies one
+            foot radius below the shoulder line, so the foot *centre* is on the
+            paper's contact line y = 0 exactly when theta2 = -2 theta1. The disc
+            turns with link 2 and so rolls: the leaf gains a term r * d(theta1)
+            (``RobotModel.leaf_rate``), 0.6 % of the paper's field at theta1 = 1.
+        gravity: vertical gravity [m/s^2], default 0: the grooves carry the weight
+            of base and platform, and the links' weight is what the paper neglects.
+            A non-zero value is compensated in the contact controller (the motors
+            of the free phases absorb it).
+        physics_hz, control_hz: Pymunk step rate and env step rate; physics_hz
+            must be an integer multiple of control_hz.
+        iterations: Pymunk solver iterations.
+        brake_force: maximum force of a slider brake [N] (finite: a brake can slip).
+        stabiliser: R1/R2 only: brake the base/platform whenever the foot is off the
+            surface (paper footnote 3). R3 always uses the paper's switch u_d.
+        platform_length: length of the sliding platform [m].
+
+    Low-level controller
+        u_max: maximum commanded joint rate [rad/s]; actions are scaled by it.
+        clearance: foot height kept in FREE [m].
+        cone_margin: fraction of the friction cone kept in reserve: the controller
+            asks for |f_x| <= (1 - cone_margin) * mu * f_y.
+        preload: normal force always pressed in contact [N].
+        k_vel: gain of the contact velocity loop [1/s].
+        lift_speed: foot speed of lift-off and touch-down [m/s].
+        fold_guard: smallest horizontal foot-to-shoulder offset [m] a contact
+            stroke may reach. At the fold (theta1 = pi/2, foot under the shoulder)
+            the contact normal force has no lever and Pymunk cannot hold the foot:
+            crossing it in contact slips by 4-350 mm (docs/architecture.md). The
+            contact controller brakes so that |offset| stays >= fold_guard.
+    """
+
+    l: float = 1.0
+    m0: float = 2.0
+    m_xi: float = 8.0
+    m_alpha: float = 4.0
+    tau_max: float = 1.0
+    mu: float = 0.5
+
+    link_mass: float = 0.02
+    foot_radius: float = 0.01
+    gravity: float = 0.0
+    physics_hz: int = 240
+    control_hz: int = 10
+    iterations: int = 20
+    brake_force: float = 50.0
+    stabiliser: bool = True
+    platform_length: float = 60.0
+
+    u_max: float = 2.0
+    clearance: float = 0.02
+    cone_margin: float = 0.2
+    preload: float = 0.1
+    k_vel: float = 10.0
+    lift_speed: float = 0.25
+    fold_guard: float = 0.3
+
+    def __post_init__(self) -> None:
+        positive = ["l", "m0", "m_xi", "m_alpha", "tau_max", "mu", "link_mass",
+                    "foot_radius", "brake_force", "platform_length", "u_max",
+                    "clearance", "k_vel", "lift_speed", "fold_guard"]
+        for name in positive:
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ValueError(f"RobotParams.{name} must be a finite number > 0, got {value!r}")
+        if not (0.0 <= self.cone_margin < 1.0):
+            raise ValueError(f"RobotParams.cone_margin must be in [0, 1), got {self.cone_margin!r}")
+        if not (math.isfinite(self.preload) and self.preload >= 0):
+            raise ValueError(f"RobotParams.preload must be >= 0, got {self.preload!r}")
+        if not math.isfinite(self.gravity):
+            raise ValueError(f"RobotParams.gravity must be finite, got {self.gravity!r}")
+        for name in ("physics_hz", "control_hz", "iterations"):
+            value = getattr(self, name)
+            if not (isinstance(value, int) and value > 0):
+                raise ValueError(f"RobotParams.{name} must be a positive int, got {value!r}")
+        if self.physics_hz % self.control_hz:
+            raise ValueError(
+                f"physics_hz ({self.physics_hz}) must be a multiple of control_hz ({self.control_hz})")
+
+    @property
+    def dt(self) -> float:
+        """Physics substep [s]."""
+        return 1.0 / self.physics_hz
+
+    @property
+    def control_dt(self) -> float:
+        """Env step [s]."""
+        return 1.0 / self.control_hz
+
+    @property
+    def substeps(self) -> int:
+        """Physics substeps per env step."""
+        return self.physics_hz // self.control_hz
+
+    @classmethod
+    def from_any(cls, value: "RobotParams | Mapping[str, Any] | None") -> "RobotParams":
+        """Accept a RobotParams, a dict of overrides, or None (defaults)."""
+        if value is None:
+            return cls()
+        if isinstance(value, cls):
+            return value
+        if isinstance(value, Mapping):
+            names = {f.name for f in dataclasses.fields(cls)}
+            unknown = sorted(set(value) - names)
+            if unknown:
+                raise ValueError(f"unknown RobotParams field(s) {unknown}; valid: {sorted(names)}")
+            return cls(**dict(value))
+        raise ValueError(f"params must be a RobotParams, a dict or None, got {type(value).__name__}")

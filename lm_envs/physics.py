@@ -1,0 +1,205 @@
+"""One Pymunk builder for R1, R2 and R3.
+
+Bodies (all dynamic bodies have infinite moment where they may not rotate):
+
+* base: the shoulder, a dynamic body of mass m0 (R1) or m_xi (R3) on a
+  frictionless horizontal groove at y = 0; R2's shoulder is the static body.
+* link1, link2: thin rods of mass ``link_mass`` and length l joined by pivots;
+  the foot is a disc of radius ``foot_radius`` at the end of link 2. Only the foot
+  has a collision shape (the paper ignores self-collision).
+* surface: R1 the static ground, R2/R3 a dynamic platform of mass m0 / m_alpha on
+  a frictionless groove. Its top lies at y = -foot_radius so that the foot centre
+  is on the contact line y = 0 exactly on S1. Foot friction mu, surface friction 1
+  (Pymunk multiplies them), no restitution.
+* brakes: a PivotJoint from the static body to each slider with a finite
+  ``max_force`` (``brake_force`` when engaged, 0 when released).
+* motors: SimpleMotor per joint, used only by the velocity-servo phases
+  (free motion, lift-off, touch-down) with ``max_force = tau_max``; disabled
+  (max_force 0) in contact, where the controller applies explicit torques.
+
+A scene is always built fresh from a state dict; the same state gives a
+bit-identical rollout (Pymunk copies are not used).
+"""
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import pymunk
+
+from lm_envs.robot import RobotModel, wrap_angle
+
+FOOT_CATEGORY = 0b01
+SURFACE_CATEGORY = 0b10
+GROOVE_HALF_LENGTH = 1.0e4
+PLATFORM_THICKNESS = 0.1
+
+
+class Scene:
+    """A Pymunk space holding one robot, built from a state dictionary."""
+
+    def __init__(self, model: RobotModel, state: dict[str, Any]):
+        self.model = model
+        p = model.params
+        l, r = p.l, p.foot_radius
+        space = pymunk.Space()
+        space.iterations = p.iterations
+        space.gravity = (0.0, -p.gravity)
+        space.collision_slop = 1e-4
+        space.damping = 1.0
+        self.space = space
+        static = space.static_body
+
+        xi = float(state.get("xi", 0.0)) if model.has_base else 0.0
+        alpha = float(state.get("alpha", 0.0)) if model.has_platform else 0.0
+        xi_dot = float(state.get("xi_dot", 0.0)) if model.has_base else 0.0
+        alpha_dot = float(state.get("alpha_dot", 0.0)) if model.has_platform else 0.0
+        th1, th2 = float(state["theta1"]), float(state["theta2"])
+        w1 = float(state.get("theta1_dot", 0.0))
+        w12 = w1 + float(state.get("theta2_dot", 0.0))
+
+        # --- base (shoulder)
+        if model.has_base:
+            base = pymunk.Body(model.base_mass, math.inf)
+            base.position = (xi, 0.0)
+            base.velocity = (xi_dot, 0.0)
+            groove = pymunk.GrooveJoint(static, base, (-GROOVE_HALF_LENGTH, 0.0),
+                                        (GROOVE_HALF_LENGTH, 0.0), (0.0, 0.0))
+            space.add(base, groove)
+            shoulder_anchor = (0.0, 0.0)
+        else:
+            base = static
+            shoulder_anchor = (0.0, 0.0)
+        self.base = base
+
+        # --- links
+        m = p.link_mass
+        inertia = m * l * l / 12.0
+        link1 = pymunk.Body(m, inertia)
+        link2 = pymunk.Body(m, inertia)
+        c1, s1 = math.cos(th1), math.sin(th1)
+        c12, s12 = math.cos(th1 + th2), math.sin(th1 + th2)
+        link1.position = (xi + 0.5 * l * c1, 0.5 * l * s1)
+        link1.angle = th1
+        link1.velocity = (xi_dot - 0.5 * l * s1 * w1, 0.5 * l * c1 * w1)
+        link1.angular_velocity = w1
+        ex, ey = xi + l * c1, l * s1
+        evx, evy = xi_dot - l * s1 * w1, l * c1 * w1
+        link2.position = (ex + 0.5 * l * c12, ey + 0.5 * l * s12)
+        link2.angle = th1 + th2
+        link2.velocity = (evx - 0.5 * l * s12 * w12, evy + 0.5 * l * c12 * w12)
+        link2.angular_velocity = w12
+        shoulder = pymunk.PivotJoint(base, link1, shoulder_anchor, (-0.5 * l, 0.0))
+        elbow = pymunk.PivotJoint(link1, link2, (0.5 * l, 0.0), (-0.5 * l, 0.0))
+        foot = pymunk.Circle(link2, r, (0.5 * l, 0.0))
+        foot.friction = p.mu
+        foot.elasticity = 0.0
+        foot.filter = pymunk.ShapeFilter(categories=FOOT_CATEGORY, mask=SURFACE_CATEGORY)
+        space.add(link1, link2, shoulder, elbow, foot)
+        self.link1, self.link2, self.foot = link1, link2, foot
+
+        # --- motors (velocity servos of the free phases)
+        self.motor1 = pymunk.SimpleMotor(base, link1, 0.0)
+        self.motor2 = pymunk.SimpleMotor(link1, link2, 0.0)
+        for mot in (self.motor1, self.motor2):
+            mot.max_force = 0.0
+            space.add(mot)
+
+        # --- surface
+        if model.has_platform:
+            plat = pymunk.Body(model.platform_mass, math.inf)
+            yc = -r - 0.5 * PLATFORM_THICKNESS
+            plat.position = (alpha, yc)
+            plat.velocity = (alpha_dot, 0.0)
+            shape = pymunk.Poly.create_box(plat, (p.platform_length, PLATFORM_THICKNESS))
+            groove = pymunk.GrooveJoint(static, plat, (-GROOVE_HALF_LENGTH, yc),
+                                        (GROOVE_HALF_LENGTH, yc), (0.0, 0.0))
+            space.add(plat, shape, groove)
+            self.platform = plat
+        else:
+            shape = pymunk.Segment(static, (-GROOVE_HALF_LENGTH, -r), (GROOVE_HALF_LENGTH, -r), 0.0)
+            space.add(shape)
+            self.platform = None
+        shape.friction = 1.0
+        shape.elasticity = 0.0
+        shape.filter = pymunk.ShapeFilter(categories=SURFACE_CATEGORY, mask=FOOT_CATEGORY)
+        self.surface_shape = shape
+
+        # --- brakes
+        self.base_brake = self._make_brake(base) if model.has_base else None
+        self.platform_brake = self._make_brake(self.platform) if model.has_platform else None
+        anchors = state.get("brake_anchors") or {}
+        self.set_brakes(bool(state.get("base_braked", False)),
+                        bool(state.get("platform_braked", False)), anchors)
+
+    # ------------------------------------------------------------------ brakes
+    def _make_brake(self, body: pymunk.Body) -> pymunk.PivotJoint:
+        brake = pymunk.PivotJoint(self.space.static_body, body, tuple(body.position), (0.0, 0.0))
+        brake.max_force = 0.0
+        self.space.add(brake)
+        return brake
+
+    def set_brakes(self, base_braked: bool, platform_braked: bool,
+                   anchors: dict[str, float] | None = None) -> None:
+        """Engage/release the brakes; a newly engaged brake holds the current position."""
+        anchors = anchors or {}
+        f = self.model.params.brake_force
+        for brake, body, braked, key, attr in (
+                (self.base_brake, self.base, base_braked, "xi", "base_braked"),
+                (self.platform_brake, self.platform, platform_braked, "alpha", "platform_braked")):
+            if brake is None:
+                setattr(self, attr, False)
+                continue
+            was = getattr(self, attr, None)
+            if braked and (was is not True or key in anchors):
+                x = anchors.get(key, body.position.x)
+                brake.anchor_a = (x, body.position.y)
+            brake.max_force = f if braked else 0.0
+            setattr(self, attr, braked)
+
+    def brake_anchors(self) -> dict[str, float]:
+        out = {}
+        if self.base_brake is not None and self.base_braked:
+            out["xi"] = float(self.base_brake.anchor_a.x)
+        if self.platform_brake is not None and self.platform_braked:
+            out["alpha"] = float(self.platform_brake.anchor_a.x)
+        return out
+
+    # ------------------------------------------------------------------- state
+    def read(self) -> dict[str, float]:
+        """Positions and velocities with the paper's names."""
+        l1, l2 = self.link1, self.link2
+        th1 = l1.angle
+        out = {
+            "xi": self.base.position.x if self.model.has_base else 0.0,
+            "xi_dot": self.base.velocity.x if self.model.has_base else 0.0,
+            "alpha": self.platform.position.x if self.platform is not None else 0.0,
+            "alpha_dot": self.platform.velocity.x if self.platform is not None else 0.0,
+            "theta1": wrap_angle(th1),
+            "theta2": wrap_angle(l2.angle - th1),
+            "theta1_dot": l1.angular_velocity,
+            "theta2_dot": l2.angular_velocity - l1.angular_velocity,
+        }
+        return out
+
+    def contact(self) -> tuple[bool, float, float]:
+        """(touching, f_t, f_n): the force of the surface ON the foot from the last
+        substep's contact impulses, in the surface's tangent/normal frame (+y up)."""
+        fx = fy = 0.0
+        touching = False
+        inv_dt = float(self.model.params.physics_hz)
+        foot = self.foot
+
+        def visit(arb: pymunk.Arbiter) -> None:
+            nonlocal fx, fy, touching
+            a, b = arb.shapes
+            if foot not in (a, b):
+                return
+            touching = True
+            imp = arb.total_impulse
+            sign = 1.0 if a is foot else -1.0
+            fx += sign * imp.x * inv_dt
+            fy += sign * imp.y * inv_dt
+
+        self.link2.each_arbiter(visit)
+        return touching, fx, fy

@@ -1,0 +1,164 @@
+"""The three registered environments. Each differs from the others only where the
+paper says the robots differ; everything else is :class:`lm_envs.env.LMRobotEnv`."""
+from __future__ import annotations
+
+from lm_envs.env import LMRobotEnv
+
+_COMMON_ARGS = """
+    ## Arguments
+
+    ```python
+    gym.make("LMRobot-{r}-v0", control="mode", obs_format="flat", params=None,
+             render_mode=None, goal_range=(0.05, 2.0), start_range=1.0,
+             theta1_range=(0.6, pi - 0.6), tolerance=0.02, velocity_tolerance=0.01)
+    ```
+
+    * `control`: `"mode"` (contact-mode actions, default) or `"torque"` (raw joint
+      torques; no controller in between: contact and slip are what physics gives).
+    * `obs_format`: `"flat"` (Box) or `"goal"` (Dict observation / achieved_goal /
+      desired_goal, with a vectorised `compute_reward` for HER).
+    * `params`: a `lm_envs.RobotParams` or a dict of overrides (Table 1 defaults;
+      rates, link masses, brake force, controller gains; see `RobotParams`).
+    * `goal_range`: range of the goal displacement magnitude per slider [m]; its
+      sign is random. `start_range`: start positions uniform in +-start_range [m].
+    * `theta1_range`: start theta1, uniform [rad], with the foot on the surface.
+    * `tolerance` [m], `velocity_tolerance` [m/s]: success thresholds.
+    Unknown arguments or values raise `ValueError` naming the valid choices.
+
+    ## Version History
+
+    * v0: initial version (Pymunk 7, 240 Hz physics, 10 Hz control).
+"""
+
+_COMMON_MODE = """
+    Contact-mode actions (`control="mode"`): the action is a `Box(-1, 1)` vector
+    `[score per allowed mode..., u1 / u_max, u2 / u_max]`; the mode with the largest
+    score is used; u (rad/s, u_max = 2 rad/s by default) is the paper's kinematic
+    input. In FREE both joints follow u (the foot keeps a 2 cm clearance and
+    theta1 stays in (0, pi)); in a contact mode u1 drives theta1 along the leaf
+    (theta2 follows to keep the contact) and u2 is ignored. Switching into a
+    contact mode from FREE lowers the foot onto the surface at its current
+    horizontal position (touch-down); switching to FREE lifts it (lift-off). Build
+    actions with `env.unwrapped.encode_action(mode, u)`; read them with
+    `env.unwrapped.decode_action(a)`.
+
+    The controller realises a contact mode honestly: it asks for a contact force
+    inside the friction cone with a 20 % margin and inside the torque box
+    |tau_i| <= tau_max, saturating (never exceeding) when a command needs more.
+    Any slip that happens is measured and reported in `info["slip"]`.
+"""
+
+_COMMON_OBS_REWARD = """
+    ## Observation Space
+
+    `obs_format="flat"`: a float32 `Box` of the full state; see
+    `lm_envs.observation` for the field order and `lm_envs.decode_observation(env,
+    obs)` for named fields: slider positions and velocities, theta1, theta2 (wrapped
+    to (-pi, pi]), their rates, foot height above the contact line, contact flag,
+    one-hot mode, goal and goal error. Units SI.
+
+    ## Rewards
+
+    Dense and potential-based: `10 * (d_prev - d)` for progress of the Euclidean
+    goal distance d [m], `+10` on success, `-100` per metre of foot slip, and
+    `-0.005 * mean((tau1^2 + tau2^2) / tau_max^2)` for effort. With
+    `obs_format="goal"` the reward is `compute_reward(achieved, desired, info) = -d`.
+
+    ## Episode End
+
+    `terminated` when every slider is within `tolerance` of its goal and slower
+    than `velocity_tolerance` (`info["is_success"]`). `truncated` at
+    `max_episode_steps` of the registration.
+
+    ## Info
+
+    `is_success`, `distance`, `mode` (a `lm_envs.Mode`), `phase` (controller phase),
+    `stratum` ("S0" foot off the surface, "S1" on it), `contact`, `contact_force`
+    (tangential, normal force of the surface on the foot [N]), `friction_margin`
+    (1 - |f_t| / (mu f_n); 1 without contact, 0 at the cone's edge), `slip` (foot
+    contact-point travel relative to the surface in this step [m]), `slip_event`,
+    `saturation` (smallest torque-cone scale this step, 1 = none), `torque` (last
+    substep's joint torques [N*m]), `torque_peak` (max |tau_i| over the substeps),
+    `effort`.
+"""
+
+
+class R1Env(LMRobotEnv):
+    __doc__ = """
+    ## Description
+
+    R1 of Bouyarmane & Kheddar (2018), the locomotion robot: a base of mass
+    m0 = 2 kg slides on a frictionless horizontal groove; a two-link arm
+    (l = 1 m, light links) ends in a foot that can push on the static ground with
+    Coulomb friction mu = 0.5. The base moves only by pushing the foot on the
+    ground (locomotion). Goal: the final base position xi*; the arm's final
+    configuration is free.
+
+    ## Action Space
+
+    `control="mode"`: `Box(-1, 1, (4,))` = `[score FREE, score LOCOMOTION, u1, u2]`.
+    LOCOMOTION: foot on the ground, base released. FREE: foot off the ground, base
+    braked (the stabiliser of the paper's footnote 3; `params={"stabiliser": False}`
+    switches it off). `control="torque"`: `Box(-1, 1, (2,))` = torques / tau_max.
+    """ + _COMMON_MODE + _COMMON_OBS_REWARD + """
+    ## Starting State
+
+    Base at rest at xi ~ U(-1, 1) m; foot on the ground (theta2 = -2 theta1) with
+    theta1 ~ U(0.6, pi - 0.6); mode LOCOMOTION. Goal xi* = xi + s * U(0.05, 2.0) m,
+    s = +-1. Set them with `options={"start": {"xi": .., "theta1": ..},
+    "goal": {"xi": ..}}`.
+    """ + _COMMON_ARGS.format(r="R1")
+    robot = "R1"
+
+
+class R2Env(LMRobotEnv):
+    __doc__ = """
+    ## Description
+
+    R2 of Bouyarmane & Kheddar (2018), the manipulation robot: a two-link arm
+    with a fixed shoulder pushes a long sliding platform (m0 = 2 kg, frictionless
+    groove) with its foot (mu = 0.5). Goal: the final platform position alpha*.
+
+    ## Action Space
+
+    `control="mode"`: `Box(-1, 1, (4,))` = `[score FREE, score MANIPULATION, u1, u2]`.
+    MANIPULATION: foot on the platform, platform released. FREE: foot off, platform
+    braked (stabiliser). `control="torque"`: `Box(-1, 1, (2,))` = torques / tau_max.
+    """ + _COMMON_MODE + _COMMON_OBS_REWARD + """
+    ## Starting State
+
+    Platform at rest at alpha ~ U(-1, 1) m; foot on the platform with theta1 ~
+    U(0.6, pi - 0.6); mode MANIPULATION. Goal alpha* = alpha + s * U(0.05, 2.0) m.
+    Options: `{"start": {"alpha": .., "theta1": ..}, "goal": {"alpha": ..}}`.
+    """ + _COMMON_ARGS.format(r="R2")
+    robot = "R2"
+
+
+class R3Env(LMRobotEnv):
+    __doc__ = """
+    ## Description
+
+    R3 of Bouyarmane & Kheddar (2018), the locomotion-and-manipulation robot: a
+    base (m_xi = 8 kg) on a groove carries the two-link arm, whose foot pushes on
+    a sliding platform (m_alpha = 4 kg) - to move itself, the platform, or both.
+    Goal: the final base AND platform positions (xi*, alpha*); the agent decides
+    how to interleave locomotion and manipulation (non-decoupled planning).
+
+    ## Action Space
+
+    `control="mode"`: `Box(-1, 1, (6,))` = `[score FREE, LOCOMOTION, MANIPULATION,
+    LOCO_MANIP, u1, u2]`. The paper's switch u_d: LOCOMOTION brakes the platform and
+    releases the base; MANIPULATION brakes the base and releases the platform;
+    LOCO_MANIP releases both (Corollary 1's locomotion-while-manipulation; the
+    momentum m_xi xi + m_alpha alpha is conserved); FREE brakes both.
+    `control="torque"`: `Box(-1, 1, (4,))` = `[tau1, tau2] / tau_max` and two brake
+    scores (> 0 brakes the base / the platform).
+    """ + _COMMON_MODE + _COMMON_OBS_REWARD + """
+    ## Starting State
+
+    Base and platform at rest at U(-1, 1) m each; foot on the platform with theta1 ~
+    U(0.6, pi - 0.6); mode LOCOMOTION. Goals: each slider displaced by
+    s * U(0.05, 2.0) m. Options: `{"start": {"xi", "alpha", "theta1"}, "goal":
+    {"xi", "alpha"}}`.
+    """ + _COMMON_ARGS.format(r="R3")
+    robot = "R3"

@@ -1,0 +1,210 @@
+"""Gymnasium / SB3 conformance, determinism, input validation, rendering, vector envs."""
+import math
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env as gym_check_env
+
+import lm_envs
+from lm_envs import Mode, decode_observation
+
+ENV_IDS = list(lm_envs.ENV_IDS)
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+@pytest.mark.parametrize("control", ["mode", "torque"])
+@pytest.mark.parametrize("obs_format", ["flat", "goal"])
+def test_checkers(env_id, control, obs_format):
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+    env = gym.make(env_id, control=control, obs_format=obs_format)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        gym_check_env(env.unwrapped, skip_render_check=True)
+        sb3_check_env(env.unwrapped, warn=False)
+    env.close()
+
+
+def test_registration_via_module_prefix():
+    env = gym.make("lm_envs:LMRobot-R3-v0")
+    assert env.spec.max_episode_steps == lm_envs.MAX_EPISODE_STEPS["R3"]
+    env.close()
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_same_seed_same_actions_identical(env_id):
+    def rollout(seed):
+        env = gym.make(env_id)
+        env.action_space.seed(seed)
+        obs, _ = env.reset(seed=seed)
+        out = [obs]
+        for _ in range(500):
+            obs, *_ = env.step(env.action_space.sample())
+            out.append(obs)
+        env.close()
+        return np.array(out)
+
+    a, b = rollout(7), rollout(7)
+    assert np.array_equal(a, b)
+    c = rollout(8)
+    assert not np.array_equal(a[0], c[0]), "another seed must give another task"
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_seeds_give_different_tasks(env_id):
+    env = gym.make(env_id)
+    goals = {tuple(decode_observation(env_id, env.reset(seed=s)[0])[k].item()
+                   for k in env.unwrapped.sliders) for s in range(20)}
+    assert len(goals) == 20
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_set_state_rebuild_is_bit_identical(env_id):
+    env = gym.make(env_id).unwrapped
+    env.reset(seed=3)
+    rng = np.random.default_rng(0)
+    for _ in range(30):
+        env.step(env.action_space.sample())
+    state = env.get_state()
+    actions = [rng.uniform(-1, 1, env.action_space.shape) for _ in range(60)]
+
+    def replay():
+        env.set_state(state)
+        return np.array([env.step(a)[0] for a in actions])
+
+    first, second = replay(), replay()
+    assert np.array_equal(first, second)
+    assert set(state) >= {"theta1", "theta2", "theta1_dot", "theta2_dot", "mode", "goal"}
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_encode_decode_roundtrip(env_id):
+    env = gym.make(env_id).unwrapped
+    for mode in env.modes:
+        a = env.encode_action(mode, (0.4, -1.2))
+        assert a.shape == env.action_space.shape and env.action_space.contains(a)
+        m, u = env.decode_action(a)
+        assert m == mode and np.allclose(u, (0.4, -1.2), atol=1e-6)
+    bad = {"R1": Mode.MANIPULATION, "R2": Mode.LOCOMOTION, "R3": 7}[env.robot]
+    with pytest.raises(ValueError, match="not allowed"):
+        env.encode_action(bad, (0, 0))
+    with pytest.raises(ValueError, match="finite"):
+        env.encode_action(env.modes[0], (np.nan, 0))
+
+
+def test_decode_observation_fields_and_batches():
+    env = gym.make("LMRobot-R3-v0")
+    obs, _ = env.reset(seed=0)
+    d = decode_observation("LMRobot-R3-v0", obs)
+    assert d["mode"] == Mode.LOCOMOTION and d["contact"] == 1.0
+    assert abs(d["xi_error"] - (d["xi_goal"] - d["xi"])) < 1e-6
+    batch = decode_observation(env, np.stack([obs, obs]))
+    assert batch["theta1"].shape == (2,)
+    genv = gym.make("LMRobot-R3-v0", obs_format="goal")
+    gobs, _ = genv.reset(seed=0)
+    g = decode_observation("R3", gobs)
+    assert np.isclose(g["alpha_goal"], d["alpha_goal"])
+    with pytest.raises(ValueError, match="fields"):
+        decode_observation("R1", obs)
+
+
+def test_goal_compute_reward_vectorised():
+    env = gym.make("LMRobot-R3-v0", obs_format="goal")
+    obs, _ = env.reset(seed=1)
+    obs2, r, *_ = env.step(env.action_space.sample())
+    assert np.isclose(r, env.unwrapped.compute_reward(obs2["achieved_goal"], obs2["desired_goal"], {}))
+    ach = np.zeros((5, 2))
+    des = np.ones((5, 2))
+    assert np.allclose(env.unwrapped.compute_reward(ach, des, [{}] * 5), -math.sqrt(2))
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_bad_actions_raise(env_id):
+    env = gym.make(env_id)
+    env.reset(seed=0)
+    n = env.action_space.shape[0]
+    with pytest.raises(ValueError, match="NaN or inf"):
+        env.step(np.full(n, np.nan))
+    with pytest.raises(ValueError, match="inf"):
+        env.step(np.r_[np.inf, np.zeros(n - 1)])
+    with pytest.raises(ValueError, match="shape"):
+        env.step(np.zeros(n + 1))
+    with pytest.raises(ValueError, match="numeric"):
+        env.step("left")
+
+
+def test_bad_options_and_kwargs_raise():
+    with pytest.raises(ValueError, match="control"):
+        gym.make("LMRobot-R1-v0", control="velocity")
+    with pytest.raises(ValueError, match="obs_format"):
+        gym.make("LMRobot-R1-v0", obs_format="pixels")
+    with pytest.raises(ValueError, match="render_mode"):
+        gym.make("LMRobot-R1-v0", render_mode="ansi")
+    with pytest.raises(ValueError, match="unknown RobotParams"):
+        gym.make("LMRobot-R1-v0", params={"mass": 3})
+    with pytest.raises(ValueError, match="tau_max"):
+        gym.make("LMRobot-R1-v0", params={"tau_max": -1})
+    with pytest.raises(ValueError, match="unknown argument.*valid"):
+        gym.make("LMRobot-R1-v0", colour="red")
+    env = gym.make("LMRobot-R1-v0")
+    with pytest.raises(ValueError, match="alpha"):
+        env.reset(options={"goal": {"alpha": 1.0}})
+    with pytest.raises(ValueError, match="unknown reset option"):
+        env.reset(options={"target": {}})
+    with pytest.raises(ValueError, match="finite"):
+        env.reset(options={"start": {"xi": float("nan")}})
+    with pytest.raises(ValueError, match="theta1"):
+        env.reset(options={"start": {"theta1": 3.5}})
+
+
+def test_options_set_start_and_goal():
+    env = gym.make("LMRobot-R3-v0")
+    obs, _ = env.reset(seed=0, options={"start": {"xi": 0.3, "alpha": -0.2, "theta1": 1.0},
+                                       "goal": {"xi": 1.0, "alpha": -1.0}})
+    d = decode_observation("R3", obs)
+    assert abs(d["xi"] - 0.3) < 1e-3 and abs(d["alpha"] + 0.2) < 1e-3
+    assert abs(d["theta1"] - 1.0) < 1e-2
+    assert d["xi_goal"] == pytest.approx(1.0) and d["alpha_goal"] == pytest.approx(-1.0)
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_rgb_array_headless_and_double_close(env_id):
+    env = gym.make(env_id, render_mode="rgb_array")
+    env.reset(seed=0)
+    env.step(env.action_space.sample())
+    frame = env.render()
+    assert frame.shape == (360, 640, 3) and frame.dtype == np.uint8
+    assert frame.std() > 5  # something is drawn
+    env.close()
+    env.close()
+
+
+def test_info_keys_every_step():
+    env = gym.make("LMRobot-R3-v0")
+    _, info = env.reset(seed=0)
+    keys = {"is_success", "distance", "mode", "stratum", "contact", "contact_force",
+            "friction_margin", "slip", "torque"}
+    assert keys <= set(info)
+    for _ in range(20):
+        *_, info = env.step(env.action_space.sample())
+        assert keys <= set(info)
+        assert info["stratum"] in ("S0", "S1")
+
+
+def test_vector_envs_step():
+    from stable_baselines3.common.vec_env import SubprocVecEnv
+
+    venv = gym.vector.AsyncVectorEnv([lambda: gym.make("lm_envs:LMRobot-R3-v0")] * 2)
+    venv.reset(seed=0)
+    for _ in range(5):
+        obs, r, term, trunc, info = venv.step(venv.action_space.sample())
+    assert obs.shape == (2, 18) and np.all(np.isfinite(obs))
+    venv.close()
+    sb = SubprocVecEnv([lambda: gym.make("lm_envs:LMRobot-R1-v0")] * 2)
+    sb.reset()
+    for _ in range(5):
+        obs, r, done, infos = sb.step(np.stack([sb.action_space.sample() for _ in range(2)]))
+    assert obs.shape == (2, 12) and np.all(np.isfinite(obs))
+    sb.close()

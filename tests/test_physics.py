@@ -1,0 +1,181 @@
+"""The Pymunk physics against the paper's invariants (Sec. 2-5, corrected by ERRATA)."""
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import lm_envs
+from lm_envs import Mode, decode_observation
+from lm_envs.controller import LowLevelController, Phase
+from lm_envs.physics import Scene
+from lm_envs.robot import RobotModel
+
+
+def _run(env, mode, u, steps):
+    out = []
+    for _ in range(steps):
+        obs, r, term, trunc, info = env.step(env.unwrapped.encode_action(mode, u))
+        out.append((decode_observation(env, obs), info))
+    return out
+
+
+def _foot_contact_x(env):
+    """World x of the foot centre minus the disc rolling, relative to the surface."""
+    sc = env.unwrapped._scene
+    p = env.unwrapped.params
+    x = sc.link2.local_to_world((0.5 * p.l, 0.0)).x
+    surf = sc.platform.position.x if sc.platform is not None else 0.0
+    return x - surf - p.foot_radius * sc.link1.angle
+
+
+@pytest.mark.parametrize("env_id,mode,slider", [
+    ("LMRobot-R1-v0", Mode.LOCOMOTION, "xi"), ("LMRobot-R2-v0", Mode.MANIPULATION, "alpha")])
+@pytest.mark.parametrize("theta1,u1", [(0.7, 0.1), (2.4, -0.1)])
+def test_contact_stroke_follows_leaf(env_id, mode, slider, theta1, u1):
+    """xi = x - 2 l cos(theta1) (R1) / alpha = beta + 2 l cos(theta1) (R2), foot stuck."""
+    env = gym.make(env_id)
+    obs, _ = env.reset(seed=0, options={"start": {slider: 0.0, "theta1": theta1}})
+    d0 = decode_observation(env, obs)
+    x0 = _foot_contact_x(env)
+    traj = _run(env, mode, (u1, 0.0), 60)
+    d1, _ = traj[-1]
+    dth = d1["theta1"] - d0["theta1"]
+    assert abs(dth) > 0.4, "the stroke must be long enough to test"
+    paper = 2.0 * (math.cos(d0["theta1"]) - math.cos(d1["theta1"]))   # change of delta = xi - alpha
+    moved = d1[slider] - d0[slider]
+    delta = moved if slider == "xi" else -moved
+    assert abs(delta - paper) <= 0.02 * abs(paper)
+    model = env.unwrapped.model     # with the disc's rolling term the model is exact
+    assert abs(delta - model.delta_change(d0["theta1"], d1["theta1"])) <= 0.002 * abs(paper)
+    assert abs(_foot_contact_x(env) - x0) < 0.01
+    slip = sum(i["slip"] for _, i in traj)
+    assert slip < 2e-3, f"normal use slips {slip * 1000:.2f} mm (bound 2 mm per stroke)"
+
+
+@pytest.mark.parametrize("env_id", list(lm_envs.ENV_IDS))
+def test_free_mode_sliders_hold(env_id):
+    env = gym.make(env_id)
+    obs, _ = env.reset(seed=1, options={"start": {"theta1": 1.0}})
+    d0 = decode_observation(env, obs)
+    traj = _run(env, Mode.FREE, (1.5, -1.5), 10) + _run(env, Mode.FREE, (-1.0, 2.0), 10)
+    for s in env.unwrapped.sliders:
+        assert abs(traj[-1][0][s] - d0[s]) < 1e-3
+    heights = [d["foot_height"] for d, _ in traj[3:]]
+    assert min(heights) > 0.5 * env.unwrapped.params.clearance   # never drags
+    assert all(i["stratum"] == "S0" for _, i in traj[3:])
+
+
+def test_r3_mode_invariants():
+    env = gym.make("LMRobot-R3-v0")
+    p = env.unwrapped.params
+    for mode, check in ((Mode.LOCOMOTION, "alpha"), (Mode.MANIPULATION, "xi"), (Mode.LOCO_MANIP, "momentum")):
+        obs, _ = env.reset(seed=2, options={"start": {"xi": 0.0, "alpha": 0.0, "theta1": 0.8}})
+        d0 = decode_observation(env, obs)
+        traj = _run(env, mode, (0.15, 0.0), 50)
+        d1 = traj[-1][0]
+        dxi, dal = d1["xi"] - d0["xi"], d1["alpha"] - d0["alpha"]
+        if check == "alpha":
+            assert abs(dxi) > 0.3 and abs(dal) < 1e-3
+        elif check == "xi":
+            assert abs(dal) > 0.3 and abs(dxi) < 1e-3
+        else:
+            mom0 = p.m_xi * d0["xi"] + p.m_alpha * d0["alpha"]
+            mom1 = p.m_xi * d1["xi"] + p.m_alpha * d1["alpha"]
+            assert abs(dxi) > 0.1 and abs(dal) > 0.2
+            assert abs(mom1 - mom0) <= 0.01 * (p.m_xi * abs(dxi) + p.m_alpha * abs(dal))
+            # ERRATA: the reduced mass moves delta = xi - alpha; split by the masses
+            assert dxi / (dxi - dal) == pytest.approx(p.m_alpha / (p.m_xi + p.m_alpha), abs=0.01)
+
+
+def test_torque_control_outside_cone_slips():
+    """A torque command that needs |f_x| > mu f_y slips, and info says so."""
+    env = gym.make("LMRobot-R1-v0", control="torque")
+    env.reset(seed=0, options={"start": {"theta1": 1.0, "xi": 0.0}})
+    # tau1 = -0.2 presses lightly (f_y ~ 0.19 N); tau2 = -1 asks f_x ~ 1 N >> mu f_y
+    infos = [env.step(np.array([-0.2, -1.0], dtype=np.float32))[4] for _ in range(3)]
+    assert sum(i["slip"] for i in infos) > 0.01
+    assert any(i["slip_event"] for i in infos)
+    # inside the cone: f_y ~ 0.93 N, f_x ~ 0.04 N
+    env.reset(seed=0, options={"start": {"theta1": 1.0, "xi": 0.0}})
+    infos = [env.step(np.array([-1.0, -0.5], dtype=np.float32))[4] for _ in range(3)]
+    assert sum(i["slip"] for i in infos) < 1e-3
+    assert all(i["contact"] for i in infos)
+    assert all(0.0 <= i["friction_margin"] <= 1.0 for i in infos)
+
+
+@pytest.mark.parametrize("control", ["mode", "torque"])
+def test_torque_never_exceeds_tau_max(control):
+    for env_id in lm_envs.ENV_IDS:
+        env = gym.make(env_id, control=control)
+        env.action_space.seed(0)
+        env.reset(seed=0)
+        tau = env.unwrapped.params.tau_max
+        peak = 0.0
+        for _ in range(400):
+            *_, term, trunc, info = env.step(env.action_space.sample())
+            peak = max(peak, float(np.max(info["torque_peak"])))
+            if term or trunc:
+                env.reset()
+        assert peak <= tau * (1 + 1e-9)
+        assert peak > 0.5 * tau, "the test must exercise the limit"
+
+
+@pytest.mark.parametrize("env_id", list(lm_envs.ENV_IDS))
+def test_random_actions_stay_finite(env_id):
+    for control in ("mode", "torque"):
+        env = gym.make(env_id, control=control, max_episode_steps=10_000)
+        env.action_space.seed(1)
+        obs, _ = env.reset(seed=1)
+        lo = np.inf
+        for _ in range(5_000):
+            obs, r, term, trunc, info = env.step(env.action_space.sample())
+            assert np.all(np.isfinite(obs)) and np.isfinite(r)
+            if term or trunc:
+                obs, _ = env.reset()
+        d = decode_observation(env_id, obs)
+        for s in env.unwrapped.sliders:
+            assert abs(d[s]) < 50.0 and abs(d[s + "_dot"]) < 5.0
+        assert abs(d["theta1_dot"]) < 50 and abs(d["theta2_dot"]) < 50
+
+
+def test_liftoff_touchdown_transitions():
+    env = gym.make("LMRobot-R1-v0")
+    obs, _ = env.reset(seed=0, options={"start": {"theta1": 1.0}})
+    traj = _run(env, Mode.FREE, (0.0, 0.0), 3)
+    assert traj[-1][1]["phase"] == "FREE" and traj[-1][0]["foot_height"] >= 0.019
+    traj = _run(env, Mode.LOCOMOTION, (0.0, 0.0), 3)
+    d, info = traj[-1]
+    assert info["phase"] == "CONTACT" and info["contact"] and abs(d["foot_height"]) < 1e-3
+    assert sum(i["slip"] for _, i in traj) < 1e-3
+
+
+def test_fold_is_guarded():
+    """Pymunk cannot hold the contact at theta1 = pi/2 (ERRATA: the bracket field
+    vanishes there too): a contact command toward it stops short, without slip."""
+    env = gym.make("LMRobot-R1-v0")
+    env.reset(seed=0, options={"start": {"theta1": 1.0}})
+    traj = _run(env, Mode.LOCOMOTION, (1.0, 0.0), 80)
+    lo, hi = env.unwrapped.model.fold_limits()
+    th = [d["theta1"] for d, _ in traj]
+    assert max(th) < lo + 0.03
+    assert any(i["fold_guard"] for _, i in traj)
+    assert sum(i["slip"] for _, i in traj) < 5e-3
+
+
+def test_link_masses_keep_massless_model():
+    """Contact torques from the massless model explain the physics to a few % of tau_max."""
+    model = RobotModel("R1", lm_envs.RobotParams())
+    th1 = 0.9
+    sc = Scene(model, {"xi": 0.0, "theta1": th1, "theta2": model.s1_theta2(th1)})
+    LowLevelController(sc, Mode.LOCOMOTION, Phase.CONTACT).settle()
+    sc.set_brakes(False, False)
+    # accelerate the base with a known force through the arm and compare
+    fx, fy, t1, t2, scale = model.allocate_contact_force(th1, model.s1_theta2(th1), 0.25)
+    assert scale == 1.0
+    for _ in range(24):
+        sc.link1.torque = t1 - t2
+        sc.link2.torque = t2
+        sc.space.step(model.params.dt)
+    acc = sc.base.velocity.x / 0.1
+    assert acc == pytest.approx(fx / model.params.m0, rel=0.03)
