@@ -31,8 +31,8 @@ import math
 from dataclasses import dataclass, field
 from enum import IntEnum
 
-from lm_envs.physics import Scene
-from lm_envs.robot import Mode, RobotModel
+from lm_envs.physics import Fast, Scene
+from lm_envs.robot import Mode, RobotModel, allocate
 
 CONTACT_GAP = 2.0e-3          # foot-centre height [m] counted as "on the surface" (stratum S1)
 TOUCH_GAP = 2.0e-4            # touch-down completes when the foot centre reaches this height [m]
@@ -123,12 +123,14 @@ class LowLevelController:
         self.set_mode(mode)
         sc, model = self.scene, self.model
         p = model.params
-        l, r, dt = p.l, p.foot_radius, p.dt
+        l, r, dt, hz = p.l, p.foot_radius, p.dt, p.physics_hz
         tau_max = p.tau_max
-        space, link1, link2 = sc.space, sc.link1, sc.link2
-        base = sc.base if model.has_base else None
-        plat = sc.platform
-        m1, m2 = sc.motor1, sc.motor2
+        mu_eff = (1.0 - p.cone_margin) * p.mu
+        preload = p.preload
+        F = Fast
+        cs, cl1, cl2 = sc.c_space, sc.c_link1, sc.c_link2
+        cb, cp = sc.c_base, sc.c_platform
+        cm1, cm2 = sc.c_motor1, sc.c_motor2
         stats = StepStats()
         peak1 = peak2 = 0.0
         effort = 0.0
@@ -141,15 +143,13 @@ class LowLevelController:
         a_brake = 0.0
         if mode != Mode.FREE:
             # braking toward the fold uses at most half of what the torque cone allows
-            th1_now = link1.angle
+            th1_now = F.angle(cl1)
             a_brake = 0.5 * model.max_contact_fx(th1_now, -math.cos(th1_now)) / m_red
         inv_tau2 = 1.0 / (tau_max * tau_max)
         n = 0
         while n < p.substeps:
-            th1 = link1.angle
-            th12 = link2.angle
-            w1 = link1.angular_velocity
-            w12 = link2.angular_velocity
+            th1 = F.angle(cl1)
+            th12 = F.angle(cl2)
             s1, c1 = math.sin(th1), math.cos(th1)
             s12, c12 = math.sin(th12), math.cos(th12)
             h = l * s1 + l * s12
@@ -160,8 +160,10 @@ class LowLevelController:
                 stats.extra["lost_contact"] = stats.extra.get("lost_contact", 0) + 1
                 phase = Phase.TOUCHDOWN
             if phase == Phase.CONTACT:
-                vb = base.velocity.x if base is not None else 0.0
-                vp = plat.velocity.x if plat is not None else 0.0
+                w1 = F.angular_velocity(cl1)
+                w12 = F.angular_velocity(cl2)
+                vb = F.velocity(cb).x if cb is not None else 0.0
+                vp = F.velocity(cp).x if cp is not None else 0.0
                 # slip: contact-point velocity relative to the surface
                 v_cp = vb - l * s1 * w1 - l * s12 * w12 + r * w12 - vp
                 slip_speed = abs(v_cp)
@@ -184,17 +186,16 @@ class LowLevelController:
                     fx_w = m_red * k_vel * (want - (vb - vp))
                 # smooth the demand: steps in torque on a stiff light chain lift the foot
                 fx_w = self.fx_filtered = self.fx_filtered + f_alpha * (fx_w - self.fx_filtered)
-                th2 = th12 - th1
-                fx, fy, t1, t2, scale = model.allocate_contact_force(th1, th2, fx_w)
+                fx, fy, t1, t2, scale = allocate(l, mu_eff, preload, tau_max, s1, c1, s12, c12, fx_w)
                 if scale < stats.saturation:
                     stats.saturation = scale
                 if grav:
                     g1, g2 = self._gravity_torques(c1, c12)
                     t1 = max(-tau_max, min(tau_max, t1 + g1))
                     t2 = max(-tau_max, min(tau_max, t2 + g2))
-                link1.torque = t1 - t2
-                link2.torque = t2
-                space.step(dt)
+                F.set_torque(cl1, t1 - t2)
+                F.set_torque(cl2, t2)
+                F.step(cs, dt)
             else:
                 jy1 = l * c1 + l * c12
                 jy2 = l * c12
@@ -226,8 +227,8 @@ class LowLevelController:
                         vy = -max(0.05, min(p.lift_speed, 10.0 * h))
                         if h <= TOUCH_GAP:
                             self._set_phase(Phase.CONTACT)
-                            m1.rate = 0.0
-                            m2.rate = 0.0
+                            F.set_rate(cm1, 0.0)
+                            F.set_rate(cm2, 0.0)
                             continue  # same substep, now as CONTACT
                     # damped least squares: qdot = J^T (J J^T + lam^2 I)^-1 v
                     lam2 = DLS_DAMPING * DLS_DAMPING
@@ -242,11 +243,11 @@ class LowLevelController:
                     umax = 2.0 * p.u_max
                     a = max(-umax, min(umax, a))
                     b = max(-umax, min(umax, b))
-                m1.rate = -a
-                m2.rate = -b
-                space.step(dt)
-                t1 = -m1.impulse * p.physics_hz
-                t2 = -m2.impulse * p.physics_hz
+                F.set_rate(cm1, -a)
+                F.set_rate(cm2, -b)
+                F.step(cs, dt)
+                t1 = -F.impulse(cm1) * hz
+                t2 = -F.impulse(cm2) * hz
             n += 1
             if abs(t1) > peak1:
                 peak1 = abs(t1)
@@ -303,34 +304,33 @@ class LowLevelController:
         auto = base_braked is None
         if not auto:
             sc.set_brakes(bool(base_braked) and model.has_base, bool(platform_braked) and model.has_platform)
-        space, link1, link2 = sc.space, sc.link1, sc.link2
-        base = sc.base if model.has_base else None
-        plat = sc.platform
+        F = Fast
+        cs, cl1, cl2 = sc.c_space, sc.c_link1, sc.c_link2
+        cb, cp = sc.c_base, sc.c_platform
         stats = StepStats()
         stab = auto and p.stabiliser
+        hb, hp = model.has_base, model.has_platform
+        was_touching = None
         for _ in range(p.substeps):
-            th1 = link1.angle
-            th12 = link2.angle
-            s1, s12 = math.sin(th1), math.sin(th12)
-            h = l * s1 + l * s12
-            touching = h <= CONTACT_GAP
-            if stab:
-                want = (model.has_base and not touching, model.has_platform and not touching)
-                if want != (sc.base_braked, sc.platform_braked):
-                    sc.set_brakes(*want)
+            s1 = math.sin(F.angle(cl1))
+            s12 = math.sin(F.angle(cl2))
+            touching = l * s1 + l * s12 <= CONTACT_GAP
+            if stab and touching is not was_touching:
+                sc.set_brakes(hb and not touching, hp and not touching)
+                was_touching = touching
             if touching:
-                w1 = link1.angular_velocity
-                w12 = link2.angular_velocity
-                vb = base.velocity.x if base is not None else 0.0
-                vp = plat.velocity.x if plat is not None else 0.0
+                w1 = F.angular_velocity(cl1)
+                w12 = F.angular_velocity(cl2)
+                vb = F.velocity(cb).x if cb is not None else 0.0
+                vp = F.velocity(cp).x if cp is not None else 0.0
                 v_cp = vb - l * s1 * w1 - l * s12 * w12 + r * w12 - vp
                 stats.slip += abs(v_cp) * dt
                 stats.contact_substeps += 1
                 if abs(v_cp) > SLIP_SPEED:
                     stats.slip_substeps += 1
-            link1.torque = t1 - t2
-            link2.torque = t2
-            space.step(dt)
+            F.set_torque(cl1, t1 - t2)
+            F.set_torque(cl2, t2)
+            F.step(cs, dt)
         stats.torque = (t1, t2)
         stats.torque_peak = (abs(t1), abs(t2))
         stats.effort = (t1 * t1 + t2 * t2) / (tau_max * tau_max)

@@ -114,6 +114,7 @@ class LMRobotEnv(gym.Env):
         self._scene: Scene | None = None
         self._ctl: LowLevelController | None = None
         self._goal = np.zeros(len(self.sliders))
+        self._goal_list = [0.0] * len(self.sliders)
         self._renderer = None
         self._last_info: dict[str, Any] = {}
         self._contact = (False, 0.0, 0.0)
@@ -146,12 +147,13 @@ class LMRobotEnv(gym.Env):
         """Action vector -> (Mode, u [rad/s]) for control='mode'."""
         if self.control != "mode":
             raise ValueError("decode_action is for control='mode'")
-        a = self._check_action(action)
+        a = np.asarray(self._check_action(action))
         k = len(self.modes)
         mode = self.modes[int(np.argmax(a[:k]))]
         return mode, np.clip(a[k:], -1.0, 1.0) * self.params.u_max
 
-    def _check_action(self, action: Any) -> np.ndarray:
+    def _check_action(self, action: Any) -> list[float]:
+        """Validated action as a list of floats (NaN/inf and wrong shapes raise)."""
         try:
             a = np.asarray(action, dtype=np.float64)
         except (TypeError, ValueError):
@@ -159,9 +161,11 @@ class LMRobotEnv(gym.Env):
         if a.shape != self.action_space.shape:
             raise ValueError(f"action has shape {a.shape}; {self.spec.id if self.spec else self.robot} "
                              f"({self.control} control) expects {self.action_space.shape}")
-        if not np.all(np.isfinite(a)):
-            raise ValueError(f"action contains NaN or inf: {a!r}")
-        return a
+        out = a.tolist()
+        for v in out:
+            if not math.isfinite(v):
+                raise ValueError(f"action contains NaN or inf: {a!r}")
+        return out
 
     # ================================================================== reset
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
@@ -248,6 +252,7 @@ class LMRobotEnv(gym.Env):
         self._scene = Scene(self.model, build_state)
         self._ctl = LowLevelController(self._scene, mode, phase, state.get("touchdown_x"))
         self._goal = np.array([float(state["goal"][s]) for s in self.sliders])
+        self._goal_list = [float(v) for v in self._goal]
 
     # =================================================================== step
     def step(self, action: Any):
@@ -257,15 +262,17 @@ class LMRobotEnv(gym.Env):
         ctl = self._ctl
         if self.control == "mode":
             k = len(self.modes)
-            mode = self.modes[int(np.argmax(a[:k]))]
-            u = np.clip(a[k:], -1.0, 1.0) * self.params.u_max
-            stats = ctl.step_mode(mode, float(u[0]), float(u[1]))
+            scores = a[:k]
+            mode = self.modes[scores.index(max(scores))]   # argmax, first on ties
+            um = self.params.u_max
+            stats = ctl.step_mode(mode, um * min(1.0, max(-1.0, a[k])), um * min(1.0, max(-1.0, a[k + 1])))
         else:
-            t = np.clip(a[:2], -1.0, 1.0) * self.params.tau_max
+            tm = self.params.tau_max
+            t1, t2 = tm * min(1.0, max(-1.0, a[0])), tm * min(1.0, max(-1.0, a[1]))
             if self.robot == "R3":
-                stats = ctl.step_torque(float(t[0]), float(t[1]), bool(a[2] > 0), bool(a[3] > 0))
+                stats = ctl.step_torque(t1, t2, a[2] > 0, a[3] > 0)
             else:
-                stats = ctl.step_torque(float(t[0]), float(t[1]), None, None)
+                stats = ctl.step_torque(t1, t2, None, None)
         self._elapsed += 1
         self._contact = self._scene.contact()
         obs = self._obs()
@@ -295,58 +302,57 @@ class LMRobotEnv(gym.Env):
         return -d
 
     # ======================================================== obs and info
-    def _positions(self) -> np.ndarray:
-        s = self._state_now
-        return np.array([s[k] for k in self.sliders])
-
     def _distance(self) -> float:
-        self._state_now = self._scene.read()
-        return float(np.linalg.norm(self._goal - self._positions()))
+        self._state_now = s = self._scene.read()
+        return math.sqrt(sum((g - s[k]) ** 2 for k, g in zip(self.sliders, self._goal_list)))
 
     def _obs(self):
         s = self._scene.read()
-        if not all(math.isfinite(v) for v in s.values()):
-            raise RuntimeError(f"physics diverged (non-finite state {s}); please report with the seed and actions")
+        for v in s.values():
+            if not math.isfinite(v):
+                raise RuntimeError(f"physics diverged (non-finite state {s}); please report the seed and actions")
         self._state_now = s
-        m = self.model
-        h = m.foot_height(s["theta1"], s["theta2"])
-        vals = [s[k] for k in self.sliders] + [s[k + "_dot"] for k in self.sliders]
-        vals += [s["theta1"], s["theta2"], s["theta1_dot"], s["theta2_dot"], h,
-                 1.0 if self._contact[0] else 0.0]
-        vals += [1.0 if md == self._ctl.mode else 0.0 for md in self.modes]
-        state_vec = np.asarray(vals, dtype=np.float32)
-        pos = np.array([s[k] for k in self.sliders])
+        th1, th2 = s["theta1"], s["theta2"]
+        h = self.model.foot_height(th1, th2)
+        sliders, goal = self.sliders, self._goal_list
+        pos = [s[k] for k in sliders]
+        vals = pos + [s[k + "_dot"] for k in sliders]
+        vals += [th1, th2, s["theta1_dot"], s["theta2_dot"], h, 1.0 if self._contact[0] else 0.0]
+        mode = self._ctl.mode
+        vals += [1.0 if md == mode else 0.0 for md in self.modes]
         if self.obs_format == "flat":
-            return np.concatenate([state_vec, self._goal.astype(np.float32),
-                                   (self._goal - pos).astype(np.float32)])
-        return {"observation": state_vec, "achieved_goal": pos.astype(np.float32),
-                "desired_goal": self._goal.astype(np.float32)}
+            vals += goal
+            vals += [g - x for g, x in zip(goal, pos)]
+            return np.array(vals, dtype=np.float32)
+        return {"observation": np.array(vals, dtype=np.float32),
+                "achieved_goal": np.array(pos, dtype=np.float32),
+                "desired_goal": np.array(goal, dtype=np.float32)}
 
     def _info(self, stats: StepStats) -> dict[str, Any]:
         s = self._state_now
-        pos = np.array([s[k] for k in self.sliders])
-        vel = np.array([s[k + "_dot"] for k in self.sliders])
-        err = self._goal - pos
-        success = bool(np.all(np.abs(err) <= self.tolerance) and np.all(np.abs(vel) <= self.velocity_tolerance))
+        tol, vtol = self.tolerance, self.velocity_tolerance
+        err = [g - s[k] for k, g in zip(self.sliders, self._goal_list)]
+        success = (all(abs(e) <= tol for e in err)
+                   and all(abs(s[k + "_dot"]) <= vtol for k in self.sliders))
         touching, ft, fn = self._contact
-        mu = self.params.mu
-        margin = 1.0 - abs(ft) / (mu * fn) if (touching and fn > 1e-9) else 1.0
+        margin = 1.0 - abs(ft) / (self.params.mu * fn) if (touching and fn > 1e-9) else 1.0
+        stratum = "S1" if (touching or self.model.foot_height(s["theta1"], s["theta2"]) <= CONTACT_GAP) else "S0"
         return {
             "is_success": success,
-            "distance": float(np.linalg.norm(err)),
+            "distance": math.sqrt(sum(e * e for e in err)),
             "mode": self._ctl.mode,
             "phase": self._ctl.phase.name,
-            "stratum": "S1" if (touching or self.model.foot_height(s["theta1"], s["theta2"]) <= CONTACT_GAP) else "S0",
-            "contact": bool(touching),
-            "contact_force": np.array([ft, fn]),
-            "friction_margin": float(margin),
-            "slip": float(stats.slip),
-            "slip_event": bool(stats.slip_substeps > 0),
-            "saturation": float(stats.saturation),
-            "fold_guard": bool(stats.fold_guard),
+            "stratum": stratum,
+            "contact": touching,
+            "contact_force": np.array((ft, fn)),
+            "friction_margin": margin,
+            "slip": stats.slip,
+            "slip_event": stats.slip_substeps > 0,
+            "saturation": stats.saturation,
+            "fold_guard": stats.fold_guard,
             "torque": np.array(stats.torque),
             "torque_peak": np.array(stats.torque_peak),
-            "effort": float(stats.effort),
+            "effort": stats.effort,
         }
 
     # ================================================================= state

@@ -26,6 +26,7 @@ import math
 from typing import Any
 
 import pymunk
+from pymunk._chipmunk import lib as _cp
 
 from lm_envs.robot import RobotModel, wrap_angle
 
@@ -33,6 +34,25 @@ FOOT_CATEGORY = 0b01
 SURFACE_CATEGORY = 0b10
 GROOVE_HALF_LENGTH = 1.0e4
 PLATFORM_THICKNESS = 0.1
+
+
+class Fast:
+    """Chipmunk's C entry points, as Pymunk itself calls them, for the substep loop.
+
+    Pymunk's Python wrappers (``Space.step`` bookkeeping for deferred adds and
+    post-step callbacks, attribute guards) cost more than the physics of this
+    small scene. The substep loop uses none of that bookkeeping, so it calls the
+    same C functions directly; ``tests/test_physics.py`` checks that this is
+    bit-identical to the public API. Pinned to pymunk >= 7, < 8.
+    """
+
+    step = _cp.cpSpaceStep
+    angle = _cp.cpBodyGetAngle
+    angular_velocity = _cp.cpBodyGetAngularVelocity
+    velocity = _cp.cpBodyGetVelocity
+    set_torque = _cp.cpBodySetTorque
+    set_rate = _cp.cpSimpleMotorSetRate
+    impulse = _cp.cpConstraintGetImpulse
 
 
 class Scene:
@@ -131,6 +151,12 @@ class Scene:
         anchors = state.get("brake_anchors") or {}
         self.set_brakes(bool(state.get("base_braked", False)),
                         bool(state.get("platform_braked", False)), anchors)
+        # raw handles for the substep loop (see Fast)
+        self.c_space = space._space
+        self.c_link1, self.c_link2 = link1._body, link2._body
+        self.c_base = base._body if model.has_base else None
+        self.c_platform = self.platform._body if self.platform is not None else None
+        self.c_motor1, self.c_motor2 = self.motor1._constraint, self.motor2._constraint
 
     # ------------------------------------------------------------------ brakes
     def _make_brake(self, body: pymunk.Body) -> pymunk.PivotJoint:

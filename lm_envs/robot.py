@@ -53,6 +53,27 @@ def wrap_angle(a: float) -> float:
 ROBOT_NAMES = ("R1", "R2", "R3")
 
 
+def allocate(l: float, mu_eff: float, preload: float, tau_max: float,
+             s1: float, c1: float, s12: float, c12: float, fx: float
+             ) -> tuple[float, float, float, float, float]:
+    """Contact-force allocation inside the torque cone (paper Sec. 5, eq. 95-97).
+
+    Asks for f_y = |f_x| / mu_eff + preload (inside the friction cone with margin,
+    mu_eff = (1 - cone_margin) mu), takes tau = -J^T f for the foot Jacobian at
+    (th1, th1 + th2) given by its sines and cosines, and scales f down uniformly
+    until |tau_i| <= tau_max (saturation keeps the cone ratio). Returns
+    (fx, fy, tau1, tau2, scale) with scale <= 1. Plain floats: it runs every substep.
+    """
+    fy = abs(fx) / mu_eff + preload
+    t1 = (l * s1 + l * s12) * fx - (l * c1 + l * c12) * fy
+    t2 = l * s12 * fx - l * c12 * fy
+    peak = abs(t1) if abs(t1) > abs(t2) else abs(t2)
+    if peak > tau_max:
+        scale = tau_max / peak
+        return fx * scale, fy * scale, t1 * scale, t2 * scale, scale
+    return fx, fy, t1, t2, 1.0
+
+
 @dataclass(frozen=True)
 class RobotModel:
     """Geometry, strata, modes and contact mechanics of one of R1, R2, R3."""
@@ -210,26 +231,11 @@ class RobotModel:
 
     def allocate_contact_force(self, th1: float, th2: float, fx_wanted: float
                                ) -> tuple[float, float, float, float, float]:
-        """The controller's allocation inside the torque cone.
-
-        Asks for f_y = |f_x| / mu' + preload with mu' = (1 - cone_margin) mu (inside
-        the friction cone with margin), then scales f down uniformly until
-        |tau_i| <= tau_max (saturation: the cone ratio is kept). Returns
-        (fx, fy, tau1, tau2, scale) with scale <= 1 the saturation factor.
-        """
+        """The controller's allocation inside the torque cone (see :func:`allocate`)."""
         p = self.params
-        mu_eff = (1.0 - p.cone_margin) * p.mu
-        fy = abs(fx_wanted) / mu_eff + p.preload
-        t1, t2 = self.contact_torques(th1, th2, fx_wanted, fy)
-        peak = max(abs(t1), abs(t2))
-        scale = 1.0
-        if peak > p.tau_max:
-            scale = p.tau_max / peak
-            fx_wanted *= scale
-            fy *= scale
-            t1 *= scale
-            t2 *= scale
-        return fx_wanted, fy, t1, t2, scale
+        return allocate(p.l, (1.0 - p.cone_margin) * p.mu, p.preload, p.tau_max,
+                        math.sin(th1), math.cos(th1), math.sin(th1 + th2), math.cos(th1 + th2),
+                        fx_wanted)
 
     def max_contact_fx(self, th1: float, sign: float) -> float:
         """Largest |f_x| in direction ``sign`` that allocate_contact_force realises

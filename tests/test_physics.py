@@ -179,3 +179,23 @@ def test_link_masses_keep_massless_model():
         sc.space.step(model.params.dt)
     acc = sc.base.velocity.x / 0.1
     assert acc == pytest.approx(fx / model.params.m0, rel=0.03)
+
+
+def test_fast_path_matches_public_pymunk_api():
+    """The substep loop calls Chipmunk directly (physics.Fast); same bits as the API."""
+    from lm_envs.physics import Fast
+
+    model = RobotModel("R3", lm_envs.RobotParams())
+    state = {"xi": 0.1, "alpha": -0.2, "theta1": 1.0, "theta2": model.s1_theta2(1.0),
+             "xi_dot": 0.05, "theta1_dot": 0.3}
+    a, b = Scene(model, state), Scene(model, state)
+    dt = model.params.dt
+    for k in range(200):
+        t1, t2 = 0.3 * math.sin(0.05 * k), -0.2
+        a.link1.torque, a.link2.torque = t1 - t2, t2
+        a.space.step(dt)
+        Fast.set_torque(b.c_link1, t1 - t2)
+        Fast.set_torque(b.c_link2, t2)
+        Fast.step(b.c_space, dt)
+    assert a.read() == b.read()
+    assert Fast.angle(b.c_link1) == b.link1.angle
