@@ -19,8 +19,8 @@ __all__ = ["Mode", "RobotParams", "RobotModel", "decode_observation", "obs_field
            "R1Env", "R2Env", "R3Env", "ENV_IDS", "MAX_EPISODE_STEPS"]
 __version__ = "0.1.0"
 
-# Long enough for the stroke oracle to finish every default task (see README).
-MAX_EPISODE_STEPS = {"R1": 400, "R2": 400, "R3": 800}
+# Long enough for the slowest oracle (bracket) to finish every default task (README).
+MAX_EPISODE_STEPS = {"R1": 1200, "R2": 1200, "R3": 3000}
 ENV_IDS = tuple(f"LMRobot-{r}-v0" for r in ("R1", "R2", "R3"))
 
 for _robot, _cls in (("R1", "R1Env"), ("R2", "R2Env"), ("R3", "R3Env")):

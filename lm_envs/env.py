@@ -8,6 +8,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from lm_envs.actions import encode_mode_action
 from lm_envs.controller import CONTACT_GAP, LowLevelController, Phase, StepStats, brakes_for
 from lm_envs.observation import goal_fields, obs_fields, state_fields
 from lm_envs.params import RobotParams
@@ -129,19 +130,7 @@ class LMRobotEnv(gym.Env):
         if self.control != "mode":
             raise ValueError("encode_action is for control='mode'; in control='torque' the action "
                              "is the torques / tau_max (R3: plus base and platform brake scores)")
-        if isinstance(mode, str):
-            try:
-                mode = Mode[mode.upper()]
-            except KeyError:
-                raise ValueError(f"unknown mode {mode!r}; valid: {[m.name for m in self.modes]}") from None
-        mode = self.model.check_mode(mode)
-        u = np.asarray(u, dtype=np.float64).reshape(-1)
-        if u.shape != (2,) or not np.all(np.isfinite(u)):
-            raise ValueError(f"u must be 2 finite joint rates [rad/s], got {u!r}")
-        a = -np.ones(self.action_space.shape[0], dtype=np.float32)
-        a[self.modes.index(mode)] = 1.0
-        a[-2:] = np.clip(u / self.params.u_max, -1.0, 1.0)
-        return a
+        return encode_mode_action(self.model, mode, u)
 
     def decode_action(self, action: Any) -> tuple[Mode, np.ndarray]:
         """Action vector -> (Mode, u [rad/s]) for control='mode'."""

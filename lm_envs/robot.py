@@ -208,6 +208,14 @@ class RobotModel:
         c = min(1.0, self.params.fold_guard / (2.0 * self.params.l))
         return math.acos(c), math.pi - math.acos(c)
 
+    def theta2_at_height(self, th1: float, height: float) -> float:
+        """theta2 that puts the foot centre ``height`` above the contact line at
+        theta1, on the branch of S1 (height 0 gives s1_theta2)."""
+        l = self.params.l
+        s = max(-1.0, min(1.0, height / l - math.sin(th1)))
+        th12 = math.asin(s) if math.cos(th1) >= 0.0 else -math.pi - math.asin(s)
+        return wrap_angle(th12 - th1)
+
     def leaf_rate(self, th1: float) -> float:
         """d(delta)/d(theta1) on S1: 2 l sin th1 + r.
 

@@ -1,0 +1,139 @@
+"""One executor for every planner: a :class:`Plan` -> contact-mode actions at the
+control rate, closed loop on the measured state.
+
+* FREE primitive: joint-rate command toward (theta1*, theta2 on S1 at theta1*);
+  the env keeps the foot at its clearance; lift-off happens on entering FREE.
+* contact primitive: first the mode itself (the env touches down at the foot's
+  current x), then a braking-curve command on delta: v = sqrt(2 a |delta* - delta|)
+  with a half of the torque cone's braking force (RobotModel.max_contact_fx)
+  over m_red, lag-compensated for the 10 Hz hold and the env's velocity loop.
+* re-planning from the measured state when the plan is used up short of the goal,
+  when a contact leg's error grows past ``REPLAN_ERROR`` or a leg overruns
+  ``LEG_TIMEOUT``; planning time of every (re)plan is recorded.
+"""
+from __future__ import annotations
+
+import math
+import time
+from typing import Mapping
+
+import numpy as np
+
+from baselines.planner import KinematicPlanner, Plan, Primitive
+from lm_envs.actions import encode_mode_action
+from lm_envs.robot import Mode, RobotModel, wrap_angle
+
+FREE_GAIN = 8.0          # [1/s] joint-angle gain of FREE legs
+FREE_TOL = 0.01          # [rad] a FREE leg ends within this of its theta1 target
+DELTA_TOL = 0.004        # [m] a contact leg ends within this of its delta target
+SPEED_TOL = 0.008        # [m/s] ... and slower than this
+LAG = 0.15               # [s] control hold + velocity-loop lag compensated by braking
+BRAKE_SHARE = 0.5        # share of the torque cone's braking force the curve relies on
+REPLAN_ERROR = 0.05      # [m] growth of a contact leg's error that forces a re-plan
+LEG_TIMEOUT = 300        # [steps] a leg taking longer forces a re-plan
+
+
+class Executor:
+    """Executes plans of a :class:`KinematicPlanner` on one env, from observations."""
+
+    def __init__(self, model: RobotModel, planner: KinematicPlanner, hold_tolerance: float = 0.008):
+        self.model = model
+        self.planner = planner
+        self.hold_tolerance = hold_tolerance
+        self.plan_times: list[float] = []
+        self.reset()
+
+    def reset(self) -> None:
+        self.plan: Plan | None = None
+        self.k = 0
+        self.leg_steps = 0
+        self.best_rem = math.inf
+        self.replans = 0
+
+    # ----------------------------------------------------------------- action
+    def act(self, f: Mapping[str, float]) -> np.ndarray:
+        m = self.model
+        sliders = m.sliders
+        pos = {s: float(f[s]) for s in sliders}
+        goal = {s: float(f[s + "_goal"]) for s in sliders}
+        speed = max(abs(float(f[s + "_dot"])) for s in sliders)
+        mode_now = Mode(int(f["mode"]))
+        contact = float(f["contact"]) > 0.5
+        if (all(abs(goal[s] - pos[s]) <= self.hold_tolerance for s in sliders) and speed < 0.5 * SPEED_TOL):
+            self.plan = None
+            hold = mode_now if (contact and mode_now != Mode.FREE) else Mode.FREE
+            return encode_mode_action(m, hold, (0.0, 0.0))
+        for _ in range(4):  # skip legs that are already done
+            if self.plan is None or self.k >= len(self.plan.primitives):
+                self._replan(f, pos, goal, contact and mode_now != Mode.FREE)
+            prim = self.plan.primitives[self.k]
+            self.leg_steps += 1
+            action = (self._free(prim, f) if prim.mode == Mode.FREE
+                      else self._contact(prim, f, mode_now, contact))
+            if action is not None:
+                return action
+            self._next()
+        return encode_mode_action(m, mode_now if mode_now != Mode.FREE else Mode.FREE, (0.0, 0.0))
+
+    def _next(self) -> None:
+        self.k += 1
+        self.leg_steps = 0
+        self.best_rem = math.inf
+
+    def _replan(self, f: Mapping[str, float], pos: dict, goal: dict, in_contact: bool) -> None:
+        state = dict(pos)
+        state["theta1"] = float(f["theta1"])
+        t0 = time.perf_counter()
+        self.plan = self.planner.plan(state, goal, in_contact=in_contact)
+        self.plan_times.append(time.perf_counter() - t0)
+        self.replans += 1
+        self.k = 0
+        self.leg_steps = 0
+        self.best_rem = math.inf
+        if not self.plan.primitives:  # nothing to do kinematically: hold
+            self.plan.primitives.append(Primitive(Mode.FREE, float(f["theta1"])))
+
+    def _free(self, prim: Primitive, f: Mapping[str, float]) -> np.ndarray | None:
+        th1, th2 = float(f["theta1"]), float(f["theta2"])
+        if abs(prim.theta1 - th1) < FREE_TOL and abs(float(f["theta1_dot"])) < 0.3:
+            return None
+        umax = 0.75 * self.model.params.u_max
+        u1 = max(-umax, min(umax, FREE_GAIN * (prim.theta1 - th1)))
+        th2_t = self.model.theta2_at_height(prim.theta1, self.model.params.clearance)
+        u2 = max(-umax, min(umax, FREE_GAIN * wrap_angle(th2_t - th2)))
+        return encode_mode_action(self.model, Mode.FREE, (u1, u2))
+
+    def _contact(self, prim: Primitive, f: Mapping[str, float], mode_now: Mode, contact: bool) -> np.ndarray | None:
+        m = self.model
+        if not contact or mode_now != prim.mode:
+            return encode_mode_action(m, prim.mode, (0.0, 0.0))   # touch-down / brake switch
+        delta = float(f.get("xi", 0.0)) - float(f.get("alpha", 0.0))
+        ddelta = float(f.get("xi_dot", 0.0)) - float(f.get("alpha_dot", 0.0))
+        rem = prim.delta - delta
+        th1 = float(f["theta1"])
+        # never leave the contact side (touch-down drift moves theta1 off plan):
+        # stop at its edge and re-plan from there
+        P = self.planner
+        lo, hi = P.side_of(th1) or P.nearest_side(th1)
+        clamped = False
+        if th1 < 0.0 or P.U(th1) + rem > P.U(hi):
+            rem, clamped = P.U(hi) - P.U(th1 if th1 > 0.0 else math.pi), True
+        elif P.U(th1) + rem < P.U(lo):
+            rem, clamped = P.U(lo) - P.U(th1), True
+        if abs(rem) < DELTA_TOL and abs(ddelta) < SPEED_TOL:
+            if clamped:
+                self.plan = None
+                return encode_mode_action(m, prim.mode, (0.0, 0.0))
+            return None
+        self.best_rem = min(self.best_rem, abs(rem))
+        if abs(rem) > self.best_rem + REPLAN_ERROR or self.leg_steps > LEG_TIMEOUT:
+            self.plan = None      # tracking lost: re-plan from here on the next call
+            return encode_mode_action(m, prim.mode, (0.0, 0.0))
+        brake_dir = -1.0 if rem > 0 else 1.0
+        th_end = P.U_inv(P.U(th1) + rem, lo, hi)
+        fx = min(m.max_contact_fx(th1, brake_dir), m.max_contact_fx(th_end, brake_dir))
+        a = max(0.005, BRAKE_SHARE * fx / m.reduced_mass(prim.mode))
+        rem_eff = rem - ddelta * LAG
+        rate = m.leaf_rate(th1)
+        v = math.copysign(min(0.9 * m.params.u_max * rate, math.sqrt(2.0 * a * abs(rem_eff))), rem_eff)
+        return encode_mode_action(m, prim.mode, (v / rate, 0.0))

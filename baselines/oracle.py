@@ -1,0 +1,77 @@
+"""Oracle policies: the planners acting through the envs' own action interface."""
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from baselines.executor import Executor
+from baselines.planner import METHODS, SIZINGS, KinematicPlanner
+from lm_envs.observation import decode_observation, robot_name
+from lm_envs.params import RobotParams
+from lm_envs.robot import RobotModel
+
+
+class OraclePolicy:
+    """An SB3-style policy: ``predict(obs, state, episode_start, deterministic)``.
+
+    Works from observations alone (via :func:`lm_envs.decode_observation`), for a
+    single observation or a batch from any VecEnv; one executor per batch entry.
+    Plans are re-made when an episode starts (``episode_start``) or the goal moves.
+    """
+
+    def __init__(self, model: RobotModel, method: str = "stroke", sizing: str = "exact"):
+        self.model = model
+        self.method = method
+        self.sizing = sizing
+        self.planner = KinematicPlanner(model, method, sizing)
+        self.executors: list[Executor] = []
+        self._goals: list[tuple] = []
+
+    def reset(self) -> None:
+        for ex in self.executors:
+            ex.reset()
+        self._goals = [None] * len(self.executors)
+
+    @property
+    def plan_times(self) -> list[float]:
+        return [t for ex in self.executors for t in ex.plan_times]
+
+    def predict(self, observation: Any, state: Any = None, episode_start: Any = None,
+                deterministic: bool = True) -> tuple[np.ndarray, Any]:
+        fields = decode_observation(self.model, observation)
+        single = np.ndim(fields["theta1"]) == 0
+        n = 1 if single else len(fields["theta1"])
+        while len(self.executors) < n:
+            self.executors.append(Executor(self.model, self.planner))
+            self._goals.append(None)
+        starts = np.zeros(n, bool) if episode_start is None else np.asarray(episode_start, bool).reshape(n)
+        actions = []
+        for i in range(n):
+            f = {k: float(v if single else v[i]) for k, v in fields.items()}
+            goal = tuple(f[s + "_goal"] for s in self.model.sliders)
+            if starts[i] or goal != self._goals[i]:
+                self.executors[i].reset()
+                self._goals[i] = goal
+            actions.append(self.executors[i].act(f))
+        out = np.stack(actions)
+        return (out[0] if single else out), state
+
+
+def make_oracle(env_id_or_env: Any, method: str = "stroke", sizing: str = "exact") -> OraclePolicy:
+    """The oracle for an env id ('LMRobot-R3-v0', 'R3') or an env (its params are used)."""
+    if method not in METHODS:
+        raise ValueError(f"method={method!r} is not valid; choose one of {list(METHODS)}")
+    if sizing not in SIZINGS:
+        raise ValueError(f"sizing={sizing!r} is not valid; choose one of {list(SIZINGS)}")
+    robot = robot_name(env_id_or_env)
+    params = RobotParams()
+    unwrapped = getattr(env_id_or_env, "unwrapped", None)
+    if unwrapped is not None and hasattr(unwrapped, "params"):
+        params = unwrapped.params
+        if getattr(unwrapped, "control", "mode") != "mode":
+            raise ValueError("oracles act through contact-mode actions: make the env with control='mode'")
+    elif isinstance(env_id_or_env, gym.vector.VectorEnv):
+        params = env_id_or_env.get_attr("params")[0]
+    return OraclePolicy(RobotModel(robot, params), method, sizing)

@@ -1,0 +1,33 @@
+"""The contact-mode action encoding, shared by the envs and the oracle policies."""
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+
+from lm_envs.robot import Mode, RobotModel
+
+
+def action_size(model: RobotModel) -> int:
+    """Length of the mode-control action: one score per allowed mode, then (u1, u2)."""
+    return len(model.modes) + 2
+
+
+def encode_mode_action(model: RobotModel, mode: Mode | int | str, u: Sequence[float] = (0.0, 0.0),
+                       out: np.ndarray | None = None) -> np.ndarray:
+    """(mode, u [rad/s]) -> action: chosen mode scores +1, the others -1; u / u_max
+    clipped to [-1, 1]."""
+    if isinstance(mode, str):
+        try:
+            mode = Mode[mode.upper()]
+        except KeyError:
+            raise ValueError(f"unknown mode {mode!r}; valid: {[m.name for m in model.modes]}") from None
+    mode = model.check_mode(mode)
+    u = np.asarray(u, dtype=np.float64).reshape(-1)
+    if u.shape != (2,) or not np.all(np.isfinite(u)):
+        raise ValueError(f"u must be 2 finite joint rates [rad/s], got {u!r}")
+    a = out if out is not None else np.empty(action_size(model), dtype=np.float32)
+    a[:-2] = -1.0
+    a[model.modes.index(mode)] = 1.0
+    a[-2:] = np.clip(u / model.params.u_max, -1.0, 1.0)
+    return a

@@ -1,0 +1,149 @@
+#!/usr/bin/env python
+"""Run an oracle policy (a planner of `baselines`) on seeded default tasks.
+
+    python scripts/run_oracle.py --env LMRobot-R3-v0 --method stroke --episodes 20
+    python scripts/run_oracle.py --env LMRobot-R1-v0 --method bracket --episodes 500 --workers 2 --quiet
+    python scripts/run_oracle.py --env LMRobot-R3-v0 --episodes 1 --video docs/r3_oracle.gif
+
+Episode k uses reset(seed=seed0 + k). Prints one line per episode and a Markdown
+summary: success rate, time-to-goal (simulated s; mean and p95 over successes),
+mode switches, slip events (steps whose foot slip exceeds 1 mm) and the median
+planning time per (re)plan.
+"""
+from __future__ import annotations
+
+import argparse
+import multiprocessing as mp
+import os
+import sys
+import time
+
+import numpy as np
+
+SLIP_EVENT = 1e-3  # [m] a step whose slip exceeds this counts as a slip event
+
+
+def run_episode(env_id: str, method: str, seed: int, max_steps: int | None = None,
+                frames: list | None = None) -> dict:
+    import gymnasium as gym
+
+    import lm_envs  # noqa: F401
+    from baselines import make_oracle
+
+    kwargs = {"render_mode": "rgb_array"} if frames is not None else {}
+    if max_steps is not None:
+        kwargs["max_episode_steps"] = max_steps
+    env = gym.make(env_id, **kwargs)
+    policy = make_oracle(env, method)
+    obs, info = env.reset(seed=seed)
+    policy.reset()
+    mode, switches, slips, steps = info["mode"], 0, 0, 0
+    terminated = truncated = False
+    if frames is not None:
+        frames.append(env.render())
+    while not (terminated or truncated):
+        action, _ = policy.predict(obs)
+        obs, _, terminated, truncated, info = env.step(action)
+        steps += 1
+        switches += info["mode"] != mode
+        mode = info["mode"]
+        slips += info["slip"] > SLIP_EVENT
+        if frames is not None:
+            frames.append(env.render())
+    env.close()
+    return {"seed": seed, "success": bool(terminated), "time": steps * env.unwrapped.params.control_dt,
+            "steps": steps, "switches": switches, "slip_events": slips, "distance": info["distance"],
+            "plan_times": policy.plan_times}
+
+
+def _worker(args: tuple) -> dict:
+    return run_episode(*args)
+
+
+def summarise(env_id: str, method: str, results: list[dict]) -> str:
+    ok = [r for r in results if r["success"]]
+    times = np.array([r["time"] for r in ok]) if ok else np.array([np.nan])
+    plan = np.array([t for r in results for t in r["plan_times"]]) * 1e3
+    rows = [
+        "| env | method | episodes | success | time-to-goal mean [s] | p95 [s] | mode switches | slip events / ep | median plan [ms] |",
+        "|---|---|---|---|---|---|---|---|---|",
+        f"| {env_id} | {method} | {len(results)} | {100.0 * len(ok) / len(results):.1f} % | "
+        f"{np.mean(times):.1f} | {np.percentile(times, 95):.1f} | "
+        f"{np.mean([r['switches'] for r in results]):.1f} | "
+        f"{np.mean([r['slip_events'] for r in results]):.2f} | {np.median(plan):.3f} |",
+    ]
+    return "\n".join(rows)
+
+
+def save_video(frames: list, path: str, fps: int) -> None:
+    import imageio.v2 as imageio
+
+    os.makedirs(os.path.dirname(path) or ".", exist_ok=True)
+    if path.endswith(".gif"):
+        imageio.mimsave(path, frames[::2], duration=2.0 / fps, loop=0)
+    else:
+        imageio.mimsave(path, frames, fps=fps)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--env", default="LMRobot-R3-v0")
+    ap.add_argument("--method", default="stroke", choices=["stroke", "bracket"])
+    ap.add_argument("--episodes", type=int, default=10)
+    ap.add_argument("--seed0", type=int, default=0, help="episode k uses seed seed0 + k")
+    ap.add_argument("--workers", type=int, default=1)
+    ap.add_argument("--max-steps", type=int, default=None, help="override max_episode_steps")
+    ap.add_argument("--video", default=None, help="save episode seed0 as .gif or .mp4")
+    ap.add_argument("--render", action="store_true", help="show episode seed0 in a window")
+    ap.add_argument("--quiet", action="store_true", help="no per-episode lines")
+    args = ap.parse_args()
+
+    t0 = time.perf_counter()
+    if args.video or args.render:
+        frames: list = []
+        first = run_episode(args.env, args.method, args.seed0, args.max_steps, frames)
+        if args.video:
+            save_video(frames, args.video, fps=10)
+            print(f"saved {len(frames)} frames to {args.video}")
+        if args.render:
+            import gymnasium as gym
+            import lm_envs  # noqa: F401
+            from baselines import make_oracle
+            env = gym.make(args.env, render_mode="human")
+            pol = make_oracle(env, args.method)
+            obs, _ = env.reset(seed=args.seed0)
+            done = False
+            while not done:
+                obs, _, term, trunc, _ = env.step(pol.predict(obs)[0])
+                done = term or trunc
+            env.close()
+        seeds = range(args.seed0 + 1, args.seed0 + args.episodes)
+        results = [first]
+    else:
+        seeds = range(args.seed0, args.seed0 + args.episodes)
+        results = []
+    jobs = [(args.env, args.method, s, args.max_steps) for s in seeds]
+    if args.workers > 1:
+        with mp.get_context("spawn").Pool(args.workers) as pool:
+            iterator = pool.imap(_worker, jobs)
+            for r in iterator:
+                results.append(r)
+                _line(r, args.quiet, len(results), args.episodes)
+    else:
+        for job in jobs:
+            results.append(_worker(job))
+            _line(results[-1], args.quiet, len(results), args.episodes)
+    print(summarise(args.env, args.method, results))
+    print(f"(wall time {time.perf_counter() - t0:.0f} s)")
+
+
+def _line(r: dict, quiet: bool, done: int, total: int) -> None:
+    if not quiet:
+        print(f"seed {r['seed']:4d}  {'ok  ' if r['success'] else 'FAIL'}  t={r['time']:6.1f} s  "
+              f"switches={r['switches']:3d}  slip_events={r['slip_events']}  final distance={r['distance']:.4f} m")
+    elif done % 50 == 0 or done == total:
+        print(f"  {done}/{total} episodes", file=sys.stderr, flush=True)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,104 @@
+"""Oracle policies in the Pymunk envs: API, executor transitions, success."""
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import lm_envs
+from baselines import make_oracle
+from lm_envs import Mode
+
+# CI-sized seeded task sets (the 500-task figures are `pytest -m slow` and the README)
+SMALL = {"stroke": 12, "bracket": 3}
+
+
+def run(env, policy, seed, max_steps=None):
+    obs, info = env.reset(seed=seed)
+    policy.reset()
+    phases, modes, slip = set(), set(), 0.0
+    strata = [info["stratum"]]
+    for _ in range(max_steps or 10 ** 6):
+        action, _ = policy.predict(obs)
+        assert env.action_space.contains(action)
+        obs, r, term, trunc, info = env.step(action)
+        phases.add(info["phase"])
+        strata.append(info["stratum"])
+        modes.add(info["mode"])
+        slip += info["slip"]
+        if term or trunc:
+            break
+    run.strata = strata
+    return term, info, phases, modes, slip
+
+
+@pytest.mark.parametrize("env_id", list(lm_envs.ENV_IDS))
+@pytest.mark.parametrize("method", ["stroke", "bracket"])
+def test_oracle_success_small_seeded_set(env_id, method):
+    env = gym.make(env_id)
+    policy = make_oracle(env, method)
+    n = SMALL[method]
+    wins = 0
+    for seed in range(1000, 1000 + n):
+        term, info, *_ = run(env, policy, seed)
+        wins += term
+    assert wins == n
+    assert np.median(policy.plan_times) < 5e-3
+
+
+def test_executor_goes_through_liftoff_and_touchdown():
+    env = gym.make("LMRobot-R1-v0")
+    policy = make_oracle(env, "bracket")
+    term, info, phases, modes, slip = run(env, policy, 3)
+    assert term
+    assert {"CONTACT", "FREE", "TOUCHDOWN"} <= phases   # lift-off ends within a step
+    s = run.strata
+    liftoffs = sum(a == "S1" and b == "S0" for a, b in zip(s, s[1:]))
+    touchdowns = sum(a == "S0" and b == "S1" for a, b in zip(s, s[1:]))
+    assert liftoffs >= 4 and touchdowns >= 4
+    assert modes == {Mode.FREE, Mode.LOCOMOTION}
+    assert slip < 0.01
+
+
+def test_r3_oracle_uses_both_contact_modes():
+    env = gym.make("LMRobot-R3-v0")
+    policy = make_oracle(env, "stroke")
+    term, info, phases, modes, _ = run(env, policy, 0, )
+    assert term and {Mode.LOCOMOTION, Mode.MANIPULATION} <= modes
+
+
+def test_batched_predict_and_sb3_evaluate_policy():
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.evaluation import evaluate_policy
+
+    venv = make_vec_env("lm_envs:LMRobot-R2-v0", n_envs=2, seed=0)
+    policy = make_oracle("LMRobot-R2-v0", "stroke")
+    obs = venv.reset()
+    actions, state = policy.predict(obs, episode_start=np.ones(2, bool))
+    assert actions.shape == (2, 4) and state is None
+    mean, std = evaluate_policy(policy, venv, n_eval_episodes=4, return_episode_rewards=False)
+    assert mean > 5.0   # progress + success bonus on every episode
+    venv.close()
+
+
+def test_oracle_from_goal_observations():
+    env = gym.make("LMRobot-R1-v0", obs_format="goal")
+    term, *_ = run(env, make_oracle(env, "stroke"), 11)
+    assert term
+
+
+def test_make_oracle_rejects_bad_input():
+    with pytest.raises(ValueError, match="method"):
+        make_oracle("LMRobot-R1-v0", method="rrt")
+    with pytest.raises(ValueError, match="control='mode'"):
+        make_oracle(gym.make("LMRobot-R1-v0", control="torque"))
+    with pytest.raises(ValueError, match="unknown robot"):
+        make_oracle("LMRobot-R9-v0")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("env_id", list(lm_envs.ENV_IDS))
+@pytest.mark.parametrize("method", ["stroke", "bracket"])
+def test_oracle_success_500_tasks(env_id, method):
+    env = gym.make(env_id)
+    policy = make_oracle(env, method)
+    wins = sum(run(env, policy, seed)[0] for seed in range(500))
+    assert wins >= 495
