@@ -28,7 +28,8 @@ FREE_TOL = 0.01          # [rad] a FREE leg ends within this of its theta1 targe
 DELTA_TOL = 0.004        # [m] a contact leg ends within this of its delta target
 SPEED_TOL = 0.008        # [m/s] ... and slower than this
 LAG = 0.15               # [s] control hold + velocity-loop lag compensated by braking
-BRAKE_SHARE = 0.5        # share of the torque cone's braking force the curve relies on
+FINAL_GAIN = 4.0         # [1/s] slope of the braking curve's linear end
+BRAKE_SHARE = 0.75       # share of the torque cone's braking force the curve relies on
 REPLAN_ERROR = 0.05      # [m] growth of a contact leg's error that forces a re-plan
 LEG_TIMEOUT = 300        # [steps] a leg taking longer forces a re-plan
 
@@ -115,16 +116,12 @@ class Executor:
         # stop at its edge and re-plan from there
         P = self.planner
         lo, hi = P.side_of(th1) or P.nearest_side(th1)
-        clamped = False
         if th1 < 0.0 or P.U(th1) + rem > P.U(hi):
-            rem, clamped = P.U(hi) - P.U(th1 if th1 > 0.0 else math.pi), True
+            rem = P.U(hi) - P.U(th1 if th1 > 0.0 else math.pi)
         elif P.U(th1) + rem < P.U(lo):
-            rem, clamped = P.U(lo) - P.U(th1), True
+            rem = P.U(lo) - P.U(th1)
         if abs(rem) < DELTA_TOL and abs(ddelta) < SPEED_TOL:
-            if clamped:
-                self.plan = None
-                return encode_mode_action(m, prim.mode, (0.0, 0.0))
-            return None
+            return None   # done (a clamped leg too: later legs' absolute targets absorb the rest)
         self.best_rem = min(self.best_rem, abs(rem))
         if abs(rem) > self.best_rem + REPLAN_ERROR or self.leg_steps > LEG_TIMEOUT:
             self.plan = None      # tracking lost: re-plan from here on the next call
@@ -135,5 +132,7 @@ class Executor:
         a = max(0.005, BRAKE_SHARE * fx / m.reduced_mass(prim.mode))
         rem_eff = rem - ddelta * LAG
         rate = m.leaf_rate(th1)
-        v = math.copysign(min(0.9 * m.params.u_max * rate, math.sqrt(2.0 * a * abs(rem_eff))), rem_eff)
+        # braking curve, linear near the target (the sqrt's infinite slope at 0 chatters)
+        v = math.copysign(min(0.9 * m.params.u_max * rate, math.sqrt(2.0 * a * abs(rem_eff)),
+                              FINAL_GAIN * abs(rem_eff)), rem_eff)
         return encode_mode_action(m, prim.mode, (v / rate, 0.0))

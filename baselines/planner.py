@@ -36,6 +36,7 @@ from lm_envs.robot import Mode, RobotModel
 
 THETA_MIN = 0.35          # [rad] contact keeps theta1 in [THETA_MIN, pi - THETA_MIN]
 FOLD_MARGIN = 0.03        # [rad] extra distance from the fold guard
+EDGE_MARGIN = 0.05        # [rad] loops keep this far inside their side
 PH_EPS_TAN = 0.3          # philip_hall sizing keeps eps * |tan th_b| <= this
 METHODS = ("stroke", "bracket")
 SIZINGS = ("exact", "philip_hall")
@@ -223,7 +224,7 @@ class KinematicPlanner:
         l = self.l
         if self.sizing == "exact":
             th_b = hi if s < 0 else lo                     # base next to the fold: longest loops
-            eps_max = 0.5 * (hi - lo)
+            eps_max = 0.5 * (hi - lo) - EDGE_MARGIN         # touch-down drift must not leave the side
         else:
             # the second-order loop errs by ~eps |tan th_b| relative: base mid-side,
             # eps small enough that re-planning contracts the error

@@ -20,7 +20,7 @@ __all__ = ["Mode", "RobotParams", "RobotModel", "decode_observation", "obs_field
 __version__ = "0.1.0"
 
 # Long enough for the slowest oracle (bracket) to finish every default task (README).
-MAX_EPISODE_STEPS = {"R1": 1200, "R2": 1200, "R3": 3000}
+MAX_EPISODE_STEPS = {"R1": 1500, "R2": 1500, "R3": 4000}
 ENV_IDS = tuple(f"LMRobot-{r}-v0" for r in ("R1", "R2", "R3"))
 
 for _robot, _cls in (("R1", "R1Env"), ("R2", "R2Env"), ("R3", "R3Env")):
