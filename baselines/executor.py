@@ -8,8 +8,9 @@ control rate, closed loop on the measured state.
   with a half of the torque cone's braking force (RobotModel.max_contact_fx)
   over m_red, lag-compensated for the 10 Hz hold and the env's velocity loop.
 * re-planning from the measured state when the plan is used up short of the goal,
-  when a contact leg's error grows past ``REPLAN_ERROR`` or a leg overruns
-  ``LEG_TIMEOUT``; planning time of every (re)plan is recorded.
+  when a leg ends more than ``END_DEVIATION`` from its planned theta1, when a
+  contact leg's error grows past ``REPLAN_ERROR`` or a leg overruns ``LEG_TIMEOUT``;
+  planning time of every (re)plan is recorded.
 """
 from __future__ import annotations
 
@@ -30,6 +31,7 @@ SPEED_TOL = 0.008        # [m/s] ... and slower than this
 LAG = 0.15               # [s] control hold + velocity-loop lag compensated by braking
 FINAL_GAIN = 4.0         # [1/s] slope of the braking curve's linear end
 BRAKE_SHARE = 0.75       # share of the torque cone's braking force the curve relies on
+END_DEVIATION = 0.15     # [rad] a leg ending this far from its planned theta1 forces a re-plan
 REPLAN_ERROR = 0.05      # [m] growth of a contact leg's error that forces a re-plan
 LEG_TIMEOUT = 300        # [steps] a leg taking longer forces a re-plan
 
@@ -73,10 +75,13 @@ class Executor:
                       else self._contact(prim, f, mode_now, contact))
             if action is not None:
                 return action
-            self._next()
+            self._next(float(f["theta1"]))
         return encode_mode_action(m, mode_now if mode_now != Mode.FREE else Mode.FREE, (0.0, 0.0))
 
-    def _next(self) -> None:
+    def _next(self, theta1: float | None = None) -> None:
+        prim = self.plan.primitives[self.k]
+        if theta1 is not None and abs(theta1 - prim.theta1) > END_DEVIATION:
+            self.plan = None        # the leg ended off plan: re-plan from the measured state
         self.k += 1
         self.leg_steps = 0
         self.best_rem = math.inf

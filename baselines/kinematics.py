@@ -44,40 +44,36 @@ class StratifiedModel:
         return {"locomotion": Mode.LOCOMOTION, "manipulation": Mode.MANIPULATION,
                 "loco_manip": Mode.LOCO_MANIP}[name]
 
+    def _add_delta(self, v: np.ndarray, mode: Mode, amount: float) -> np.ndarray:
+        """Add a change ``amount`` of delta = xi - alpha in ``mode`` to the slider
+        coordinates of v (split by RobotModel.split: R1 xi, R2 alpha, R3 both)."""
+        dxi, dal = self.model.split(mode)
+        if self.model.name == "R1":
+            v[0] += amount * dxi
+        elif self.model.name == "R2":
+            v[0] += amount * dal
+        else:
+            v[0] += amount * dxi
+            v[3] += amount * dal
+        return v
+
     def field(self, name: str, q: np.ndarray) -> np.ndarray:
         """Value of a control field at q (unit theta1 rate)."""
-        th1 = q[1]
         v = np.zeros(self.dim)
         v[1], v[2] = 1.0, -2.0
         mode = self._mode_of(name)
         if mode == Mode.FREE:
             return v
-        rate = self.model.leaf_rate(th1)
-        dxi, dal = self.model.split(mode)
-        if self.model.name == "R1":
-            v[0] = rate * dxi
-        elif self.model.name == "R2":
-            v[0] = rate * dal
-        else:
-            v[0], v[3] = rate * dxi, rate * dal
-        return v
+        return self._add_delta(v, mode, self.model.leaf_rate(q[1]))
 
     def bracket(self, a: str, b: str, q: np.ndarray) -> np.ndarray:
         """Analytic [a, b] at q (fields depend on q only through theta1)."""
         def dfield(name: str) -> np.ndarray:  # d(field)/d(theta1)
-            v = np.zeros(self.dim)
             mode = self._mode_of(name)
+            v = np.zeros(self.dim)
             if mode == Mode.FREE:
                 return v
-            d = 2.0 * self.model.params.l * math.cos(q[1])
-            dxi, dal = self.model.split(mode)
-            if self.model.name == "R1":
-                v[0] = d * dxi
-            elif self.model.name == "R2":
-                v[0] = d * dal
-            else:
-                v[0], v[3] = d * dxi, d * dal
-            return v
+            return self._add_delta(v, mode, 2.0 * self.model.params.l * math.cos(q[1]))
         fa, fb = self.field(a, q), self.field(b, q)
         return dfield(b) * fa[1] - dfield(a) * fb[1]
 
@@ -92,15 +88,7 @@ class StratifiedModel:
         out[2] = q[2] - 2.0 * t
         mode = self._mode_of(name)
         if mode != Mode.FREE:
-            dd = self.model.delta_change(th0, th0 + t)
-            dxi, dal = self.model.split(mode)
-            if self.model.name == "R1":
-                out[0] += dd * dxi
-            elif self.model.name == "R2":
-                out[0] += dd * dal
-            else:
-                out[0] += dd * dxi
-                out[3] += dd * dal
+            self._add_delta(out, mode, self.model.delta_change(th0, th0 + t))
         return out
 
     def loop(self, x: str, y: str, q: np.ndarray, eps: float) -> np.ndarray:

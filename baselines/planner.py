@@ -65,6 +65,16 @@ class Plan:
     def __len__(self) -> int:
         return len(self.primitives)
 
+    def controls(self, theta1_start: float) -> list[tuple[Mode, float, float]]:
+        """The plan in the paper's notation: (mode, u1, duration) with u1 = +-1 rad/s
+        (every field has a unit theta1 component), e.g. FREE (b2), then contact (b1)."""
+        out, th = [], theta1_start
+        for prim in self.primitives:
+            d = prim.theta1 - th
+            out.append((prim.mode, 1.0 if d >= 0 else -1.0, abs(d)))
+            th = prim.theta1
+        return out
+
 
 def sec_tan_log(th: float) -> float:
     """F(theta) = ln|sec th + tan th| (antiderivative of sec)."""

@@ -221,3 +221,28 @@ def test_r3_reduced_mass():
     assert m.reduced_mass(Mode.LOCO_MANIP) == pytest.approx(8 / 3)
     assert m.split(Mode.LOCO_MANIP) == pytest.approx((4 / 12, -8 / 12))
     assert m.reduced_mass(Mode.LOCOMOTION) == 8 and m.reduced_mass(Mode.MANIPULATION) == 4
+
+
+@pytest.mark.parametrize("robot", ["R1", "R3"])
+def test_plan_controls_drive_the_flows(robot):
+    """A plan in the paper's notation (mode, u1 = +-1, duration), run through the exact
+    flows of the stratified model, lands where KinematicPlanner.simulate says."""
+    model = RobotModel(robot, RobotParams())
+    sm = StratifiedModel(model)
+    names = {Mode.FREE: "free", Mode.LOCOMOTION: "locomotion" if robot == "R3" else "contact",
+             Mode.MANIPULATION: "manipulation"}
+    for method in ("stroke", "bracket"):
+        planner = KinematicPlanner(model, method)
+        s = {"xi": 0.2, "alpha": -0.3, "theta1": 2.0}
+        goal = {k: s[k] + 1.3 for k in model.sliders}
+        plan = planner.plan(s, goal)
+        q = np.array([0.2, 2.0, -4.0, -0.3])[: sm.dim] if robot == "R3" else np.array([0.2, 2.0, -4.0])
+        for mode, u1, duration in plan.controls(s["theta1"]):
+            assert u1 in (-1.0, 1.0) and duration >= 0
+            q = sm.flow(names[mode], q, u1 * duration)
+        end = planner.simulate(s, plan)
+        assert q[0] == pytest.approx(end["xi"], abs=1e-12)
+        assert q[1] == pytest.approx(end["theta1"], abs=1e-12)
+        if robot == "R3":
+            assert q[3] == pytest.approx(end["alpha"], abs=1e-12)
+        assert max(abs(end[k] - goal[k]) for k in model.sliders) < 1e-9
