@@ -4,7 +4,7 @@ PY ?= python3
 .PHONY: install demo test test-slow bench
 
 install:
-	$(PY) -m pip install --quiet -e ".[train,dev]"
+	$(PY) -m pip install --quiet -e ".[train,demos,dev]"
 
 demo: install
 	$(PY) scripts/run_oracle.py --env LMRobot-R3-v0 --method stroke --episodes 5 --video docs/r3_oracle.gif

@@ -1,0 +1,54 @@
+"""Hyperparameters (rl-zoo format) and env construction shared by the scripts."""
+from __future__ import annotations
+
+import importlib
+import os
+from typing import Any, Callable
+
+import gymnasium as gym
+import torch
+
+# RL episode limits (a few times the stroke oracle's time-to-goal); passed to gym.make
+RL_EPISODE_STEPS = {"R1": 400, "R2": 400, "R3": 800}
+DEFAULT_HYPERPARAMS = os.path.join(os.path.dirname(__file__), "hyperparams", "ppo.yml")
+ZOO_ONLY_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "env_wrapper")
+
+
+def load_hyperparams(env_id: str, path: str = DEFAULT_HYPERPARAMS) -> dict[str, Any]:
+    """The zoo entry for env_id: {'n_envs', 'n_timesteps', 'policy', 'normalize',
+    'env_wrapper', 'ppo': kwargs for stable_baselines3.PPO}."""
+    import yaml
+
+    with open(path) as fh:
+        table = yaml.safe_load(fh)
+    key = env_id.split(":")[-1]
+    if key not in table:
+        raise ValueError(f"no hyperparameters for {key!r} in {path}; have {sorted(table)}")
+    entry = dict(table[key])
+    ppo = {k: v for k, v in entry.items() if k not in ZOO_ONLY_KEYS}
+    if isinstance(ppo.get("policy_kwargs"), str):
+        ppo["policy_kwargs"] = eval(ppo["policy_kwargs"], {"dict": dict, "nn": torch.nn})  # zoo syntax
+    return {"n_envs": int(entry.get("n_envs", 1)), "n_timesteps": int(float(entry.get("n_timesteps", 1e6))),
+            "policy": entry.get("policy", "MlpPolicy"), "normalize": bool(entry.get("normalize", False)),
+            "env_wrapper": entry.get("env_wrapper") or [], "ppo": ppo}
+
+
+def wrapper_fn(spec: list) -> Callable[[gym.Env], gym.Env]:
+    """Build the zoo's env_wrapper list ([{'module.Class': kwargs}, ...]) as one callable."""
+    wrappers = []
+    for item in spec:
+        (name, kwargs), = item.items() if isinstance(item, dict) else ((item, {}),)
+        module, cls = name.rsplit(".", 1)
+        wrappers.append((getattr(importlib.import_module(module), cls), kwargs or {}))
+
+    def wrap(env: gym.Env) -> gym.Env:
+        for cls, kwargs in wrappers:
+            env = cls(env, **kwargs)
+        return env
+    return wrap
+
+
+def episode_limit(env_id: str) -> int:
+    """The RL episode limit of an env id (RL_EPISODE_STEPS)."""
+    from lm_envs.observation import robot_name
+    return RL_EPISODE_STEPS[robot_name(env_id)]

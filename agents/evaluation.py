@@ -1,0 +1,127 @@
+"""Evaluation on fixed seeded task sets, and the statistics to compare policies.
+
+Every policy (oracle, random, PPO, BC) runs the same tasks: episode k of task seed
+s is ``env.reset(seed=s * 100_000 + k)``. Metrics per episode: success,
+final distance, time-to-goal (simulated s), mode switches, slip events (steps with
+slip > 1 mm), effort (mean normalised squared torque). Across training seeds:
+the interquartile mean with a 95 % stratified bootstrap confidence interval
+(Agarwal et al. 2021, as `rliable`; `tests/test_agents.py` checks that this numpy
+version agrees with rliable).
+"""
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from typing import Any, Callable, Iterable
+
+import gymnasium as gym
+import numpy as np
+
+SLIP_EVENT = 1e-3      # [m]
+TASK_STRIDE = 100_000
+
+
+@dataclass
+class Episode:
+    policy: str
+    task: int
+    success: bool
+    distance: float
+    time: float
+    steps: int
+    switches: int
+    slip_events: int
+    effort: float
+    goal_distance: float
+
+    def row(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+def task_seed(task_set: int, k: int) -> int:
+    return task_set * TASK_STRIDE + k
+
+
+def run_episodes(make_env: Callable[[], gym.Env], policy: Any, name: str, n_tasks: int,
+                 task_set: int = 0, on_episode: Callable[[Episode], None] | None = None,
+                 frames: list | None = None) -> list[Episode]:
+    """Run ``policy`` (anything with predict(obs) -> (action, state)) on n_tasks tasks."""
+    env = make_env()
+    out = []
+    for k in range(n_tasks):
+        obs, info = env.reset(seed=task_seed(task_set, k))
+        if hasattr(policy, "reset"):
+            policy.reset()
+        d0 = info["distance"]
+        mode, switches, slips, effort, steps = info["mode"], 0, 0, 0.0, 0
+        start = True
+        while True:
+            action, _ = policy.predict(obs, episode_start=np.array([start]), deterministic=True)
+            start = False
+            obs, _, term, trunc, info = env.step(np.asarray(action, dtype=np.float32).reshape(env.action_space.shape))
+            steps += 1
+            switches += info["mode"] != mode
+            mode = info["mode"]
+            slips += info["slip"] > SLIP_EVENT
+            effort += info["effort"]
+            if frames is not None and k == 0:
+                frames.append(env.render())
+            if term or trunc:
+                break
+        ep = Episode(name, k, bool(term), float(info["distance"]), steps * env.unwrapped.params.control_dt,
+                     steps, switches, slips, effort / steps, float(d0))
+        out.append(ep)
+        if on_episode:
+            on_episode(ep)
+    env.close()
+    return out
+
+
+class RandomPolicy:
+    def __init__(self, action_space: gym.spaces.Space, seed: int = 0):
+        self.space = action_space
+        self.space.seed(seed)
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        return self.space.sample(), state
+
+
+# ----------------------------------------------------------------- statistics
+def iqm(scores: np.ndarray) -> float:
+    """Interquartile mean of all entries (25 % trimmed each side, as rliable:
+    scipy.stats.trim_mean(x, 0.25))."""
+    x = np.sort(np.asarray(scores, dtype=np.float64).ravel())
+    n = len(x)
+    cut = int(0.25 * n)
+    return float(np.mean(x[cut:n - cut]))
+
+
+def stratified_bootstrap_ci(scores: np.ndarray, statistic: Callable[[np.ndarray], float] = iqm,
+                            reps: int = 2000, alpha: float = 0.05, seed: int = 0) -> tuple[float, float, float]:
+    """Point estimate and (1 - alpha) percentile CI of ``statistic`` over a
+    (runs x tasks) score matrix, resampling runs with replacement within each task
+    (stratified bootstrap, Agarwal et al. 2021)."""
+    s = np.asarray(scores, dtype=np.float64)
+    if s.ndim == 1:
+        s = s[:, None]
+    n_runs, n_tasks = s.shape
+    rng = np.random.default_rng(seed)
+    stats = np.empty(reps)
+    for b in range(reps):
+        idx = rng.integers(0, n_runs, size=(n_runs, n_tasks))
+        stats[b] = statistic(np.take_along_axis(s, idx, axis=0))
+    lo, hi = np.percentile(stats, [100 * alpha / 2, 100 * (1 - alpha / 2)])
+    return statistic(s), float(lo), float(hi)
+
+
+def summarise(episodes: Iterable[Episode]) -> dict[str, float]:
+    eps = list(episodes)
+    ok = [e for e in eps if e.success]
+    return {
+        "episodes": len(eps),
+        "success": float(np.mean([e.success for e in eps])) if eps else float("nan"),
+        "final_distance": float(np.mean([e.distance for e in eps])),
+        "time_to_goal": float(np.mean([e.time for e in ok])) if ok else float("nan"),
+        "switches": float(np.mean([e.switches for e in eps])),
+        "slip_events": float(np.mean([e.slip_events for e in eps])),
+        "effort": float(np.mean([e.effort for e in eps])),
+    }

@@ -1,0 +1,32 @@
+# PPO hyperparameters per env id, in rl-baselines3-zoo format:
+#   python -m rl_zoo3.train --algo ppo --gym-packages lm_envs --env LMRobot-R1-v0 \
+#       --conf-file agents/hyperparams/ppo.yml
+#       --env-kwargs max_episode_steps:400
+# and scripts/train_ppo.py read the same file.
+# The registered max_episode_steps fit the slow bracket oracle (150-400 s); for RL
+# episodes are cut to a few times the stroke oracle's time-to-goal (R1/R2 400 steps,
+# R3 800: agents.config.RL_EPISODE_STEPS). Pass it to gym.make (env_kwargs), not as a
+# TimeLimit env_wrapper: make_vec_env puts Monitor inside env_wrapper, so Monitor
+# would never see those episodes end (and EvalCallback would wait for them forever).
+LMRobot-R1-v0: &defaults
+  n_envs: 8
+  n_timesteps: !!float 2e6
+  policy: 'MlpPolicy'
+  normalize: true
+  n_steps: 256
+  batch_size: 256
+  n_epochs: 10
+  gamma: 0.995
+  gae_lambda: 0.95
+  learning_rate: !!float 3e-4
+  clip_range: 0.2
+  ent_coef: 0.0
+  vf_coef: 0.5
+  max_grad_norm: 0.5
+  policy_kwargs: "dict(net_arch=dict(pi=[256, 256], vf=[256, 256]), log_std_init=-0.5)"
+
+LMRobot-R2-v0:
+  <<: *defaults
+
+LMRobot-R3-v0:
+  <<: *defaults

@@ -1,0 +1,166 @@
+#!/usr/bin/env python
+"""Evaluate oracles, a random policy and trained models on the same seeded tasks.
+
+    python scripts/evaluate.py --env LMRobot-R1-v0 --policies oracle:stroke random \
+        "ppo:runs/LMRobot-R1-v0/ppo/seed*" bc:runs/bc/R1/policy.zip --tasks 100 --out results/R1
+
+Policy specs: oracle:<stroke|bracket>, random, bc:<policy.zip>, ppo:<run dir or glob>
+(each matching run dir is one training seed; its model.zip and vecnormalize.pkl are
+used). Every policy runs tasks reset(seed=task_set * 100000 + k), k < --tasks.
+Writes <out>/results.md (table), <out>/episodes.csv, plots (success vs goal
+distance, time-to-goal relative to the first oracle, learning curves of PPO runs)
+and, with --video, a side-by-side GIF of task 0.
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import glob
+import os
+import pickle
+import sys
+
+import gymnasium as gym
+import numpy as np
+
+import lm_envs  # noqa: F401
+from agents.config import episode_limit
+from agents.evaluation import RandomPolicy, run_episodes, stratified_bootstrap_ci, summarise
+
+
+def build(spec: str, env_id: str, seed: int = 0) -> list[tuple[str, object, str | None]]:
+    """[(name, policy, run_dir)] for one spec; a ppo glob gives one entry per seed."""
+    kind, _, arg = spec.partition(":")
+    if kind == "oracle":
+        from baselines import make_oracle
+        return [(f"oracle:{arg or 'stroke'}", make_oracle(env_id, arg or "stroke"), None)]
+    if kind == "random":
+        return [("random", RandomPolicy(gym.make(env_id).action_space, seed), None)]
+    if kind == "bc":
+        from agents.bc import load_bc
+        return [("bc", load_bc(arg), None)]
+    if kind == "ppo":
+        from stable_baselines3 import PPO
+
+        from agents.bc import NormalisedPolicy
+        runs = sorted(d for d in glob.glob(arg) if os.path.exists(os.path.join(d, "model.zip")))
+        if not runs:
+            raise SystemExit(f"no run directory with model.zip matches {arg!r}")
+        out = []
+        for d in runs:
+            model = PPO.load(os.path.join(d, "model.zip"), device="cpu")
+            rms = None
+            vn = os.path.join(d, "vecnormalize.pkl")
+            if os.path.exists(vn):
+                with open(vn, "rb") as fh:
+                    rms = pickle.load(fh).obs_rms
+            out.append((f"ppo:{os.path.basename(os.path.dirname(d))}", NormalisedPolicy(model.policy, rms), d))
+        return out
+    raise SystemExit(f"unknown policy spec {spec!r}; use oracle:<method>, random, bc:<path>, ppo:<glob>")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--env", default="LMRobot-R1-v0")
+    ap.add_argument("--policies", nargs="+", default=["oracle:stroke", "random"])
+    ap.add_argument("--tasks", type=int, default=100)
+    ap.add_argument("--task-set", type=int, default=0)
+    ap.add_argument("--max-steps", type=int, default=None, help="default: the RL episode limit of ppo.yml")
+    ap.add_argument("--out", default="results")
+    ap.add_argument("--video", action="store_true")
+    args = ap.parse_args()
+    os.makedirs(args.out, exist_ok=True)
+    limit = args.max_steps or episode_limit(args.env)
+    render = "rgb_array" if args.video else None
+
+    def make_env() -> gym.Env:
+        return gym.make(args.env, max_episode_steps=limit, render_mode=render)
+
+    groups: dict[str, list] = {}
+    runs: dict[str, list] = {}
+    frames: dict[str, list] = {}
+    for spec in args.policies:
+        for name, policy, run_dir in build(spec, args.env):
+            group = name.split(":")[0] + ":" + name.split(":")[1] if name.startswith("oracle") else name
+            group = "ppo" if name.startswith("ppo:") else group
+            fr: list = []
+            print(f"{name}: {args.tasks} tasks", file=sys.stderr, flush=True)
+            eps = run_episodes(make_env, policy, name, args.tasks, args.task_set,
+                               frames=fr if args.video else None)
+            groups.setdefault(group, []).append(eps)
+            if run_dir:
+                runs.setdefault(group, []).append(run_dir)
+            frames.setdefault(group, fr)
+
+    # ------------------------------------------------------------- table + csv
+    oracle_name = next((g for g in groups if g.startswith("oracle")), None)
+    oracle_eps = groups[oracle_name][0] if oracle_name else None
+    lines = ["| policy | seeds | success IQM [95 % CI] | final distance [m] | time-to-goal [s] | "
+             "time / oracle | mode switches | slip events | effort |", "|---|---|---|---|---|---|---|---|---|"]
+    for g, per_seed in groups.items():
+        rates = np.array([[np.mean([e.success for e in eps])] for eps in per_seed])
+        point, lo, hi = stratified_bootstrap_ci(rates)
+        s = summarise([e for eps in per_seed for e in eps])
+        ratio = "–"
+        if oracle_eps is not None:
+            r = [a.time / o.time for eps in per_seed for a, o in zip(eps, oracle_eps) if a.success and o.success]
+            ratio = f"{np.mean(r):.2f}" if r else "–"
+        lines.append(f"| {g} | {len(per_seed)} | {100 * point:.1f} % [{100 * lo:.1f}, {100 * hi:.1f}] | "
+                     f"{s['final_distance']:.3f} | {s['time_to_goal']:.1f} | {ratio} | {s['switches']:.1f} | "
+                     f"{s['slip_events']:.2f} | {s['effort']:.3f} |")
+    table = "\n".join(lines)
+    print(table)
+    with open(os.path.join(args.out, "results.md"), "w") as fh:
+        fh.write(f"{args.env}, {args.tasks} tasks (task set {args.task_set}), episode limit {limit}\n\n{table}\n")
+    with open(os.path.join(args.out, "episodes.csv"), "w", newline="") as fh:
+        rows = [e.row() for per_seed in groups.values() for eps in per_seed for e in eps]
+        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+
+    # ------------------------------------------------------------------ plots
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    bins = np.linspace(0, max(e.goal_distance for ps in groups.values() for eps in ps for e in eps) + 1e-9, 6)
+    for g, per_seed in groups.items():
+        eps = [e for s_ in per_seed for e in s_]
+        d = np.array([e.goal_distance for e in eps])
+        ok = np.array([e.success for e in eps])
+        idx = np.digitize(d, bins) - 1
+        centers = 0.5 * (bins[1:] + bins[:-1])
+        ax.plot(centers, [ok[idx == i].mean() if np.any(idx == i) else np.nan for i in range(len(centers))],
+                marker="o", label=g)
+    ax.set_xlabel("initial goal distance [m]"), ax.set_ylabel("success rate"), ax.legend()
+    fig.tight_layout(), fig.savefig(os.path.join(args.out, "success_vs_goal_distance.png"), dpi=120)
+    if oracle_eps is not None:
+        fig, ax = plt.subplots(figsize=(6, 4))
+        for g, per_seed in groups.items():
+            r = [a.time / o.time for eps in per_seed for a, o in zip(eps, oracle_eps) if a.success and o.success]
+            if r and g != oracle_name:
+                ax.hist(r, bins=20, alpha=0.5, label=g)
+        ax.set_xlabel(f"time-to-goal / {oracle_name}"), ax.legend()
+        fig.tight_layout(), fig.savefig(os.path.join(args.out, "time_relative_to_oracle.png"), dpi=120)
+    for g, dirs in runs.items():
+        fig, ax = plt.subplots(figsize=(6, 4))
+        for d in dirs:
+            f = os.path.join(d, "eval", "evaluations.npz")
+            if os.path.exists(f):
+                data = np.load(f)
+                if "successes" in data and len(data["successes"]):
+                    ax.plot(data["timesteps"], data["successes"].mean(axis=1), label=os.path.basename(d))
+        ax.set_xlabel("timesteps"), ax.set_ylabel("eval success rate"), ax.legend()
+        fig.tight_layout(), fig.savefig(os.path.join(args.out, f"learning_curves_{g.replace(':', '_')}.png"), dpi=120)
+    if args.video:
+        import imageio.v2 as imageio
+        clips = [frames[g] for g in groups if frames.get(g)]
+        n = max(len(c) for c in clips)
+        side = [np.concatenate([c[min(i, len(c) - 1)] for c in clips], axis=1) for i in range(0, n, 2)]
+        imageio.mimsave(os.path.join(args.out, "side_by_side.gif"), side, duration=0.2, loop=0)
+    print(f"wrote {args.out}/results.md, episodes.csv and plots")
+
+
+if __name__ == "__main__":
+    main()

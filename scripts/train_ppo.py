@@ -1,0 +1,129 @@
+#!/usr/bin/env python
+"""Train PPO (stable-baselines3, CPU) on an lm_envs task.
+
+    python scripts/train_ppo.py --env LMRobot-R1-v0 --timesteps 2000000 --seed 0
+    python scripts/train_ppo.py --env LMRobot-R1-v0 --seed 0 --resume
+    python scripts/train_ppo.py --env LMRobot-R1-v0 --seed 0 --bc-warmstart runs/bc/R1/policy.zip
+
+Run layout (one directory per run):
+
+    runs/<env>/<algo>/seed<k>/
+        model.zip  vecnormalize.pkl      final (or Ctrl-C) model and its normalisation
+        best/best_model.zip              best by the eval callback's mean reward
+        checkpoints/                     model_<steps>_steps.zip (+ vecnormalize)
+        eval/evaluations.npz             EvalCallback log: timesteps, results, successes
+        progress.csv  events.*           CSV and TensorBoard logs
+
+Hyperparameters: agents/hyperparams/ppo.yml (rl-zoo format; --conf-file to change).
+Evaluation runs on a separate env seeded 10_000 + seed and reports the success rate
+(info["is_success"]). Ctrl-C saves a usable model and normalisation first.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import time
+
+import gymnasium as gym
+import numpy as np
+import torch
+from stable_baselines3 import PPO
+from stable_baselines3.common.callbacks import CheckpointCallback, EvalCallback
+from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.logger import configure
+from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+import lm_envs  # noqa: F401  (registers the envs)
+from agents.config import DEFAULT_HYPERPARAMS, episode_limit, load_hyperparams, wrapper_fn
+
+# ------------------------------------------------------------------ arguments
+ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+ap.add_argument("--env", default="LMRobot-R1-v0")
+ap.add_argument("--timesteps", type=int, default=None, help="default: n_timesteps of the conf file")
+ap.add_argument("--seed", type=int, default=0)
+ap.add_argument("--n-envs", type=int, default=None, help="default: n_envs of the conf file")
+ap.add_argument("--out", default="runs", help="root of the run layout")
+ap.add_argument("--conf-file", default=DEFAULT_HYPERPARAMS)
+ap.add_argument("--resume", action="store_true", help="continue the run in its directory")
+ap.add_argument("--bc-warmstart", default=None, help="policy.zip from scripts/train_bc.py")
+ap.add_argument("--eval-freq", type=int, default=20_000, help="env steps between evaluations")
+ap.add_argument("--eval-episodes", type=int, default=20)
+ap.add_argument("--checkpoint-freq", type=int, default=100_000)
+ap.add_argument("--tag", default="ppo", help="algo directory name, e.g. ppo or ppo_bc")
+ap.add_argument("--max-episode-steps", type=int, default=None, help="default: agents.config.RL_EPISODE_STEPS")
+args = ap.parse_args()
+
+torch.set_num_threads(1)   # PPO with small MLPs: one thread per process is fastest
+hp = load_hyperparams(args.env, args.conf_file)
+n_envs = args.n_envs or hp["n_envs"]
+timesteps = args.timesteps or hp["n_timesteps"]
+run_dir = os.path.join(args.out, args.env.split(":")[-1], args.tag, f"seed{args.seed}")
+os.makedirs(run_dir, exist_ok=True)
+print(f"run {run_dir}: {timesteps:,} steps, {n_envs} envs, hyperparameters {hp['ppo']}")
+
+# ----------------------------------------------------------------------- envs
+# DummyVecEnv: these envs step in ~0.4 ms, so subprocesses cost more than they save
+# the episode limit goes to gym.make, inside Monitor (see agents/hyperparams/ppo.yml)
+env_kwargs = {"max_episode_steps": args.max_episode_steps or episode_limit(args.env)}
+wrap = wrapper_fn(hp["env_wrapper"]) if hp["env_wrapper"] else None
+env = make_vec_env(args.env, n_envs=n_envs, seed=args.seed, vec_env_cls=DummyVecEnv,
+                   env_kwargs=env_kwargs, wrapper_class=wrap)
+eval_env = make_vec_env(args.env, n_envs=1, seed=10_000 + args.seed, vec_env_cls=DummyVecEnv,
+                        env_kwargs=env_kwargs, wrapper_class=wrap)
+vecnorm_path = os.path.join(run_dir, "vecnormalize.pkl")
+if hp["normalize"]:
+    if args.resume and os.path.exists(vecnorm_path):
+        env = VecNormalize.load(vecnorm_path, env)
+    elif args.bc_warmstart:
+        env = VecNormalize(env, gamma=hp["ppo"].get("gamma", 0.99))
+        stats = np.load(args.bc_warmstart + ".obs_rms.npz")   # start from the demos' statistics
+        env.obs_rms.mean, env.obs_rms.var, env.obs_rms.count = stats["mean"], stats["var"], float(stats["count"])
+    else:
+        env = VecNormalize(env, gamma=hp["ppo"].get("gamma", 0.99))
+    eval_env = VecNormalize(eval_env, training=False, norm_reward=False)   # synced by EvalCallback
+
+# ---------------------------------------------------------------------- model
+model_path = os.path.join(run_dir, "model.zip")
+if args.resume:
+    if not os.path.exists(model_path):
+        raise SystemExit(f"--resume: no {model_path}")
+    model = PPO.load(model_path, env=env, device="cpu")
+    print(f"resumed at {model.num_timesteps:,} steps")
+else:
+    model = PPO(hp["policy"], env, seed=args.seed, device="cpu", verbose=0, **hp["ppo"])
+    if args.bc_warmstart:
+        from stable_baselines3.common.policies import ActorCriticPolicy
+        bc = ActorCriticPolicy.load(args.bc_warmstart, device="cpu")
+        missing = model.policy.load_state_dict(bc.state_dict(), strict=False)
+        print(f"warm start from {args.bc_warmstart} (unmatched: {missing})")
+model.set_logger(configure(run_dir, ["stdout", "csv", "tensorboard"]))
+
+# ------------------------------------------------------------------ callbacks
+callbacks = [
+    EvalCallback(eval_env, n_eval_episodes=args.eval_episodes, eval_freq=max(1, args.eval_freq // n_envs),
+                 log_path=os.path.join(run_dir, "eval"), best_model_save_path=os.path.join(run_dir, "best"),
+                 deterministic=True, verbose=1),
+    CheckpointCallback(save_freq=max(1, args.checkpoint_freq // n_envs),
+                       save_path=os.path.join(run_dir, "checkpoints"), name_prefix="model",
+                       save_vecnormalize=True),
+]
+
+
+def save() -> None:
+    model.save(model_path)
+    if isinstance(env, VecNormalize):
+        env.save(vecnorm_path)
+    print(f"saved {model_path} at {model.num_timesteps:,} steps")
+
+
+# ----------------------------------------------------------------------- train
+t0 = time.time()
+try:
+    model.learn(total_timesteps=timesteps, callback=callbacks, progress_bar=True,
+                reset_num_timesteps=not args.resume)
+except KeyboardInterrupt:
+    print("interrupted: saving a usable checkpoint")
+finally:
+    save()
+    wall = time.time() - t0
+    print(f"wall time {wall:.0f} s ({model.num_timesteps / max(wall, 1e-9):,.0f} steps/s)")

@@ -1,0 +1,105 @@
+"""Agents pipeline: statistics against rliable and known values, smoke training,
+Minari demonstrations, behaviour cloning."""
+import os
+import subprocess
+import sys
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import lm_envs  # noqa: F401
+from agents.evaluation import iqm, stratified_bootstrap_ci
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def test_iqm_known_values():
+    assert iqm(np.arange(1, 9)) == pytest.approx(4.5)          # mean of 3, 4, 5, 6
+    assert iqm(np.array([0.0, 0.0, 1.0, 1.0])) == pytest.approx(0.5)
+    x = np.random.default_rng(0).normal(size=1000)
+    from scipy.stats import trim_mean
+    assert iqm(x) == pytest.approx(trim_mean(x, 0.25))
+
+
+def test_bootstrap_matches_rliable():
+    from rliable import library as rly
+    from rliable import metrics
+
+    rng = np.random.default_rng(1)
+    scores = rng.beta(5, 2, size=(10, 3))                      # 10 runs x 3 tasks
+    point, lo, hi = stratified_bootstrap_ci(scores, reps=4000, seed=0)
+    assert point == pytest.approx(metrics.aggregate_iqm(scores))
+    est, ci = rly.get_interval_estimates({"x": scores}, lambda s: np.array([metrics.aggregate_iqm(s)]), reps=4000)
+    assert lo == pytest.approx(ci["x"][0, 0], abs=0.015)
+    assert hi == pytest.approx(ci["x"][1, 0], abs=0.015)
+    assert lo < point < hi
+
+
+def test_smoke_training_loads_and_evaluates(tmp_path):
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.evaluation import evaluate_policy
+
+    cmd = [sys.executable, os.path.join(ROOT, "scripts", "train_ppo.py"), "--env", "LMRobot-R1-v0",
+           "--timesteps", "2048", "--n-envs", "2", "--out", str(tmp_path), "--eval-freq", "1024",
+           "--eval-episodes", "1", "--max-episode-steps", "100"]
+    res = subprocess.run(cmd, capture_output=True, text=True, timeout=600, env=dict(os.environ, PYTHONPATH=ROOT))
+    assert res.returncode == 0, res.stderr[-2000:]
+    run = tmp_path / "LMRobot-R1-v0" / "ppo" / "seed0"
+    for f in ("model.zip", "vecnormalize.pkl", "progress.csv", "eval/evaluations.npz"):
+        assert (run / f).exists(), f
+    model = PPO.load(run / "model.zip", device="cpu")
+    assert model.num_timesteps >= 2048
+    env = gym.make("LMRobot-R1-v0", max_episode_steps=50)
+    mean, _ = evaluate_policy(model, env, n_eval_episodes=2)
+    assert np.isfinite(mean)
+
+
+@pytest.fixture
+def demos(tmp_path, monkeypatch):
+    pytest.importorskip("minari")
+    monkeypatch.setenv("MINARI_DATASETS_PATH", str(tmp_path / "minari"))
+    sys.path.insert(0, os.path.join(ROOT, "scripts"))
+    from collect_demos import collect
+    return collect("LMRobot-R1-v0", "stroke", 12, seed0=0)
+
+
+def test_demos_roundtrip_through_minari(demos):
+    import minari
+    from baselines import make_oracle
+
+    ds = minari.load_dataset("lm_envs/R1/oracle-v0")
+    assert ds.total_episodes == 12
+    ep = next(ds.iterate_episodes(episode_indices=[0]))
+    # the stored episode is the oracle's episode on reset(seed=0), step for step
+    env = gym.make("LMRobot-R1-v0")
+    oracle = make_oracle(env, "stroke")
+    obs, _ = env.reset(seed=0)
+    assert np.allclose(ep.observations[0], obs)
+    for t in range(len(ep.actions)):
+        a, _ = oracle.predict(obs)
+        assert np.allclose(ep.actions[t], a)
+        obs, *_ = env.step(a)
+    assert bool(ep.terminations[-1])
+
+
+def test_bc_imitates_the_oracle(demos):
+    sys.path.insert(0, os.path.join(ROOT, "scripts"))
+    from train_bc import load_pairs
+
+    from agents.bc import NormalisedPolicy, behaviour_clone
+    from agents.evaluation import RandomPolicy
+
+    obs, act = load_pairs("lm_envs/R1/oracle-v0")
+    env = gym.make("LMRobot-R1-v0")
+    res = behaviour_clone(obs, act, env.observation_space, env.action_space, epochs=60, seed=0, log_every=0)
+    assert res.losses[-1] < res.losses[0]
+    bc = NormalisedPolicy(res.policy, res.obs_rms)
+    rnd = RandomPolicy(env.action_space, seed=0)
+    pred = np.stack([bc.predict(o)[0] for o in obs])
+    rand = np.stack([rnd.predict(o)[0] for o in obs])
+    # the cloned policy picks the oracle's mode and command far better than chance
+    mode_bc = np.mean(np.argmax(pred[:, :2], 1) == np.argmax(act[:, :2], 1))
+    mode_rand = np.mean(np.argmax(rand[:, :2], 1) == np.argmax(act[:, :2], 1))
+    assert mode_bc > 0.9 > mode_rand + 0.3
+    assert np.mean((pred[:, 2:] - act[:, 2:]) ** 2) < 0.5 * np.mean((rand[:, 2:] - act[:, 2:]) ** 2)
