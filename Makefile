@@ -7,7 +7,7 @@ install:
 	$(PY) -m pip install --quiet -e ".[train,demos,dev]"
 
 demo: install
-	$(PY) scripts/run_oracle.py --env LMRobot-R3-v0 --method stroke --episodes 5 --video docs/r3_oracle.gif
+	$(PY) scripts/demo.py --env LMRobot-R3-v0
 
 test: install
 	$(PY) -m pytest -q -n 2

@@ -60,7 +60,7 @@ def behaviour_clone(observations: np.ndarray, actions: np.ndarray, observation_s
             opt.zero_grad()
             loss.backward()
             opt.step()
-            total += float(loss) * len(idx)
+            total += loss.item() * len(idx)
             n += len(idx)
         losses.append(total / n)
         if log_every and (epoch % log_every == 0 or epoch == epochs - 1):
