@@ -23,7 +23,7 @@ TASK_STRIDE = 100_000
 @dataclass
 class Episode:
     policy: str
-    task: int
+    seed: int            # the reset seed of the task
     success: bool
     distance: float
     time: float
@@ -41,19 +41,24 @@ def task_seed(task_set: int, k: int) -> int:
     return task_set * TASK_STRIDE + k
 
 
-def run_episodes(make_env: Callable[[], gym.Env], policy: Any, name: str, n_tasks: int,
+def run_episodes(make_env: Callable[[], gym.Env], policy: Any, name: str, n_tasks: int | None = None,
                  task_set: int = 0, on_episode: Callable[[Episode], None] | None = None,
-                 frames: list | None = None) -> list[Episode]:
-    """Run ``policy`` (anything with predict(obs) -> (action, state)) on n_tasks tasks."""
+                 frames: list | None = None, seeds: Iterable[int] | None = None) -> list[Episode]:
+    """Run ``policy`` (anything with predict(obs) -> (action, state)) on tasks
+    reset(seed=task_seed(task_set, k)) for k < n_tasks, or on explicit ``seeds``.
+    ``frames`` collects the rendered frames of the first episode."""
     env = make_env()
+    seeds = list(seeds) if seeds is not None else [task_seed(task_set, k) for k in range(n_tasks or 0)]
     out = []
-    for k in range(n_tasks):
-        obs, info = env.reset(seed=task_seed(task_set, k))
+    for k, seed in enumerate(seeds):
+        obs, info = env.reset(seed=seed)
         if hasattr(policy, "reset"):
             policy.reset()
         d0 = info["distance"]
         mode, switches, slips, effort, steps = info["mode"], 0, 0, 0.0, 0
         start = True
+        if frames is not None and k == 0:
+            frames.append(env.render())
         while True:
             action, _ = policy.predict(obs, episode_start=np.array([start]), deterministic=True)
             start = False
@@ -67,7 +72,7 @@ def run_episodes(make_env: Callable[[], gym.Env], policy: Any, name: str, n_task
                 frames.append(env.render())
             if term or trunc:
                 break
-        ep = Episode(name, k, bool(term), float(info["distance"]), steps * env.unwrapped.params.control_dt,
+        ep = Episode(name, seed, bool(term), float(info["distance"]), steps * env.unwrapped.params.control_dt,
                      steps, switches, slips, effort / steps, float(d0))
         out.append(ep)
         if on_episode:

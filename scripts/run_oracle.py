@@ -20,40 +20,22 @@ import time
 
 import numpy as np
 
-SLIP_EVENT = 1e-3  # [m] a step whose slip exceeds this counts as a slip event
-
-
 def run_episode(env_id: str, method: str, seed: int, max_steps: int | None = None,
                 frames: list | None = None) -> dict:
+    """One oracle episode on reset(seed=seed) (agents.evaluation.run_episodes)."""
     import gymnasium as gym
 
     import lm_envs  # noqa: F401
+    from agents.evaluation import run_episodes
     from baselines import make_oracle
 
     kwargs = {"render_mode": "rgb_array"} if frames is not None else {}
     if max_steps is not None:
         kwargs["max_episode_steps"] = max_steps
-    env = gym.make(env_id, **kwargs)
-    policy = make_oracle(env, method)
-    obs, info = env.reset(seed=seed)
-    policy.reset()
-    mode, switches, slips, steps = info["mode"], 0, 0, 0
-    terminated = truncated = False
-    if frames is not None:
-        frames.append(env.render())
-    while not (terminated or truncated):
-        action, _ = policy.predict(obs)
-        obs, _, terminated, truncated, info = env.step(action)
-        steps += 1
-        switches += info["mode"] != mode
-        mode = info["mode"]
-        slips += info["slip"] > SLIP_EVENT
-        if frames is not None:
-            frames.append(env.render())
-    env.close()
-    return {"seed": seed, "success": bool(terminated), "time": steps * env.unwrapped.params.control_dt,
-            "steps": steps, "switches": switches, "slip_events": slips, "distance": info["distance"],
-            "plan_times": policy.plan_times}
+    policy = make_oracle(env_id, method)
+    ep, = run_episodes(lambda: gym.make(env_id, **kwargs), policy, method, seeds=[seed], frames=frames)
+    return {"seed": seed, "success": ep.success, "time": ep.time, "steps": ep.steps, "switches": ep.switches,
+            "slip_events": ep.slip_events, "distance": ep.distance, "plan_times": policy.plan_times}
 
 
 def _worker(args: tuple) -> dict:
