@@ -104,7 +104,8 @@ class R1Env(LMRobotEnv):
     ## Starting State
 
     Base at rest at xi ~ U(-1, 1) m; foot on the ground (theta2 = -2 theta1) with
-    theta1 ~ U(0.6, pi - 0.6); mode LOCOMOTION. Goal xi* = xi + s * U(0.05, 2.0) m,
+    theta1 ~ U(0.6, pi - 0.6) outside the fold band (|2 l cos theta1| < fold_guard);
+    mode LOCOMOTION. Goal xi* = xi + s * U(0.05, 2.0) m,
     s = +-1. Set them with `options={"start": {"xi": .., "theta1": ..},
     "goal": {"xi": ..}}`.
     """ + _COMMON_ARGS.format(r="R1")
@@ -128,7 +129,7 @@ class R2Env(LMRobotEnv):
     ## Starting State
 
     Platform at rest at alpha ~ U(-1, 1) m; foot on the platform with theta1 ~
-    U(0.6, pi - 0.6); mode MANIPULATION. Goal alpha* = alpha + s * U(0.05, 2.0) m.
+    U(0.6, pi - 0.6) outside the fold band; mode MANIPULATION. Goal alpha* = alpha + s * U(0.05, 2.0) m.
     Options: `{"start": {"alpha": .., "theta1": ..}, "goal": {"alpha": ..}}`.
     """ + _COMMON_ARGS.format(r="R2")
     robot = "R2"
@@ -157,7 +158,7 @@ class R3Env(LMRobotEnv):
     ## Starting State
 
     Base and platform at rest at U(-1, 1) m each; foot on the platform with theta1 ~
-    U(0.6, pi - 0.6); mode LOCOMOTION. Goals: each slider displaced by
+    U(0.6, pi - 0.6) outside the fold band; mode LOCOMOTION. Goals: each slider displaced by
     s * U(0.05, 2.0) m. Options: `{"start": {"xi", "alpha", "theta1"}, "goal":
     {"xi", "alpha"}}`.
     """ + _COMMON_ARGS.format(r="R3")

@@ -208,3 +208,15 @@ def test_vector_envs_step():
         obs, r, done, infos = sb.step(np.stack([sb.action_space.sample() for _ in range(2)]))
     assert obs.shape == (2, 12) and np.all(np.isfinite(obs))
     sb.close()
+
+
+def test_human_render_opens_window_lazily():
+    """With SDL's dummy video driver (set in conftest) the human window works headless."""
+    env = gym.make("LMRobot-R2-v0", render_mode="human")
+    assert env.metadata["render_fps"] == env.unwrapped.params.control_hz
+    env.reset(seed=0)
+    assert env.unwrapped._renderer is None          # nothing opened before the first frame
+    env.step(env.action_space.sample())             # human mode renders every step
+    assert env.unwrapped._renderer.window is not None
+    env.close()
+    env.close()
