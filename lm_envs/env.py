@@ -10,10 +10,10 @@ from gymnasium import spaces
 
 from lm_envs.actions import encode_mode_action
 from lm_envs.controller import CONTACT_GAP, LowLevelController, Phase, StepStats, brakes_for
-from lm_envs.observation import goal_fields, obs_fields, state_fields
+from lm_envs.observation import obs_fields, state_fields
 from lm_envs.params import RobotParams
 from lm_envs.physics import Scene
-from lm_envs.robot import Mode, RobotModel, wrap_angle
+from lm_envs.robot import Mode, RobotModel
 
 CONTROLS = ("mode", "torque")
 OBS_FORMATS = ("flat", "goal")

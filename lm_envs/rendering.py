@@ -46,7 +46,7 @@ class Renderer:
     def draw(self, s: dict[str, float], goal: dict[str, float], mode: Mode,
              info: dict[str, Any], fps: int) -> np.ndarray | None:
         pg, m, c = self.pg, self.model, COLOURS
-        l, r = m.params.l, m.params.foot_radius
+        r = m.params.foot_radius
         xi, alpha = s["xi"], s["alpha"]
         th1, th2 = s["theta1"], s["theta2"]
         # follow the shoulder (R2: the platform's goal region stays in view)

@@ -13,7 +13,6 @@ import argparse
 import time
 
 import gymnasium as gym
-import numpy as np
 
 import lm_envs
 
@@ -50,7 +49,7 @@ def main() -> None:
             raw = bare_substep_cost(env, args.steps * sub // 4)
             rows.append((env_id, control, 1.0 / per_step, per_step / (raw * sub), raw * 1e6))
             env.close()
-    print(f"| env | control | env steps/s | bare space.step [us] | env step / (substeps x space.step) |")
+    print("| env | control | env steps/s | bare space.step [us] | env step / (substeps x space.step) |")
     print("|---|---|---|---|---|")
     for env_id, control, sps, ratio, raw_us in rows:
         print(f"| {env_id} | {control} | {sps:,.0f} | {raw_us:.1f} | {ratio:.2f} |")

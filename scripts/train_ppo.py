@@ -24,7 +24,6 @@ import argparse
 import os
 import time
 
-import gymnasium as gym
 import numpy as np
 import torch
 from stable_baselines3 import PPO

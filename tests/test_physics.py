@@ -127,7 +127,6 @@ def test_random_actions_stay_finite(env_id):
         env = gym.make(env_id, control=control, max_episode_steps=10_000)
         env.action_space.seed(1)
         obs, _ = env.reset(seed=1)
-        lo = np.inf
         for _ in range(5_000):
             obs, r, term, trunc, info = env.step(env.action_space.sample())
             assert np.all(np.isfinite(obs)) and np.isfinite(r)
