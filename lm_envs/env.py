@@ -238,6 +238,8 @@ class LMRobotEnv(gym.Env):
         braked = brakes_for(self.model, mode, phase)
         build_state = dict(state)
         build_state["base_braked"], build_state["platform_braked"] = braked
+        if self._scene is not None:
+            self._scene.dispose()
         self._scene = Scene(self.model, build_state)
         self._ctl = LowLevelController(self._scene, mode, phase, state.get("touchdown_x"))
         self._goal = np.array([float(state["goal"][s]) for s in self.sliders])
@@ -389,6 +391,10 @@ class LMRobotEnv(gym.Env):
                                    self._ctl.mode, self._last_info, self.params.control_hz)
 
     def close(self) -> None:
+        if self._scene is not None:
+            self._scene.dispose()
+            self._scene = None
+            self._ctl = None
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None

@@ -158,6 +158,21 @@ class Scene:
         self.c_platform = self.platform._body if self.platform is not None else None
         self.c_motor1, self.c_motor2 = self.motor1._constraint, self.motor2._constraint
 
+    def dispose(self) -> None:
+        """Unlink every body, shape and constraint at the C level.
+
+        A dropped scene is a reference cycle; Pymunk's finalisers then run in the
+        cyclic GC's order, and its space finaliser iterates the space (locked) with
+        Python callbacks: a GC pass inside one that frees a body of the same space
+        calls cpSpaceRemoveBody on a locked space and Chipmunk aborts the process
+        (seen once in ~10^4 resets of PPO training). Removing everything first makes
+        those finalisers no-ops. Called by the env before it drops a scene.
+        """
+        space = self.space
+        space.remove(*space.constraints)
+        space.remove(*space.shapes)
+        space.remove(*space.bodies)
+
     # ------------------------------------------------------------------ brakes
     def _make_brake(self, body: pymunk.Body) -> pymunk.PivotJoint:
         brake = pymunk.PivotJoint(self.space.static_body, body, tuple(body.position), (0.0, 0.0))

@@ -198,3 +198,24 @@ def test_fast_path_matches_public_pymunk_api():
         Fast.step(b.c_space, dt)
     assert a.read() == b.read()
     assert Fast.angle(b.c_link1) == b.link1.angle
+
+
+def test_many_resets_with_aggressive_gc_do_not_abort():
+    """Scenes are dismantled before they are dropped (Scene.dispose): Pymunk's
+    finalisers, run by the cyclic GC in arbitrary order, must never touch a locked
+    space (a Chipmunk abort would kill the process, so run it in a subprocess)."""
+    import subprocess
+    import sys
+
+    code = ("import gc, gymnasium as gym, lm_envs\n"
+            "gc.set_threshold(5, 2, 2)\n"
+            "envs = [gym.make(i) for i in lm_envs.ENV_IDS]\n"
+            "for k in range(700):\n"
+            "    e = envs[k % 3]\n"
+            "    e.reset(seed=k)\n"
+            "    e.step(e.action_space.sample())\n"
+            "    if k % 50 == 0:\n"
+            "        e.unwrapped.set_state(e.unwrapped.get_state())\n"
+            "print('ok')\n")
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0 and "ok" in res.stdout, res.stderr[-1500:]
