@@ -54,7 +54,8 @@ def build(spec: str, env_id: str, seed: int = 0) -> list[tuple[str, object, str 
             if os.path.exists(vn):
                 with open(vn, "rb") as fh:
                     rms = pickle.load(fh).obs_rms
-            out.append((f"ppo:{os.path.basename(os.path.dirname(d))}", NormalisedPolicy(model.policy, rms), d))
+            tag = os.path.basename(os.path.dirname(os.path.normpath(d)))       # e.g. ppo, ppo_bc
+            out.append((f"{tag}:{os.path.basename(os.path.normpath(d))}", NormalisedPolicy(model.policy, rms), d))
         return out
     raise SystemExit(f"unknown policy spec {spec!r}; use oracle:<method>, random, bc:<path>, ppo:<glob>")
 
@@ -81,8 +82,7 @@ def main() -> None:
     frames: dict[str, list] = {}
     for spec in args.policies:
         for name, policy, run_dir in build(spec, args.env):
-            group = name.split(":")[0] + ":" + name.split(":")[1] if name.startswith("oracle") else name
-            group = "ppo" if name.startswith("ppo:") else group
+            group = name.split(":")[0] if run_dir else name    # training seeds of one run tag pool
             fr: list = []
             print(f"{name}: {args.tasks} tasks", file=sys.stderr, flush=True)
             eps = run_episodes(make_env, policy, name, args.tasks, args.task_set,
