@@ -26,7 +26,6 @@ EFFORT_WEIGHT = 0.005    # penalty per step of mean (tau/tau_max)^2 summed over 
 
 VALID_KWARGS = ("control", "obs_format", "params", "render_mode", "goal_range", "start_range",
                 "theta1_range", "tolerance", "velocity_tolerance")
-_START_KEYS = {"R1": ("xi", "theta1"), "R2": ("alpha", "theta1"), "R3": ("xi", "alpha", "theta1")}
 
 
 def _finite_pair(value: Any, name: str) -> tuple[float, float]:
@@ -183,7 +182,7 @@ class LMRobotEnv(gym.Env):
         unknown = sorted(set(options) - {"start", "goal"})
         if unknown:
             raise ValueError(f"unknown reset option(s) {unknown}; valid: ['start', 'goal']")
-        valid_start = _START_KEYS[self.robot]
+        valid_start = self.sliders + ("theta1",)
         user_start = self._check_option(options.get("start"), "start", valid_start)
         user_goal = self._check_option(options.get("goal"), "goal", self.sliders)
         start = {s: float(rng.uniform(-self.start_range, self.start_range)) for s in self.sliders}

@@ -26,25 +26,20 @@ from typing import Any
 
 import numpy as np
 
-from lm_envs.robot import ROBOT_NAMES, Mode, RobotModel
+from lm_envs.robot import ROBOT_MODES, ROBOT_NAMES, ROBOT_SLIDERS, RobotModel
 
 _JOINTS = ("theta1", "theta2", "theta1_dot", "theta2_dot", "foot_height", "contact")
 
 
-def _modes(robot: str) -> tuple[Mode, ...]:
-    return {"R1": (Mode.FREE, Mode.LOCOMOTION), "R2": (Mode.FREE, Mode.MANIPULATION),
-            "R3": tuple(Mode)}[robot]
-
-
 def state_fields(robot: str) -> tuple[str, ...]:
     """Fields of the ``observation`` part (no goal entries)."""
-    sliders = {"R1": ("xi",), "R2": ("alpha",), "R3": ("xi", "alpha")}[robot]
+    sliders = ROBOT_SLIDERS[robot]
     return (sliders + tuple(s + "_dot" for s in sliders) + _JOINTS
-            + tuple("mode_" + m.name for m in _modes(robot)))
+            + tuple("mode_" + m.name for m in ROBOT_MODES[robot]))
 
 
 def goal_fields(robot: str) -> tuple[str, ...]:
-    sliders = {"R1": ("xi",), "R2": ("alpha",), "R3": ("xi", "alpha")}[robot]
+    sliders = ROBOT_SLIDERS[robot]
     return tuple(s + "_goal" for s in sliders) + tuple(s + "_error" for s in sliders)
 
 
@@ -90,8 +85,7 @@ def decode_observation(env_id_or_robot: Any, obs: Any) -> dict[str, Any]:
         if state.shape[-1] != len(names):
             raise ValueError(f"{robot} observation has {len(names)} fields, got shape {state.shape}")
         out = {n: state[..., i] for i, n in enumerate(names)}
-        sliders = {"R1": ("xi",), "R2": ("alpha",), "R3": ("xi", "alpha")}[robot]
-        for i, s in enumerate(sliders):
+        for i, s in enumerate(ROBOT_SLIDERS[robot]):
             out[s + "_goal"] = desired[..., i]
             out[s + "_error"] = desired[..., i] - achieved[..., i]
     else:
@@ -100,7 +94,7 @@ def decode_observation(env_id_or_robot: Any, obs: Any) -> dict[str, Any]:
         if arr.shape[-1:] != (len(names),):
             raise ValueError(f"{robot} flat observation has {len(names)} fields, got shape {arr.shape}")
         out = {n: arr[..., i] for i, n in enumerate(names)}
-    onehot = np.stack([out["mode_" + m.name] for m in _modes(robot)], axis=-1)
-    modes = np.array([int(m) for m in _modes(robot)])
+    onehot = np.stack([out["mode_" + m.name] for m in ROBOT_MODES[robot]], axis=-1)
+    modes = np.array([int(m) for m in ROBOT_MODES[robot]])
     out["mode"] = modes[np.argmax(onehot, axis=-1)]
     return out

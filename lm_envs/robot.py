@@ -51,6 +51,10 @@ def wrap_angle(a: float) -> float:
 
 
 ROBOT_NAMES = ("R1", "R2", "R3")
+# allowed modes (in action-score order) and sliding coordinates (= goal keys) per robot
+ROBOT_MODES = {"R1": (Mode.FREE, Mode.LOCOMOTION), "R2": (Mode.FREE, Mode.MANIPULATION),
+               "R3": (Mode.FREE, Mode.LOCOMOTION, Mode.MANIPULATION, Mode.LOCO_MANIP)}
+ROBOT_SLIDERS = {"R1": ("xi",), "R2": ("alpha",), "R3": ("xi", "alpha")}
 
 
 def allocate(l: float, mu_eff: float, preload: float, tau_max: float,
@@ -99,11 +103,7 @@ class RobotModel:
     @property
     def modes(self) -> tuple[Mode, ...]:
         """The modes this robot allows, in action-score order."""
-        if self.name == "R1":
-            return (Mode.FREE, Mode.LOCOMOTION)
-        if self.name == "R2":
-            return (Mode.FREE, Mode.MANIPULATION)
-        return (Mode.FREE, Mode.LOCOMOTION, Mode.MANIPULATION, Mode.LOCO_MANIP)
+        return ROBOT_MODES[self.name]
 
     @property
     def contact_modes(self) -> tuple[Mode, ...]:
@@ -112,7 +112,7 @@ class RobotModel:
     @property
     def sliders(self) -> tuple[str, ...]:
         """Names of the sliding coordinates (also the goal keys)."""
-        return {"R1": ("xi",), "R2": ("alpha",), "R3": ("xi", "alpha")}[self.name]
+        return ROBOT_SLIDERS[self.name]
 
     @property
     def base_mass(self) -> float:
