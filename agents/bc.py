@@ -2,20 +2,48 @@
 
 Written here because the `imitation` package pins SB3 2.2 and gymnasium 0.29.
 The loss is the negative log-likelihood of the demonstrated actions under the
-policy's Gaussian (as imitation's BC), minus a small entropy bonus; observations
-are normalised with statistics of the demonstrations, saved as a VecNormalize so
-that PPO can start from the cloned policy (scripts/train_ppo.py --bc-warmstart).
+policy's Gaussian (as imitation's BC), minus a small entropy bonus, with a cosine
+learning-rate decay; observations are normalised with statistics of the
+demonstrations, saved beside the policy so that PPO can start from the cloned
+policy (scripts/train_ppo.py --bc-warmstart).
+
+:func:`dagger` (Ross et al. 2011) then removes most of plain BC's compounding
+error: it runs the learner (mixed with the expert with probability beta), has the
+expert label every visited state, aggregates and refits. The oracles are
+closed-loop planners, so they label any state the learner reaches.
+
+Precision matters here: the contact-mode commands that brake a sliding base are
+about 0.05 of the action range (friction bounds the acceleration), so the fit
+needs many more gradient steps than the mode choice does.
 """
 from __future__ import annotations
 
 import os
 from dataclasses import dataclass
+from typing import Any, Callable
 
 import gymnasium as gym
 import numpy as np
 import torch
 from stable_baselines3.common.policies import ActorCriticPolicy
 from stable_baselines3.common.running_mean_std import RunningMeanStd
+
+
+class FrozenRunningMeanStd(RunningMeanStd):
+    """Observation statistics that no longer update: a PPO run warm-started from a
+    cloned policy keeps the inputs that policy was fitted on (VecNormalize would
+    otherwise drift them and degrade the policy before PPO can adapt)."""
+
+    def update(self, arr: np.ndarray) -> None:
+        pass
+
+
+def frozen_obs_rms(path: str) -> FrozenRunningMeanStd:
+    """The observation statistics saved beside a cloned policy (:func:`save_bc`)."""
+    data = np.load(path + ".obs_rms.npz")
+    rms = FrozenRunningMeanStd(shape=data["mean"].shape)
+    rms.mean, rms.var, rms.count = data["mean"], data["var"], float(data["count"])
+    return rms
 
 
 @dataclass
@@ -33,21 +61,35 @@ def make_policy(observation_space: gym.spaces.Space, action_space: gym.spaces.Sp
 def behaviour_clone(observations: np.ndarray, actions: np.ndarray, observation_space: gym.spaces.Space,
                     action_space: gym.spaces.Space, policy_kwargs: dict | None = None, epochs: int = 30,
                     batch_size: int = 256, lr: float = 1e-3, ent_weight: float = 1e-3, seed: int = 0,
-                    log_every: int = 5) -> BCResult:
+                    log_every: int = 5, policy: ActorCriticPolicy | None = None,
+                    obs_rms: RunningMeanStd | None = None) -> BCResult:
     """Fit a policy to (observation, action) pairs. Returns the policy, the
-    observation statistics it expects (normalised inputs) and the loss per epoch."""
+    observation statistics it expects (normalised inputs) and the loss per epoch.
+
+    ``policy`` and ``obs_rms`` continue an earlier fit (DAgger); otherwise a new
+    policy is made and the statistics are those of ``observations``. The learning
+    rate decays from ``lr`` to 0 along a cosine over the epochs.
+    """
     torch.manual_seed(seed)
     rng = np.random.default_rng(seed)
     obs = np.asarray(observations, dtype=np.float64)
     act = np.clip(np.asarray(actions, dtype=np.float32), -1.0, 1.0)
     if len(obs) != len(act) or len(obs) == 0:
         raise ValueError(f"need as many observations as actions (> 0), got {len(obs)} and {len(act)}")
-    rms = RunningMeanStd(shape=obs.shape[1:])
-    rms.update(obs)
+    if epochs < 1 or batch_size < 1:
+        raise ValueError(f"epochs and batch_size must be >= 1, got {epochs} and {batch_size}")
+    if obs_rms is None:
+        rms = RunningMeanStd(shape=obs.shape[1:])
+        rms.update(obs)
+    else:
+        rms = obs_rms
     norm = np.clip((obs - rms.mean) / np.sqrt(rms.var + 1e-8), -10, 10).astype(np.float32)
-    policy = make_policy(observation_space, action_space, policy_kwargs, lr)
+    if policy is None:
+        policy = make_policy(observation_space, action_space, policy_kwargs, lr)
     policy.set_training_mode(True)
     opt = torch.optim.Adam(policy.parameters(), lr=lr)
+    steps_per_epoch = -(-len(norm) // batch_size)
+    sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=epochs * steps_per_epoch)
     x_all, y_all = torch.as_tensor(norm), torch.as_tensor(act)
     losses = []
     for epoch in range(epochs):
@@ -60,6 +102,7 @@ def behaviour_clone(observations: np.ndarray, actions: np.ndarray, observation_s
             opt.zero_grad()
             loss.backward()
             opt.step()
+            sched.step()
             total += loss.item() * len(idx)
             n += len(idx)
         losses.append(total / n)
@@ -67,6 +110,69 @@ def behaviour_clone(observations: np.ndarray, actions: np.ndarray, observation_s
             print(f"  bc epoch {epoch + 1}/{epochs}: loss {losses[-1]:.4f}", flush=True)
     policy.set_training_mode(False)
     return BCResult(policy, rms, losses)
+
+
+@dataclass
+class DaggerResult:
+    result: BCResult
+    observations: np.ndarray
+    actions: np.ndarray
+    history: list[dict]     # per iteration: beta, pairs, learner success on its own rollouts
+
+
+def dagger(make_env: Callable[[], gym.Env], expert: Any, observations: np.ndarray, actions: np.ndarray,
+           iterations: int = 4, episodes: int = 50, beta: float = 0.5, epochs: int = 200,
+           refit_epochs: int = 60, policy_kwargs: dict | None = None, seed0: int = 2_000_000,
+           seed: int = 0, log: Callable[[str], None] | None = print, **bc_kwargs: Any) -> DaggerResult:
+    """DAgger from expert demonstrations ``(observations, actions)``.
+
+    Fits BC (``epochs``), then per iteration i = 1..iterations runs ``episodes``
+    tasks (reset(seed=seed0 + ...), kept apart from the evaluation task sets) where
+    each step executes the expert's action with probability beta**i and the
+    learner's mean action otherwise; the expert (an SB3-style policy with
+    ``predict(obs, episode_start=...)`` and ``reset()``, e.g. an oracle) labels
+    every step; the aggregate is refitted for ``refit_epochs`` from the current
+    policy. The observation statistics stay those of the demonstrations.
+    """
+    if iterations < 0 or episodes < 1 or not (0.0 <= beta <= 1.0):
+        raise ValueError(f"need iterations >= 0, episodes >= 1 and 0 <= beta <= 1, got "
+                         f"{iterations}, {episodes}, {beta}")
+    env = make_env()
+    rng = np.random.default_rng(seed)
+    obs_all = np.asarray(observations, dtype=np.float64)
+    act_all = np.asarray(actions, dtype=np.float32)
+    res = behaviour_clone(obs_all, act_all, env.observation_space, env.action_space, policy_kwargs,
+                          epochs=epochs, seed=seed, log_every=0, **bc_kwargs)
+    history: list[dict] = []
+    for it in range(1, iterations + 1):
+        learner = NormalisedPolicy(res.policy, res.obs_rms)
+        b = beta ** it
+        new_obs, new_act, solved = [], [], 0
+        for k in range(episodes):
+            obs, _ = env.reset(seed=seed0 + (it - 1) * episodes + k)
+            expert.reset()
+            start = True
+            while True:
+                label, _ = expert.predict(obs, episode_start=np.array([start]), deterministic=True)
+                start = False
+                new_obs.append(obs)
+                new_act.append(label)
+                action = label if rng.random() < b else learner.predict(obs)[0]
+                obs, _, term, trunc, info = env.step(action)
+                if term or trunc:
+                    break
+            solved += bool(info["is_success"])
+        obs_all = np.concatenate([obs_all, np.asarray(new_obs, dtype=np.float64)])
+        act_all = np.concatenate([act_all, np.asarray(new_act, dtype=np.float32)])
+        history.append({"iteration": it, "beta": b, "pairs": len(obs_all), "rollout_success": solved / episodes})
+        if log:
+            log(f"  dagger {it}/{iterations}: beta {b:.3f}, rollouts solved {solved}/{episodes}, "
+                f"{len(obs_all)} pairs; refitting")
+        res = behaviour_clone(obs_all, act_all, env.observation_space, env.action_space, policy_kwargs,
+                              epochs=refit_epochs, seed=seed + it, log_every=0, policy=res.policy,
+                              obs_rms=res.obs_rms, **bc_kwargs)
+    env.close()
+    return DaggerResult(res, obs_all, act_all, history)
 
 
 class NormalisedPolicy:

@@ -20,7 +20,7 @@ from baselines import make_oracle
 from lm_envs.observation import robot_name
 
 
-def collect(env_id: str, method: str, episodes: int, seed0: int = 0, dataset_id: str | None = None,
+def collect(env_id: str, method: str, episodes: int, seed0: int = 1_000_000, dataset_id: str | None = None,
             max_episode_steps: int | None = None, overwrite: bool = True) -> "minari.MinariDataset":
     robot = robot_name(env_id)
     dataset_id = dataset_id or f"lm_envs/{robot}/oracle-v0"
@@ -54,7 +54,8 @@ def main() -> None:
     ap.add_argument("--env", default="LMRobot-R1-v0")
     ap.add_argument("--method", default="stroke", choices=["stroke", "bracket"])
     ap.add_argument("--episodes", type=int, default=200)
-    ap.add_argument("--seed0", type=int, default=0)
+    ap.add_argument("--seed0", type=int, default=1_000_000,
+                    help="first task seed (default: task set 10, apart from the evaluation sets)")
     ap.add_argument("--dataset-id", default=None)
     args = ap.parse_args()
     ds = collect(args.env, args.method, args.episodes, args.seed0, args.dataset_id)

@@ -1,23 +1,31 @@
 #!/usr/bin/env python
-"""Behaviour cloning of an oracle Minari dataset into an SB3 ActorCriticPolicy.
+"""Behaviour cloning (plus DAgger) of the oracle into an SB3 ActorCriticPolicy.
 
     python scripts/collect_demos.py --env LMRobot-R1-v0 --episodes 200
     python scripts/train_bc.py --env LMRobot-R1-v0 --out runs/bc/R1/policy.zip
+    python scripts/train_bc.py --env LMRobot-R1-v0 --dagger 0      # plain BC
 
-The policy has PPO's architecture (agents/hyperparams/ppo.yml) so that
+Starts from the Minari dataset lm_envs/<robot>/oracle-v0, then runs --dagger
+iterations of DAgger with the same oracle as labeller (agents.bc.dagger). The
+policy has PPO's architecture (agents/hyperparams/ppo.yml), so that
 `scripts/train_ppo.py --bc-warmstart runs/bc/R1/policy.zip` can start from it.
 """
 from __future__ import annotations
 
 import argparse
+import json
+import os
+import time
 
 import gymnasium as gym
 import minari
 import numpy as np
+import torch
 
 import lm_envs  # noqa: F401
-from agents.bc import behaviour_clone, save_bc
-from agents.config import load_hyperparams
+from agents.bc import dagger, save_bc
+from agents.config import episode_limit, load_hyperparams
+from baselines import make_oracle
 from lm_envs.observation import robot_name
 
 
@@ -34,20 +42,34 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--env", default="LMRobot-R1-v0")
     ap.add_argument("--dataset-id", default=None, help="default lm_envs/<robot>/oracle-v0")
-    ap.add_argument("--epochs", type=int, default=30)
+    ap.add_argument("--method", default="stroke", choices=["stroke", "bracket"], help="DAgger's labeller")
+    ap.add_argument("--epochs", type=int, default=150, help="epochs of the first (BC) fit")
+    ap.add_argument("--dagger", type=int, default=4, help="DAgger iterations (0: plain BC)")
+    ap.add_argument("--dagger-episodes", type=int, default=50, help="learner episodes per iteration")
+    ap.add_argument("--refit-epochs", type=int, default=50, help="epochs of each DAgger refit")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", default=None, help="default runs/bc/<robot>/policy.zip")
     args = ap.parse_args()
+    torch.set_num_threads(1)
     robot = robot_name(args.env)
     obs, act = load_pairs(args.dataset_id or f"lm_envs/{robot}/oracle-v0")
-    env = gym.make(args.env)
+    limit = episode_limit(args.env)
+
+    def make_env() -> gym.Env:
+        return gym.make(args.env, max_episode_steps=limit)
+
     hp = load_hyperparams(args.env)
-    print(f"behaviour cloning on {len(obs)} pairs")
-    res = behaviour_clone(obs, act, env.observation_space, env.action_space,
-                          hp["ppo"].get("policy_kwargs"), epochs=args.epochs, seed=args.seed)
+    print(f"behaviour cloning on {len(obs)} demonstrated pairs, then {args.dagger} DAgger iterations")
+    t0 = time.time()
+    res = dagger(make_env, make_oracle(args.env, args.method), obs, act, iterations=args.dagger,
+                 episodes=args.dagger_episodes, epochs=args.epochs, refit_epochs=args.refit_epochs,
+                 policy_kwargs=hp["ppo"].get("policy_kwargs"), seed=args.seed)
     out = args.out or f"runs/bc/{robot}/policy.zip"
-    save_bc(res, out)
-    print(f"saved {out}")
+    save_bc(res.result, out)
+    with open(os.path.join(os.path.dirname(out) or ".", "bc_log.json"), "w") as fh:
+        json.dump({"pairs": len(res.observations), "wall_time_s": time.time() - t0,
+                   "history": res.history, "losses": res.result.losses}, fh, indent=1)
+    print(f"saved {out} ({len(res.observations)} pairs, {time.time() - t0:.0f} s)")
 
 
 if __name__ == "__main__":

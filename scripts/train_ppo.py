@@ -24,10 +24,9 @@ import argparse
 import os
 import time
 
-import numpy as np
 import torch
 from stable_baselines3 import PPO
-from stable_baselines3.common.callbacks import CheckpointCallback, EvalCallback
+from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback, EvalCallback
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.logger import configure
 from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
@@ -45,6 +44,8 @@ ap.add_argument("--out", default="runs", help="root of the run layout")
 ap.add_argument("--conf-file", default=DEFAULT_HYPERPARAMS)
 ap.add_argument("--resume", action="store_true", help="continue the run in its directory")
 ap.add_argument("--bc-warmstart", default=None, help="policy.zip from scripts/train_bc.py")
+ap.add_argument("--critic-warmup", type=int, default=50_000,
+                help="with --bc-warmstart: env steps during which only the value function learns")
 ap.add_argument("--eval-freq", type=int, default=20_000, help="env steps between evaluations")
 ap.add_argument("--eval-episodes", type=int, default=20)
 ap.add_argument("--checkpoint-freq", type=int, default=100_000)
@@ -74,9 +75,9 @@ if hp["normalize"]:
     if args.resume and os.path.exists(vecnorm_path):
         env = VecNormalize.load(vecnorm_path, env)
     elif args.bc_warmstart:
+        from agents.bc import frozen_obs_rms
         env = VecNormalize(env, gamma=hp["ppo"].get("gamma", 0.99))
-        stats = np.load(args.bc_warmstart + ".obs_rms.npz")   # start from the demos' statistics
-        env.obs_rms.mean, env.obs_rms.var, env.obs_rms.count = stats["mean"], stats["var"], float(stats["count"])
+        env.obs_rms = frozen_obs_rms(args.bc_warmstart)   # the cloned policy's inputs, kept fixed
     else:
         env = VecNormalize(env, gamma=hp["ppo"].get("gamma", 0.99))
     eval_env = VecNormalize(eval_env, training=False, norm_reward=False)   # synced by EvalCallback
@@ -98,6 +99,37 @@ else:
 model.set_logger(configure(run_dir, ["stdout", "csv", "tensorboard"]))
 
 # ------------------------------------------------------------------ callbacks
+class CriticWarmup(BaseCallback):
+    """Freeze the actor (policy net, action net, log_std) for the first `steps` env
+    steps of a warm-started run, so that PPO's first updates follow a fitted value
+    function instead of a random one (which would undo the cloned policy)."""
+
+    def __init__(self, steps: int):
+        super().__init__()
+        self.steps, self.frozen = steps, False
+
+    def _actor_params(self):
+        p = self.model.policy
+        return [*p.mlp_extractor.policy_net.parameters(), *p.action_net.parameters(), p.log_std]
+
+    def _set(self, frozen: bool) -> None:
+        for param in self._actor_params():
+            param.requires_grad_(not frozen)
+        if frozen != self.frozen:
+            print(f"critic warm-up: actor {'frozen' if frozen else 'released'} at {self.num_timesteps:,} steps")
+        self.frozen = frozen
+
+    def _on_training_start(self) -> None:
+        self._set(self.num_timesteps < self.steps)
+
+    def _on_rollout_end(self) -> None:
+        if self.frozen and self.num_timesteps >= self.steps:
+            self._set(False)
+
+    def _on_step(self) -> bool:
+        return True
+
+
 callbacks = [
     EvalCallback(eval_env, n_eval_episodes=args.eval_episodes, eval_freq=max(1, args.eval_freq // n_envs),
                  log_path=os.path.join(run_dir, "eval"), best_model_save_path=os.path.join(run_dir, "best"),
@@ -106,6 +138,8 @@ callbacks = [
                        save_path=os.path.join(run_dir, "checkpoints"), name_prefix="model",
                        save_vecnormalize=True),
 ]
+if args.bc_warmstart and args.critic_warmup > 0:
+    callbacks.append(CriticWarmup(args.critic_warmup))
 
 
 def save() -> None:

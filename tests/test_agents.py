@@ -103,3 +103,106 @@ def test_bc_imitates_the_oracle(demos):
     mode_rand = np.mean(np.argmax(rand[:, :2], 1) == np.argmax(act[:, :2], 1))
     assert mode_bc > 0.9 > mode_rand + 0.3
     assert np.mean((pred[:, 2:] - act[:, 2:]) ** 2) < 0.5 * np.mean((rand[:, 2:] - act[:, 2:]) ** 2)
+
+
+def test_dagger_labels_every_visited_state_with_the_oracle(demos):
+    """beta = 1: the DAgger rollouts are the oracle's own episodes on the DAgger task
+    seeds, labelled with its actions; the aggregate grows by exactly those pairs."""
+    sys.path.insert(0, os.path.join(ROOT, "scripts"))
+    from train_bc import load_pairs
+
+    from agents.bc import dagger
+    from baselines import make_oracle
+
+    obs, act = load_pairs("lm_envs/R1/oracle-v0")
+
+    def make_env():
+        return gym.make("LMRobot-R1-v0", max_episode_steps=150)
+
+    res = dagger(make_env, make_oracle("R1"), obs, act, iterations=1, episodes=3, beta=1.0, epochs=2,
+                 refit_epochs=2, seed0=777, log=None)
+    env, oracle = make_env(), make_oracle("R1")
+    ref_obs, ref_act = [], []
+    for k in range(3):
+        o, _ = env.reset(seed=777 + k)
+        oracle.reset()
+        while True:
+            a, _ = oracle.predict(o)
+            ref_obs.append(o)
+            ref_act.append(a)
+            o, _, term, trunc, _ = env.step(a)
+            if term or trunc:
+                break
+    assert len(res.observations) == len(obs) + len(ref_obs)
+    assert np.allclose(res.observations[len(obs):], ref_obs)
+    assert np.allclose(res.actions[len(obs):], ref_act)
+    assert res.history == [{"iteration": 1, "beta": 1.0, "pairs": len(res.observations), "rollout_success": 1.0}]
+    with pytest.raises(ValueError, match="beta"):
+        dagger(make_env, oracle, obs, act, beta=1.5)
+
+
+@pytest.mark.slow
+def test_dagger_policy_beats_random_in_closed_loop(tmp_path, monkeypatch):
+    """The README's BC recipe (200 demos, BC, 4 DAgger rounds) on R1 solves tasks
+    the random policy never solves, on a task set it was not trained on."""
+    monkeypatch.setenv("MINARI_DATASETS_PATH", str(tmp_path / "minari"))
+    sys.path.insert(0, os.path.join(ROOT, "scripts"))
+    from collect_demos import collect
+    from train_bc import load_pairs
+
+    from agents.bc import NormalisedPolicy, dagger
+    from agents.config import load_hyperparams
+    from agents.evaluation import RandomPolicy, run_episodes
+    from baselines import make_oracle
+
+    collect("LMRobot-R1-v0", "stroke", 200)
+    obs, act = load_pairs("lm_envs/R1/oracle-v0")
+
+    def make_env():
+        return gym.make("LMRobot-R1-v0", max_episode_steps=400)
+
+    res = dagger(make_env, make_oracle("R1"), obs, act, epochs=150, refit_epochs=50, log=None,
+                 policy_kwargs=load_hyperparams("LMRobot-R1-v0")["ppo"]["policy_kwargs"])
+    learner = NormalisedPolicy(res.result.policy, res.result.obs_rms)
+    bc = run_episodes(make_env, learner, "bc", n_tasks=20)
+    rnd = run_episodes(make_env, RandomPolicy(make_env().action_space, seed=0), "random", n_tasks=20)
+    assert sum(e.success for e in bc) >= 2 > sum(e.success for e in rnd)
+    assert np.median([e.distance for e in bc]) < 0.5 * np.median([e.distance for e in rnd])
+
+
+def test_warm_start_keeps_the_cloned_actor_during_critic_warmup(demos, tmp_path):
+    """--bc-warmstart: PPO starts from the cloned actor, keeps its input statistics
+    fixed, and trains only the value function during the critic warm-up."""
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.policies import ActorCriticPolicy
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    sys.path.insert(0, os.path.join(ROOT, "scripts"))
+    from train_bc import load_pairs
+
+    from agents.bc import behaviour_clone, save_bc
+    from agents.config import load_hyperparams
+
+    obs, act = load_pairs("lm_envs/R1/oracle-v0")
+    env = gym.make("LMRobot-R1-v0")
+    res = behaviour_clone(obs, act, env.observation_space, env.action_space,
+                          load_hyperparams("LMRobot-R1-v0")["ppo"]["policy_kwargs"], epochs=5, log_every=0)
+    bc_path = str(tmp_path / "bc" / "policy.zip")
+    save_bc(res, bc_path)
+    cmd = [sys.executable, os.path.join(ROOT, "scripts", "train_ppo.py"), "--env", "LMRobot-R1-v0",
+           "--timesteps", "4096", "--n-envs", "2", "--out", str(tmp_path), "--eval-freq", "100000",
+           "--max-episode-steps", "100", "--bc-warmstart", bc_path, "--critic-warmup", "100000",
+           "--tag", "ppo_bc"]
+    out = subprocess.run(cmd, capture_output=True, text=True, timeout=600, env=dict(os.environ, PYTHONPATH=ROOT))
+    assert out.returncode == 0, out.stderr[-2000:]
+    run = tmp_path / "LMRobot-R1-v0" / "ppo_bc" / "seed0"
+    ppo = PPO.load(run / "model.zip", device="cpu").policy.state_dict()
+    bc = ActorCriticPolicy.load(bc_path, device="cpu").state_dict()
+    actor = [k for k in bc if k.startswith(("mlp_extractor.policy_net", "action_net", "log_std"))]
+    critic = [k for k in bc if k.startswith(("mlp_extractor.value_net", "value_net"))]
+    assert actor and critic
+    assert all(torch.equal(ppo[k], bc[k]) for k in actor)
+    assert any(not torch.equal(ppo[k], bc[k]) for k in critic)
+    norm = VecNormalize.load(str(run / "vecnormalize.pkl"), DummyVecEnv([lambda: gym.make("LMRobot-R1-v0")]))
+    assert np.array_equal(norm.obs_rms.mean, res.obs_rms.mean)
