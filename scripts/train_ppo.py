@@ -24,6 +24,7 @@ import argparse
 import os
 import time
 
+import numpy as np
 import torch
 from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback, EvalCallback
@@ -130,10 +131,20 @@ class CriticWarmup(BaseCallback):
         return True
 
 
+evaluator = EvalCallback(eval_env, n_eval_episodes=args.eval_episodes, eval_freq=max(1, args.eval_freq // n_envs),
+                         log_path=os.path.join(run_dir, "eval"), best_model_save_path=os.path.join(run_dir, "best"),
+                         deterministic=True, verbose=1)
+eval_log = os.path.join(run_dir, "eval", "evaluations.npz")
+if args.resume and os.path.exists(eval_log):      # continue the learning curve, do not restart it
+    old = np.load(eval_log)
+    evaluator.evaluations_timesteps = list(old["timesteps"])
+    evaluator.evaluations_results = [list(r) for r in old["results"]]
+    evaluator.evaluations_length = [list(r) for r in old["ep_lengths"]]
+    if "successes" in old:
+        evaluator.evaluations_successes = [list(r) for r in old["successes"]]
+    evaluator.best_mean_reward = float(np.max(np.mean(old["results"], axis=1)))
 callbacks = [
-    EvalCallback(eval_env, n_eval_episodes=args.eval_episodes, eval_freq=max(1, args.eval_freq // n_envs),
-                 log_path=os.path.join(run_dir, "eval"), best_model_save_path=os.path.join(run_dir, "best"),
-                 deterministic=True, verbose=1),
+    evaluator,
     CheckpointCallback(save_freq=max(1, args.checkpoint_freq // n_envs),
                        save_path=os.path.join(run_dir, "checkpoints"), name_prefix="model",
                        save_vecnormalize=True),

@@ -53,6 +53,15 @@ def test_smoke_training_loads_and_evaluates(tmp_path):
     env = gym.make("LMRobot-R1-v0", max_episode_steps=50)
     mean, _ = evaluate_policy(model, env, n_eval_episodes=2)
     assert np.isfinite(mean)
+    # --resume continues the run: more steps, and the learning curve is extended, not restarted
+    before = np.load(run / "eval" / "evaluations.npz")["timesteps"]
+    res = subprocess.run(cmd[:4] + ["--timesteps", "1024"] + cmd[6:] + ["--resume"], capture_output=True,
+                         text=True, timeout=600, env=dict(os.environ, PYTHONPATH=ROOT))
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert PPO.load(run / "model.zip", device="cpu").num_timesteps >= model.num_timesteps + 1024
+    after = np.load(run / "eval" / "evaluations.npz")["timesteps"]
+    assert len(after) > len(before) and np.array_equal(after[:len(before)], before)
+    assert np.all(np.diff(after) > 0)
 
 
 @pytest.fixture
