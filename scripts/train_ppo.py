@@ -16,12 +16,14 @@ Run layout (one directory per run):
 
 Hyperparameters: agents/hyperparams/ppo.yml (rl-zoo format; --conf-file to change).
 Evaluation runs on a separate env seeded 10_000 + seed and reports the success rate
-(info["is_success"]). Ctrl-C saves a usable model and normalisation first.
+(info["is_success"]). Ctrl-C (SIGINT, also when started in the background, where
+the shell would ignore it) and SIGTERM save a usable model and normalisation first.
 """
 from __future__ import annotations
 
 import argparse
 import os
+import signal
 import time
 
 import numpy as np
@@ -161,6 +163,12 @@ def save() -> None:
 
 
 # ----------------------------------------------------------------------- train
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
+signal.signal(signal.SIGINT, signal.default_int_handler)   # background jobs inherit SIG_IGN
+signal.signal(signal.SIGTERM, _interrupt)
 t0 = time.time()
 try:
     model.learn(total_timesteps=timesteps, callback=callbacks, progress_bar=True,

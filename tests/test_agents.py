@@ -64,6 +64,31 @@ def test_smoke_training_loads_and_evaluates(tmp_path):
     assert np.all(np.diff(after) > 0)
 
 
+def test_interrupted_training_saves_a_usable_model(tmp_path):
+    """SIGTERM (and Ctrl-C) mid-run: train_ppo.py saves model and normalisation, exits 0."""
+    import signal
+    import time
+
+    from stable_baselines3 import PPO
+
+    cmd = [sys.executable, os.path.join(ROOT, "scripts", "train_ppo.py"), "--env", "LMRobot-R1-v0",
+           "--timesteps", "10000000", "--n-envs", "2", "--out", str(tmp_path), "--eval-freq", "1000000",
+           "--max-episode-steps", "100"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env=dict(os.environ, PYTHONPATH=ROOT))
+    run = tmp_path / "LMRobot-R1-v0" / "ppo" / "seed0"
+    deadline = time.time() + 300
+    while not (run / "progress.csv").exists() or (run / "progress.csv").stat().st_size == 0:
+        assert proc.poll() is None and time.time() < deadline, proc.stderr.read()[-2000:]
+        time.sleep(0.5)
+    proc.send_signal(signal.SIGTERM)
+    out, err = proc.communicate(timeout=300)
+    assert proc.returncode == 0, err[-2000:]
+    assert "interrupted" in out
+    model = PPO.load(run / "model.zip", device="cpu")
+    assert 0 < model.num_timesteps < 10_000_000 and (run / "vecnormalize.pkl").exists()
+
+
 @pytest.fixture
 def demos(tmp_path, monkeypatch):
     pytest.importorskip("minari")
