@@ -26,6 +26,7 @@ import math
 from typing import Any
 
 import pymunk
+from pymunk._chipmunk import ffi as _ffi
 from pymunk._chipmunk import lib as _cp
 
 from lm_envs.robot import RobotModel, wrap_angle
@@ -159,19 +160,26 @@ class Scene:
         self.c_motor1, self.c_motor2 = self.motor1._constraint, self.motor2._constraint
 
     def dispose(self) -> None:
-        """Unlink every body, shape and constraint at the C level.
+        """Unlink every body, shape and constraint at the C level, the static body too.
 
-        A dropped scene is a reference cycle; Pymunk's finalisers then run in the
-        cyclic GC's order, and its space finaliser iterates the space (locked) with
-        Python callbacks: a GC pass inside one that frees a body of the same space
-        calls cpSpaceRemoveBody on a locked space and Chipmunk aborts the process
-        (seen once in ~10^4 resets of PPO training). Removing everything first makes
-        those finalisers no-ops. Called by the env before it drops a scene.
+        Pymunk's space finaliser (``spacefree``) lists what is still in the C space
+        through Python callbacks, with the space locked, then removes each item.
+        Python code there can start a GC pass whose finalisers touch the same space:
+        freeing a body of a locked space aborts Chipmunk (``!space->locked``, seen
+        once in ~10^4 resets), and freeing a listed body before its removal leaves
+        a dangling pointer whose removal segfaults in cpSpaceRemoveBody (seen once in
+        PPO training, after ``space.bodies`` was already emptied here: the static
+        body, which Pymunk adds at the C level only, was still in the space).
+        Leaving the C space empty gives ``spacefree`` nothing to iterate, so no
+        Python code runs inside it. Called by the env before it drops a scene.
         """
         space = self.space
         space.remove(*space.constraints)
         space.remove(*space.shapes)
         space.remove(*space.bodies)
+        static = space.static_body._body
+        if _cp.cpBodyGetSpace(static) != _ffi.NULL:
+            _cp.cpSpaceRemoveBody(space._space, static)
 
     # ------------------------------------------------------------------ brakes
     def _make_brake(self, body: pymunk.Body) -> pymunk.PivotJoint:

@@ -219,3 +219,26 @@ def test_many_resets_with_aggressive_gc_do_not_abort():
             "print('ok')\n")
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
     assert res.returncode == 0 and "ok" in res.stdout, res.stderr[-1500:]
+
+
+def test_disposed_scene_leaves_nothing_for_pymunks_space_finaliser():
+    """After Scene.dispose the C space holds no body (not even Pymunk's static
+    body), shape or constraint, so Pymunk's space finaliser runs no Python code
+    on a locked space (the path of a Chipmunk abort and of a segfault in training)."""
+    from pymunk._chipmunk import ffi, lib
+
+    for robot in ("R1", "R2", "R3"):
+        env = gym.make(f"LMRobot-{robot}-v0")
+        env.reset(seed=0)
+        scene = env.unwrapped._scene
+        c_space = scene.space._space
+        scene.dispose()
+        for each, it in ((lib.cpSpaceEachBody, lib.ext_cpSpaceBodyIteratorFunc),
+                         (lib.cpSpaceEachShape, lib.ext_cpSpaceShapeIteratorFunc),
+                         (lib.cpSpaceEachConstraint, lib.ext_cpSpaceConstraintIteratorFunc)):
+            found: list = []
+            each(c_space, it, ffi.new_handle(found))
+            assert found == [], (robot, each)
+        assert lib.cpBodyGetSpace(scene.space.static_body._body) == ffi.NULL
+        env.close()
+        env.close()
