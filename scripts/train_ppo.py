@@ -170,6 +170,7 @@ def _interrupt(signum, frame):
 signal.signal(signal.SIGINT, signal.default_int_handler)   # background jobs inherit SIG_IGN
 signal.signal(signal.SIGTERM, _interrupt)
 t0 = time.time()
+start_steps = model.num_timesteps
 try:
     model.learn(total_timesteps=timesteps, callback=callbacks, progress_bar=True,
                 reset_num_timesteps=not args.resume)
@@ -178,4 +179,5 @@ except KeyboardInterrupt:
 finally:
     save()
     wall = time.time() - t0
-    print(f"wall time {wall:.0f} s ({model.num_timesteps / max(wall, 1e-9):,.0f} steps/s)")
+    done = model.num_timesteps - start_steps
+    print(f"wall time {wall:.0f} s for {done:,} steps ({done / max(wall, 1e-9):,.0f} steps/s)")
