@@ -4,10 +4,10 @@
     python scripts/demo.py [--env LMRobot-R3-v0] [--policy agents/pretrained/LMRobot-R3-v0/policy.zip]
                            [--tasks 5] [--gif docs/r3_demo.gif]
 
-Runs the stroke oracle, the shipped agent (PPO fine-tuned from a DAgger clone of
-the oracle; how it was made: agents/pretrained/README.md) and a random policy on
-the same seeded tasks (task set 0), prints the comparison and writes a
-side-by-side GIF (oracle | agent) of task 0. Nothing is trained.
+Runs the stroke oracle, the shipped agent (the DAgger clone of the oracle, the best
+R3 learner we have; how it was made and how it scores: agents/pretrained/README.md)
+and a random policy on the same seeded tasks (task set 0), prints the comparison
+and writes a side-by-side GIF (oracle | agent) of task 0. Nothing is trained.
 """
 from __future__ import annotations
 
@@ -45,7 +45,7 @@ def main() -> None:
         return gym.make(args.env, max_episode_steps=limit, render_mode="rgb_array" if args.gif else None)
 
     policies = {"oracle:stroke": make_oracle(args.env, "stroke"),
-                "agent (PPO from DAgger)": load_bc(path),
+                "agent (shipped)": load_bc(path),
                 "random": RandomPolicy(gym.make(args.env).action_space, seed=0)}
     frames, rows = {}, []
     for name, policy in policies.items():
@@ -61,7 +61,7 @@ def main() -> None:
     print("\n".join(rows))
     if args.gif:
         import imageio.v2 as imageio
-        a, b = frames["oracle:stroke"], frames["agent (PPO from DAgger)"]
+        a, b = frames["oracle:stroke"], frames["agent (shipped)"]
         n = max(len(a), len(b))
         side = [np.concatenate([a[min(i, len(a) - 1)], b[min(i, len(b) - 1)]], axis=1) for i in range(0, n, 3)]
         os.makedirs(os.path.dirname(args.gif) or ".", exist_ok=True)

@@ -240,3 +240,20 @@ def test_warm_start_keeps_the_cloned_actor_during_critic_warmup(demos, tmp_path)
     assert any(not torch.equal(ppo[k], bc[k]) for k in critic)
     norm = VecNormalize.load(str(run / "vecnormalize.pkl"), DummyVecEnv([lambda: gym.make("LMRobot-R1-v0")]))
     assert np.array_equal(norm.obs_rms.mean, res.obs_rms.mean)
+
+
+def test_demo_runs_the_shipped_agent():
+    """`make demo`'s script: the shipped R3 agent loads, acts through the env's action
+    interface, and the comparison table is printed (one task, no GIF)."""
+    from agents.bc import load_bc
+
+    policy = load_bc(os.path.join(ROOT, "agents", "pretrained", "LMRobot-R3-v0", "policy.zip"))
+    env = gym.make("LMRobot-R3-v0")
+    obs, _ = env.reset(seed=0)
+    action, _ = policy.predict(obs)
+    assert env.action_space.contains(np.asarray(action, dtype=np.float32))
+    res = subprocess.run([sys.executable, os.path.join(ROOT, "scripts", "demo.py"), "--tasks", "1", "--gif", ""],
+                         capture_output=True, text=True, timeout=600, env=dict(os.environ, PYTHONPATH=ROOT))
+    assert res.returncode == 0, res.stderr[-2000:]
+    for name in ("oracle:stroke", "agent (shipped)", "random"):
+        assert f"| {name} |" in res.stdout
