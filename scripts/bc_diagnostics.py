@@ -1,0 +1,82 @@
+#!/usr/bin/env python
+"""Why cloning the oracle is hard here: the two measurements quoted in the README.
+
+    python scripts/bc_diagnostics.py [--tasks 20]
+
+1. A memoryless oracle: the stroke oracle re-planning from scratch at every step
+   (its executor reset each step), i.e. a function of the observation alone, which
+   is what a cloned MLP can represent. Success on task set 0 per robot.
+2. Plain BC (no DAgger) on 200 R1 oracle demonstrations (task seeds 1,000,000 + k)
+   after 40 and 200 epochs: closed-loop success on task set 0.
+"""
+from __future__ import annotations
+
+import argparse
+
+import gymnasium as gym
+import numpy as np
+import torch
+
+import lm_envs  # noqa: F401
+from agents.bc import NormalisedPolicy, behaviour_clone
+from agents.config import episode_limit, load_hyperparams
+from agents.evaluation import run_episodes
+from baselines import make_oracle
+
+
+class MemorylessOracle:
+    """The oracle with its plan state dropped before every action."""
+
+    def __init__(self, oracle):
+        self.oracle = oracle
+
+    def reset(self) -> None:
+        self.oracle.reset()
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        self.oracle.reset()
+        return self.oracle.predict(observation, state, np.array([True]), deterministic)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--tasks", type=int, default=20)
+    ap.add_argument("--demos", type=int, default=200)
+    args = ap.parse_args()
+    torch.set_num_threads(1)
+    print("| robot | oracle | memoryless oracle |\n|---|---|---|")
+    for robot in ("R1", "R2", "R3"):
+        env_id = f"LMRobot-{robot}-v0"
+
+        def make_env(env_id=env_id):
+            return gym.make(env_id, max_episode_steps=episode_limit(env_id))
+        full = run_episodes(make_env, make_oracle(env_id), "oracle", args.tasks)
+        memoryless = run_episodes(make_env, MemorylessOracle(make_oracle(env_id)), "memoryless", args.tasks)
+        print(f"| {robot} | {sum(e.success for e in full)}/{args.tasks} | "
+              f"{sum(e.success for e in memoryless)}/{args.tasks} |", flush=True)
+
+    env_id = "LMRobot-R1-v0"
+    env, oracle = gym.make(env_id, max_episode_steps=episode_limit(env_id)), make_oracle(env_id)
+    obs_l, act_l = [], []
+    for k in range(args.demos):
+        obs, _ = env.reset(seed=1_000_000 + k)
+        oracle.reset()
+        while True:
+            action, _ = oracle.predict(obs)
+            obs_l.append(obs)
+            act_l.append(action)
+            obs, _, term, trunc, _ = env.step(action)
+            if term or trunc:
+                break
+    kwargs = load_hyperparams(env_id)["ppo"].get("policy_kwargs")
+    print(f"\nplain BC on {args.demos} R1 demonstrations ({len(obs_l)} pairs)\n| epochs | closed-loop success |\n|---|---|")
+    for epochs in (40, 200):
+        res = behaviour_clone(np.array(obs_l), np.array(act_l), env.observation_space, env.action_space,
+                              kwargs, epochs=epochs, log_every=0)
+        eps = run_episodes(lambda: gym.make(env_id, max_episode_steps=episode_limit(env_id)),
+                           NormalisedPolicy(res.policy, res.obs_rms), "bc", args.tasks)
+        print(f"| {epochs} | {sum(e.success for e in eps)}/{args.tasks} |", flush=True)
+
+
+if __name__ == "__main__":
+    main()
