@@ -7,8 +7,7 @@ learning-rate decay; observations are normalised with statistics of the
 demonstrations, saved beside the policy so that PPO can start from the cloned
 policy (scripts/train_ppo.py --bc-warmstart).
 
-:func:`dagger` (Ross et al. 2011) then removes most of plain BC's compounding
-error: it runs the learner (mixed with the expert with probability beta), has the
+:func:`dagger` (Ross et al. 2011) then reduces plain BC's compounding error: it runs the learner (mixed with the expert with probability beta), has the
 expert label every visited state, aggregates and refits. The oracles are
 closed-loop planners, so they label any state the learner reaches.
 
@@ -38,10 +37,10 @@ class FrozenRunningMeanStd(RunningMeanStd):
         pass
 
 
-def frozen_obs_rms(path: str) -> FrozenRunningMeanStd:
-    """The observation statistics saved beside a cloned policy (:func:`save_bc`)."""
+def load_obs_rms(path: str, frozen: bool = False) -> RunningMeanStd:
+    """The observation statistics saved beside a policy by :func:`save_bc`."""
     data = np.load(path + ".obs_rms.npz")
-    rms = FrozenRunningMeanStd(shape=data["mean"].shape)
+    rms = (FrozenRunningMeanStd if frozen else RunningMeanStd)(shape=data["mean"].shape)
     rms.mean, rms.var, rms.count = data["mean"], data["var"], float(data["count"])
     return rms
 
@@ -117,7 +116,7 @@ class DaggerResult:
     result: BCResult
     observations: np.ndarray
     actions: np.ndarray
-    history: list[dict]     # per iteration: beta, pairs, learner success on its own rollouts
+    history: list[dict]     # per iteration: beta, pairs, success of its (mixed) rollouts
 
 
 def dagger(make_env: Callable[[], gym.Env], expert: Any, observations: np.ndarray, actions: np.ndarray,
@@ -201,8 +200,4 @@ def save_bc(result: BCResult, path: str) -> None:
 
 
 def load_bc(path: str) -> NormalisedPolicy:
-    policy = ActorCriticPolicy.load(path, device="cpu")
-    data = np.load(path + ".obs_rms.npz")
-    rms = RunningMeanStd(shape=data["mean"].shape)
-    rms.mean, rms.var, rms.count = data["mean"], data["var"], float(data["count"])
-    return NormalisedPolicy(policy, rms)
+    return NormalisedPolicy(ActorCriticPolicy.load(path, device="cpu"), load_obs_rms(path))

@@ -78,9 +78,9 @@ if hp["normalize"]:
     if args.resume and os.path.exists(vecnorm_path):
         env = VecNormalize.load(vecnorm_path, env)
     elif args.bc_warmstart:
-        from agents.bc import frozen_obs_rms
+        from agents.bc import load_obs_rms
         env = VecNormalize(env, gamma=hp["ppo"].get("gamma", 0.99))
-        env.obs_rms = frozen_obs_rms(args.bc_warmstart)   # the cloned policy's inputs, kept fixed
+        env.obs_rms = load_obs_rms(args.bc_warmstart, frozen=True)   # the cloned policy's inputs, kept fixed
     else:
         env = VecNormalize(env, gamma=hp["ppo"].get("gamma", 0.99))
     eval_env = VecNormalize(eval_env, training=False, norm_reward=False)   # synced by EvalCallback
