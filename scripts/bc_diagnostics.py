@@ -12,6 +12,8 @@
 from __future__ import annotations
 
 import argparse
+import os
+import sys
 
 import gymnasium as gym
 import numpy as np
@@ -22,6 +24,10 @@ from agents.bc import NormalisedPolicy, behaviour_clone
 from agents.config import episode_limit, load_hyperparams
 from agents.evaluation import run_episodes
 from baselines import make_oracle
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from collect_demos import collect  # noqa: E402
+from train_bc import load_pairs  # noqa: E402
 
 
 class MemorylessOracle:
@@ -56,22 +62,14 @@ def main() -> None:
               f"{sum(e.success for e in memoryless)}/{args.tasks} |", flush=True)
 
     env_id = "LMRobot-R1-v0"
-    env, oracle = gym.make(env_id, max_episode_steps=episode_limit(env_id)), make_oracle(env_id)
-    obs_l, act_l = [], []
-    for k in range(args.demos):
-        obs, _ = env.reset(seed=1_000_000 + k)
-        oracle.reset()
-        while True:
-            action, _ = oracle.predict(obs)
-            obs_l.append(obs)
-            act_l.append(action)
-            obs, _, term, trunc, _ = env.step(action)
-            if term or trunc:
-                break
+    env = gym.make(env_id)
+    # the README's demonstrations (seeds 1,000,000 + k), under their own dataset id
+    collect(env_id, "stroke", args.demos, dataset_id="lm_envs/R1/oracle-diagnostics-v0")
+    obs_l, act_l = load_pairs("lm_envs/R1/oracle-diagnostics-v0")
     kwargs = load_hyperparams(env_id)["ppo"].get("policy_kwargs")
     print(f"\nplain BC on {args.demos} R1 demonstrations ({len(obs_l)} pairs)\n| epochs | closed-loop success |\n|---|---|")
     for epochs in (40, 200):
-        res = behaviour_clone(np.array(obs_l), np.array(act_l), env.observation_space, env.action_space,
+        res = behaviour_clone(obs_l, act_l, env.observation_space, env.action_space,
                               kwargs, epochs=epochs, log_every=0)
         eps = run_episodes(lambda: gym.make(env_id, max_episode_steps=episode_limit(env_id)),
                            NormalisedPolicy(res.policy, res.obs_rms), "bc", args.tasks)
