@@ -11,9 +11,10 @@ policy (scripts/train_ppo.py --bc-warmstart).
 expert label every visited state, aggregates and refits. The oracles are
 closed-loop planners, so they label any state the learner reaches.
 
-Precision matters here: the contact-mode commands that brake a sliding base are
-about 0.05 of the action range (friction bounds the acceleration), so the fit
-needs many more gradient steps than the mode choice does.
+Precision matters here: the contact-mode command that brakes a slider from 5 cm
+out is 0.02-0.06 of the action range (friction bounds the deceleration;
+scripts/bc_diagnostics.py), so the fit needs many more gradient steps than the
+mode choice does.
 """
 from __future__ import annotations
 

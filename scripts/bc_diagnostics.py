@@ -3,6 +3,9 @@
 
     python scripts/bc_diagnostics.py [--tasks 20]
 
+0. Command precision: the friction-bounded braking deceleration of the slider
+   (RobotModel.max_contact_fx / reduced_mass over theta1 in [0.6, pi - 0.6]) and
+   the contact command (fraction of the action range) that brakes from 5 cm out.
 1. A memoryless oracle: the stroke oracle re-planning from scratch at every step
    (its executor reset each step), i.e. a function of the observation alone, which
    is what a cloned MLP can represent. Success on task set 0 per robot.
@@ -24,6 +27,8 @@ from agents.bc import NormalisedPolicy, behaviour_clone
 from agents.config import episode_limit, load_hyperparams
 from agents.evaluation import run_episodes
 from baselines import make_oracle
+from lm_envs.params import RobotParams
+from lm_envs.robot import Mode, RobotModel
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from collect_demos import collect  # noqa: E402
@@ -50,7 +55,17 @@ def main() -> None:
     ap.add_argument("--demos", type=int, default=200)
     args = ap.parse_args()
     torch.set_num_threads(1)
-    print("| robot | oracle | memoryless oracle |\n|---|---|---|")
+    print("| robot | braking deceleration [m/s^2] | brake command 5 cm out [fraction of range] |\n|---|---|---|")
+    for robot, mode in (("R1", Mode.LOCOMOTION), ("R2", Mode.MANIPULATION), ("R3", Mode.LOCOMOTION)):
+        m = RobotModel(robot, RobotParams())
+        a, u = [], []
+        for th1 in np.linspace(0.6, np.pi - 0.6, 25):
+            if m.fold_limits()[0] < th1 < m.fold_limits()[1]:
+                continue
+            a.append(m.max_contact_fx(th1, -1.0) / m.reduced_mass(mode))
+            u.append(np.sqrt(2.0 * a[-1] * 0.05) / m.leaf_rate(th1) / m.params.u_max)
+        print(f"| {robot} | {min(a):.3f}-{max(a):.3f} | {min(u):.3f}-{max(u):.3f} |")
+    print("\n| robot | oracle | memoryless oracle |\n|---|---|---|")
     for robot in ("R1", "R2", "R3"):
         env_id = f"LMRobot-{robot}-v0"
 
