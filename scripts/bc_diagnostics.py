@@ -1,5 +1,5 @@
 #!/usr/bin/env python
-"""Why cloning the oracle is hard here: the two measurements quoted in the README.
+"""Why cloning the oracle is hard here: the measurements quoted in the README.
 
     python scripts/bc_diagnostics.py [--tasks 20]
 
