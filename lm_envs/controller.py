@@ -60,6 +60,7 @@ class StepStats:
     contact_substeps: int = 0
     saturation: float = 1.0         # smallest allocation scale (1 = never saturated)
     fold_guard: bool = False        # the contact command was limited to stop short of the fold
+    edge_guard: bool = False        # ... to stop short of the stretched arm (theta1 near 0 or pi)
     torque: tuple[float, float] = (0.0, 0.0)       # last substep's joint torques [N*m]
     torque_peak: tuple[float, float] = (0.0, 0.0)  # max |tau_i| over the substeps
     effort: float = 0.0             # mean of (tau1^2 + tau2^2) / tau_max^2 over substeps
@@ -140,11 +141,14 @@ class LowLevelController:
         f_alpha = min(1.0, dt / FORCE_FILTER)
         grav = p.gravity
         fold_guard = p.fold_guard
-        a_brake = 0.0
+        a_brake = a_edge = 0.0
+        edge_guard = p.edge_guard
         if mode != Mode.FREE:
-            # braking toward the fold uses at most half of what the torque cone allows
+            # braking toward the fold or the stretched-arm edge uses at most half of
+            # what the torque cone allows
             th1_now = F.angle(cl1)
             a_brake = 0.5 * model.max_contact_fx(th1_now, -math.cos(th1_now)) / m_red
+            a_edge = 0.5 * model.max_contact_fx(th1_now, math.cos(th1_now)) / m_red
         inv_tau2 = 1.0 / (tau_max * tau_max)
         n = 0
         while n < p.substeps:
@@ -179,6 +183,16 @@ class LowLevelController:
                     if abs(want) > vlim:
                         want = math.copysign(vlim, want)
                         stats.fold_guard = True
+                elif off * want < 0.0:   # stretching the arm: brake to stop at theta1 = edge_guard from 0 or pi
+                    th_e = edge_guard if c1 > 0.0 else math.pi - edge_guard
+                    room = (abs(2.0 * l * (math.cos(th_e) - c1) + r * (th_e - th1))
+                            - abs(vb - vp) / k_vel)
+                    if (th1 - th_e) * (th1 - 0.5 * math.pi) >= 0.0:
+                        room = 0.0       # already at or past the edge
+                    vlim = math.sqrt(2.0 * a_edge * room) if room > 0.0 else 0.0
+                    if abs(want) > vlim:
+                        want = math.copysign(vlim, want)
+                        stats.edge_guard = True
                 if abs(off) < 0.5 * fold_guard:
                     fx_w = 0.0           # no normal force to be had at the fold: coast
                     stats.fold_guard = True

@@ -340,6 +340,7 @@ class LMRobotEnv(gym.Env):
             "slip_event": stats.slip_substeps > 0,
             "saturation": stats.saturation,
             "fold_guard": stats.fold_guard,
+            "edge_guard": stats.edge_guard,
             "torque": np.array(stats.torque),
             "torque_peak": np.array(stats.torque_peak),
             "effort": stats.effort,

@@ -57,6 +57,12 @@ class RobotParams:
             the contact normal force has no lever and Pymunk cannot hold the foot:
             crossing it in contact slips by 4-350 mm (docs/architecture.md). The
             contact controller brakes so that |offset| stays >= fold_guard.
+        edge_guard: smallest distance [rad] of theta1 from 0 and pi in a contact
+            stroke. Toward theta1 = 0 or pi the arm lies stretched on the surface:
+            the torque cone closes (saturation), the foot slips (6-19 mm in one step
+            at theta1 > pi - 0.15 and 0.5-1 rad/s) and past pi the links would pass
+            below the surface, out of C_free. The contact controller brakes so that
+            theta1 stays inside [edge_guard, pi - edge_guard].
     """
 
     l: float = 1.0
@@ -83,11 +89,12 @@ class RobotParams:
     k_vel: float = 10.0
     lift_speed: float = 0.25
     fold_guard: float = 0.3
+    edge_guard: float = 0.3
 
     def __post_init__(self) -> None:
         positive = ["l", "m0", "m_xi", "m_alpha", "tau_max", "mu", "link_mass",
                     "foot_radius", "brake_force", "platform_length", "u_max",
-                    "clearance", "k_vel", "lift_speed", "fold_guard"]
+                    "clearance", "k_vel", "lift_speed", "fold_guard", "edge_guard"]
         for name in positive:
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):

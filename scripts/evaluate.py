@@ -6,7 +6,7 @@
 
 Policy specs: oracle:<stroke|bracket>, random, bc:<policy.zip>, ppo:<run dir or glob>
 (each matching run dir is one training seed; its model.zip and vecnormalize.pkl are
-used). Every policy runs tasks reset(seed=task_set * 100000 + k), k < --tasks.
+used, and the env wrappers listed in its agent.json). Every policy runs tasks reset(seed=task_set * 100000 + k), k < --tasks.
 Writes <out>/results.md (table), <out>/episodes.csv, plots (success vs goal
 distance, time-to-goal relative to the first oracle, learning curves of PPO runs)
 and, with --video, a side-by-side GIF of task 0.
@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import json
 import glob
 import os
 import pickle
@@ -24,8 +25,18 @@ import gymnasium as gym
 import numpy as np
 
 import lm_envs  # noqa: F401
-from agents.config import episode_limit
+from agents.config import episode_limit, wrapper_fn
 from agents.evaluation import RandomPolicy, run_episodes, stratified_bootstrap_ci, summarise
+
+
+def agent_wrapper(run_dir: str):
+    """The env_wrapper a run was trained with (its agent.json), or None."""
+    path = os.path.join(run_dir, "agent.json")
+    if not os.path.exists(path):
+        return None
+    with open(path) as fh:
+        spec = json.load(fh).get("env_wrapper") or []
+    return wrapper_fn(spec) if spec else None
 
 
 def build(spec: str, env_id: str, seed: int = 0) -> list[tuple[str, object, str | None]]:
@@ -74,8 +85,14 @@ def main() -> None:
     limit = args.max_steps or episode_limit(args.env)
     render = "rgb_array" if args.video else None
 
-    def make_env() -> gym.Env:
-        return gym.make(args.env, max_episode_steps=limit, render_mode=render)
+    def env_maker(run_dir: str | None):
+        """The task env; a PPO run's agent sees it through its training wrappers (agent.json)."""
+        wrap = agent_wrapper(run_dir) if run_dir else None
+
+        def make_env() -> gym.Env:
+            env = gym.make(args.env, max_episode_steps=limit, render_mode=render)
+            return wrap(env) if wrap else env
+        return make_env
 
     groups: dict[str, list] = {}
     runs: dict[str, list] = {}
@@ -85,7 +102,7 @@ def main() -> None:
             group = name.split(":")[0] if run_dir else name    # training seeds of one run tag pool
             fr: list = []
             print(f"{name}: {args.tasks} tasks", file=sys.stderr, flush=True)
-            eps = run_episodes(make_env, policy, name, args.tasks, args.task_set,
+            eps = run_episodes(env_maker(run_dir), policy, name, args.tasks, args.task_set,
                                frames=fr if args.video else None)
             groups.setdefault(group, []).append(eps)
             if run_dir:

@@ -9,6 +9,7 @@ Run layout (one directory per run):
 
     runs/<env>/<algo>/seed<k>/
         model.zip  vecnormalize.pkl      final (or Ctrl-C) model and its normalisation
+        agent.json                       env id, env_wrapper list and episode limit of the agent
         best/best_model.zip              best by the eval callback's mean reward
         checkpoints/                     model_<steps>_steps.zip (+ vecnormalize)
         eval/evaluations.npz             EvalCallback log: timesteps, results, successes
@@ -22,6 +23,7 @@ the shell would ignore it) and SIGTERM save a usable model and normalisation fir
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import signal
 import time
@@ -62,6 +64,9 @@ n_envs = args.n_envs or hp["n_envs"]
 timesteps = args.timesteps or hp["n_timesteps"]
 run_dir = os.path.join(args.out, args.env.split(":")[-1], args.tag, f"seed{args.seed}")
 os.makedirs(run_dir, exist_ok=True)
+with open(os.path.join(run_dir, "agent.json"), "w") as fh:    # how evaluate.py rebuilds the agent's env
+    json.dump({"env": args.env, "env_wrapper": hp["env_wrapper"],
+               "max_episode_steps": args.max_episode_steps or episode_limit(args.env)}, fh, indent=1)
 print(f"run {run_dir}: {timesteps:,} steps, {n_envs} envs, hyperparameters {hp['ppo']}")
 
 # ----------------------------------------------------------------------- envs

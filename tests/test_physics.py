@@ -162,6 +162,24 @@ def test_fold_is_guarded():
     assert sum(i["slip"] for _, i in traj) < 5e-3
 
 
+@pytest.mark.parametrize("env_id,mode", [("LMRobot-R1-v0", Mode.LOCOMOTION), ("LMRobot-R2-v0", Mode.MANIPULATION),
+                                          ("LMRobot-R3-v0", Mode.LOCO_MANIP)])
+@pytest.mark.parametrize("th0,u1", [(2.0, 2.0), (1.0, -2.0)])
+def test_stretched_arm_edge_is_guarded(env_id, mode, th0, u1):
+    """A full-speed contact stroke away from the fold stops at theta1 = edge_guard
+    from 0 or pi: without the guard it slid 6-19 mm per step past pi - 0.15 and then
+    left C_free (theta1 past pi, links below the surface)."""
+    env = gym.make(env_id)
+    env.reset(seed=0, options={"start": {"theta1": th0}})
+    traj = _run(env, mode, (u1, 0.0), 150)
+    g = env.unwrapped.params.edge_guard
+    th = np.array([d["theta1"] for d, _ in traj])
+    assert np.all((th > g - 0.01) & (th < math.pi - g + 0.01))
+    assert abs(th[-1] - (g if u1 < 0 else math.pi - g)) < 0.01    # it gets there, not stuck short
+    assert any(i["edge_guard"] for _, i in traj)
+    assert sum(i["slip"] for _, i in traj) < 1e-3
+
+
 def test_link_masses_keep_massless_model():
     """Contact torques from the massless model explain the physics to a few % of tau_max."""
     model = RobotModel("R1", lm_envs.RobotParams())
