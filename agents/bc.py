@@ -18,6 +18,7 @@ mode choice does.
 """
 from __future__ import annotations
 
+import json
 import os
 from dataclasses import dataclass
 from typing import Any, Callable
@@ -123,7 +124,8 @@ class DaggerResult:
 def dagger(make_env: Callable[[], gym.Env], expert: Any, observations: np.ndarray, actions: np.ndarray,
            iterations: int = 4, episodes: int = 50, beta: float = 0.5, epochs: int = 200,
            refit_epochs: int = 60, policy_kwargs: dict | None = None, seed0: int = 2_000_000,
-           seed: int = 0, log: Callable[[str], None] | None = print, **bc_kwargs: Any) -> DaggerResult:
+           seed: int = 0, log: Callable[[str], None] | None = print, interface: Any = None,
+           **bc_kwargs: Any) -> DaggerResult:
     """DAgger from expert demonstrations ``(observations, actions)``.
 
     Fits BC (``epochs``), then per iteration i = 1..iterations runs ``episodes``
@@ -133,6 +135,11 @@ def dagger(make_env: Callable[[], gym.Env], expert: Any, observations: np.ndarra
     ``predict(obs, episode_start=...)`` and ``reset()``, e.g. an oracle) labels
     every step; the aggregate is refitted for ``refit_epochs`` from the current
     policy. The observation statistics stay those of the demonstrations.
+
+    ``interface`` (an :class:`agents.wrappers.AgentInterface`) clones into the
+    agent's parametrisation: demonstrations, rollouts and labels stay raw env
+    observations and actions (returned so), the fits see them through the interface,
+    and the learner's actions go through it to the env.
     """
     if iterations < 0 or episodes < 1 or not (0.0 <= beta <= 1.0):
         raise ValueError(f"need iterations >= 0, episodes >= 1 and 0 <= beta <= 1, got "
@@ -141,7 +148,15 @@ def dagger(make_env: Callable[[], gym.Env], expert: Any, observations: np.ndarra
     rng = np.random.default_rng(seed)
     obs_all = np.asarray(observations, dtype=np.float64)
     act_all = np.asarray(actions, dtype=np.float32)
-    res = behaviour_clone(obs_all, act_all, env.observation_space, env.action_space, policy_kwargs,
+    if interface is None:
+        def to_agent(o: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            return o, a
+        obs_space, act_space = env.observation_space, env.action_space
+    else:
+        to_agent = interface.pairs
+        obs_space, act_space = interface.observation_space, interface.action_space
+    fit_obs, fit_act = to_agent(obs_all, act_all)
+    res = behaviour_clone(fit_obs, fit_act, obs_space, act_space, policy_kwargs,
                           epochs=epochs, seed=seed, log_every=0, **bc_kwargs)
     history: list[dict] = []
     for it in range(1, iterations + 1):
@@ -157,18 +172,25 @@ def dagger(make_env: Callable[[], gym.Env], expert: Any, observations: np.ndarra
                 start = False
                 new_obs.append(obs)
                 new_act.append(label)
-                action = label if rng.random() < b else learner.predict(obs)[0]
+                if rng.random() < b:
+                    action = label
+                elif interface is None:
+                    action = learner.predict(obs)[0]
+                else:
+                    action = interface.env_action(obs, learner.predict(interface.observation(obs))[0])
                 obs, _, term, trunc, info = env.step(action)
                 if term or trunc:
                     break
             solved += bool(info["is_success"])
-        obs_all = np.concatenate([obs_all, np.asarray(new_obs, dtype=np.float64)])
-        act_all = np.concatenate([act_all, np.asarray(new_act, dtype=np.float32)])
+        new_obs, new_act = np.asarray(new_obs, dtype=np.float64), np.asarray(new_act, dtype=np.float32)
+        obs_all, act_all = np.concatenate([obs_all, new_obs]), np.concatenate([act_all, new_act])
+        o, a = to_agent(new_obs, new_act)
+        fit_obs, fit_act = np.concatenate([fit_obs, o]), np.concatenate([fit_act, a])
         history.append({"iteration": it, "beta": b, "pairs": len(obs_all), "rollout_success": solved / episodes})
         if log:
             log(f"  dagger {it}/{iterations}: beta {b:.3f}, rollouts solved {solved}/{episodes}, "
                 f"{len(obs_all)} pairs; refitting")
-        res = behaviour_clone(obs_all, act_all, env.observation_space, env.action_space, policy_kwargs,
+        res = behaviour_clone(fit_obs, fit_act, obs_space, act_space, policy_kwargs,
                               epochs=refit_epochs, seed=seed + it, log_every=0, policy=res.policy,
                               obs_rms=res.obs_rms, **bc_kwargs)
     env.close()
@@ -192,12 +214,26 @@ class NormalisedPolicy:
         pass
 
 
-def save_bc(result: BCResult, path: str) -> None:
-    """Save the policy (SB3 format) and its observation statistics beside it."""
+def save_bc(result: BCResult, path: str, env_id: str | None = None, env_wrapper: list | None = None) -> None:
+    """Save the policy (SB3 format), its observation statistics beside it and, with
+    ``env_id``, ``<path>.agent.json``: the env and env_wrapper list it acts through."""
     os.makedirs(os.path.dirname(path) or ".", exist_ok=True)
     result.policy.save(path)
     np.savez(path + ".obs_rms.npz", mean=result.obs_rms.mean, var=result.obs_rms.var,
              count=result.obs_rms.count)
+    if env_id is not None:
+        with open(path + ".agent.json", "w") as fh:
+            json.dump({"env": env_id, "env_wrapper": list(env_wrapper or [])}, fh, indent=1)
+
+
+def agent_spec(path: str) -> dict:
+    """The agent.json of a PPO run directory or beside a saved policy ({} if none:
+    an agent of the raw env interface)."""
+    f = os.path.join(path, "agent.json") if os.path.isdir(path) else path + ".agent.json"
+    if not os.path.exists(f):
+        return {}
+    with open(f) as fh:
+        return json.load(fh)
 
 
 def load_bc(path: str) -> NormalisedPolicy:

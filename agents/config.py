@@ -11,12 +11,12 @@ import torch
 # RL episode limits (a few times the stroke oracle's time-to-goal); passed to gym.make
 RL_EPISODE_STEPS = {"R1": 400, "R2": 400, "R3": 800}
 DEFAULT_HYPERPARAMS = os.path.join(os.path.dirname(__file__), "hyperparams", "ppo.yml")
-ZOO_ONLY_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "env_wrapper")
+ZOO_ONLY_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "env_wrapper", "callback")
 
 
 def load_hyperparams(env_id: str, path: str = DEFAULT_HYPERPARAMS) -> dict[str, Any]:
     """The zoo entry for env_id: {'n_envs', 'n_timesteps', 'policy', 'normalize',
-    'env_wrapper', 'ppo': kwargs for stable_baselines3.PPO}."""
+    'env_wrapper', 'callback', 'ppo': kwargs for stable_baselines3.PPO}."""
     import yaml
 
     with open(path) as fh:
@@ -30,16 +30,27 @@ def load_hyperparams(env_id: str, path: str = DEFAULT_HYPERPARAMS) -> dict[str, 
         ppo["policy_kwargs"] = eval(ppo["policy_kwargs"], {"dict": dict, "nn": torch.nn})  # zoo syntax
     return {"n_envs": int(entry.get("n_envs", 1)), "n_timesteps": int(float(entry.get("n_timesteps", 1e6))),
             "policy": entry.get("policy", "MlpPolicy"), "normalize": bool(entry.get("normalize", False)),
-            "env_wrapper": entry.get("env_wrapper") or [], "ppo": ppo}
+            "env_wrapper": entry.get("env_wrapper") or [], "callback": entry.get("callback") or [], "ppo": ppo}
+
+
+def _classes(spec: list | str) -> list[tuple[type, dict]]:
+    """[(class, kwargs)] of a zoo list ([{'module.Class': kwargs} or 'module.Class', ...])."""
+    out = []
+    for item in ([spec] if isinstance(spec, (str, dict)) else spec):
+        (name, kwargs), = item.items() if isinstance(item, dict) else ((item, {}),)
+        module, cls = name.rsplit(".", 1)
+        out.append((getattr(importlib.import_module(module), cls), kwargs or {}))
+    return out
+
+
+def callbacks_from(spec: list | str) -> list:
+    """The zoo's callback list, instantiated."""
+    return [cls(**kwargs) for cls, kwargs in _classes(spec)]
 
 
 def wrapper_fn(spec: list) -> Callable[[gym.Env], gym.Env]:
     """Build the zoo's env_wrapper list ([{'module.Class': kwargs}, ...]) as one callable."""
-    wrappers = []
-    for item in spec:
-        (name, kwargs), = item.items() if isinstance(item, dict) else ((item, {}),)
-        module, cls = name.rsplit(".", 1)
-        wrappers.append((getattr(importlib.import_module(module), cls), kwargs or {}))
+    wrappers = _classes(spec)
 
     def wrap(env: gym.Env) -> gym.Env:
         for cls, kwargs in wrappers:

@@ -16,7 +16,12 @@ episodes, rewards and metrics are the env's own.
       while friction brakes the slider at only 0.1-0.6 m/s² (R3 0.025-0.15 m/s²,
       ``scripts/bc_diagnostics.py``): the braking command of the last 5 cm was 2-6 %
       of the action range, below PPO's exploration noise. FREE commands (joint rates)
-      are passed on unchanged.
+      become one command too: u in [-1, 1] is theta1_dot = u * u_max, and theta2 is
+      servoed to keep the foot at the FREE clearance height (as the oracles' FREE
+      legs do), so a swing back for the next stroke is one number, not two joint
+      rates of which most combinations lift the foot high (and a high foot takes
+      seconds to touch down again).
+    So the agent's action is (one score per mode, u): one dimension fewer than the env's.
     * Mode hysteresis: the agent's mode scores switch away from the current mode
       only when another score beats the current mode's score by ``hysteresis``. A
       plain argmax of noisy scores flips between FREE and touch-down every few steps
@@ -41,7 +46,9 @@ from gymnasium import spaces
 
 from lm_envs.actions import encode_mode_action
 from lm_envs.observation import obs_fields
-from lm_envs.robot import Mode
+from lm_envs.robot import Mode, wrap_angle
+
+CLEARANCE_SERVO = 8.0    # [1/s] gain of the FREE theta2 servo onto the clearance height (the oracles' FREE_GAIN)
 
 
 def _lm_env(env: gym.Env, who: str):
@@ -62,9 +69,10 @@ class ContactCommand(gym.Wrapper):
         contact_speed: leaf speed |d(delta)/dt| [m/s] of a contact command of 1.
         hysteresis: score margin another mode needs over the current mode to be chosen.
 
-    The action space keeps the env's layout (one score per mode, then u1, u2) and
-    bounds [-1, 1]; :meth:`agent_action` maps an env action (e.g. an oracle's) back
-    into it, for behaviour cloning in the agent's parametrisation.
+    The action space is Box(-1, 1, (modes + 1,)): one score per mode, then u (a leaf
+    speed in contact modes, theta1_dot in FREE). :meth:`agent_action` maps an env
+    action (e.g. an oracle's) back into it, for behaviour cloning in the agent's
+    parametrisation.
     """
 
     def __init__(self, env: gym.Env, contact_speed: float = 0.5, hysteresis: float = 0.5):
@@ -83,6 +91,8 @@ class ContactCommand(gym.Wrapper):
         self.hysteresis = float(hysteresis)
         names = obs_fields(self.model.name)
         self._i_theta1 = names.index("theta1")
+        self._i_theta2 = names.index("theta2")
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(len(self.modes) + 1,), dtype=np.float32)
         self._i_mode = [names.index("mode_" + m.name) for m in self.modes]
         self._u_max = self.model.params.u_max
         self._obs: np.ndarray | None = None
@@ -108,35 +118,49 @@ class ContactCommand(gym.Wrapper):
         """The env action for agent ``action`` taken at flat observation ``obs``."""
         a = np.asarray(action, dtype=np.float64).reshape(-1)
         k = len(self.modes)
-        if a.shape != (k + 2,) or not np.all(np.isfinite(a)):
-            raise ValueError(f"action must be {k + 2} finite numbers (mode scores {[m.name for m in self.modes]}, "
-                             f"u1, u2), got {action!r}")
+        if a.shape != (k + 1,) or not np.all(np.isfinite(a)):
+            raise ValueError(f"action must be {k + 1} finite numbers (mode scores {[m.name for m in self.modes]}, "
+                             f"then u), got {action!r}")
         o = np.asarray(obs, dtype=np.float64)
         cur = self._current_mode(o)
         best = int(np.argmax(a[:k]))
         if best != cur and a[best] < a[cur] + self.hysteresis:
             best = cur
         mode = self.modes[best]
-        u1, u2 = float(np.clip(a[k], -1, 1)), float(np.clip(a[k + 1], -1, 1))
+        u = float(np.clip(a[k], -1.0, 1.0))
+        th1 = float(o[self._i_theta1])
         if mode == Mode.FREE:
-            u = (u1 * self._u_max, u2 * self._u_max)
+            u1 = u * self._u_max
+            cmd = (u1, self._hold_clearance(th1, float(o[self._i_theta2]), u1))
         else:
-            u = (u1 * self.contact_speed / self.model.leaf_rate(float(o[self._i_theta1])), 0.0)
-        return encode_mode_action(self.model, mode, u, out=self._out).copy()
+            cmd = (u * self.contact_speed / self.model.leaf_rate(th1), 0.0)
+        return encode_mode_action(self.model, mode, cmd, out=self._out).copy()
+
+    def _hold_clearance(self, th1: float, th2: float, u1: float) -> float:
+        """theta2_dot that keeps the foot at the clearance height while theta1 turns at u1:
+        feed-forward along constant height plus a servo onto it."""
+        model = self.model
+        th2_star = model.theta2_at_height(th1, model.params.clearance)
+        c1, c12 = math.cos(th1), math.cos(th1 + th2)
+        ff = -(c1 + c12) / c12 * u1 if abs(c12) > 0.2 else 0.0
+        u2 = ff + CLEARANCE_SERVO * wrap_angle(th2_star - th2)
+        return max(-self._u_max, min(self._u_max, u2))
 
     def agent_action(self, obs: Any, env_action: Any) -> np.ndarray:
         """Inverse of :meth:`env_action` for an env action with one-hot mode scores
-        (e.g. an oracle's): the agent action that produces the same env action
-        (contact commands beyond ``contact_speed`` are clipped)."""
+        (e.g. an oracle's): the agent action with the same mode and the same theta1
+        command (contact commands beyond ``contact_speed`` are clipped; a FREE u2 is
+        replaced by the clearance servo)."""
         e = np.asarray(env_action, dtype=np.float64).reshape(-1)
         k = len(self.modes)
-        out = e.astype(np.float32).copy()
+        out = np.empty(k + 1, dtype=np.float32)
+        out[:k] = e[:k]
         mode = self.modes[int(np.argmax(e[:k]))]
-        if mode != Mode.FREE:
-            o = np.asarray(obs, dtype=np.float64)
-            speed = e[k] * self._u_max * self.model.leaf_rate(float(o[self._i_theta1]))
-            out[k] = np.clip(speed / self.contact_speed, -1.0, 1.0)
-            out[k + 1] = 0.0
+        if mode == Mode.FREE:
+            out[k] = e[k]
+        else:
+            th1 = float(np.asarray(obs, dtype=np.float64)[self._i_theta1])
+            out[k] = np.clip(e[k] * self._u_max * self.model.leaf_rate(th1) / self.contact_speed, -1.0, 1.0)
         return out
 
 
@@ -154,3 +178,65 @@ class RelativeObservation(gym.ObservationWrapper):
 
     def observation(self, observation: np.ndarray) -> np.ndarray:
         return np.asarray(observation, dtype=np.float32)[..., self._keep]
+
+
+class AgentInterface:
+    """An ``env_wrapper`` stack as functions of the raw flat observation.
+
+    Behaviour cloning needs the agent's view of states and actions that were not
+    produced through the wrappers: oracle labels are env actions taken at raw
+    observations. ``observation`` maps a raw observation to what the agent sees,
+    ``env_action`` an agent action to the env action the wrappers would send, and
+    ``agent_action`` an env action (with one-hot mode scores) back into the agent's
+    space. Supports :class:`ContactCommand` and any ``gym.ObservationWrapper``.
+    """
+
+    def __init__(self, env_id: str, env_wrapper: list | None):
+        from agents.config import wrapper_fn
+
+        self.spec = list(env_wrapper or [])
+        raw = gym.make(env_id)
+        env = wrapper_fn(self.spec)(raw) if self.spec else raw
+        self.observation_space, self.action_space = env.observation_space, env.action_space
+        layers = []
+        e = env
+        while e is not raw:
+            if not isinstance(e, (ContactCommand, gym.ObservationWrapper)):
+                raise ValueError(f"AgentInterface supports ContactCommand and observation wrappers, not "
+                                 f"{type(e).__name__} (in env_wrapper {self.spec})")
+            layers.append(e)
+            e = e.env
+        self.layers = layers[::-1]           # innermost first
+
+    def _obs_per_layer(self, raw_obs: Any) -> list:
+        """obs[i]: the observation layer i receives from inside (obs[-1]: the agent's)."""
+        out = [np.asarray(raw_obs, dtype=np.float32)]
+        for layer in self.layers:
+            o = out[-1]
+            out.append(layer.observation(o) if isinstance(layer, gym.ObservationWrapper) else o)
+        return out
+
+    def observation(self, raw_obs: Any) -> np.ndarray:
+        return self._obs_per_layer(raw_obs)[-1]
+
+    def env_action(self, raw_obs: Any, agent_action: Any) -> np.ndarray:
+        obs = self._obs_per_layer(raw_obs)
+        a = np.asarray(agent_action, dtype=np.float32)
+        for i in reversed(range(len(self.layers))):
+            if isinstance(self.layers[i], ContactCommand):
+                a = self.layers[i].env_action(obs[i], a)
+        return a
+
+    def agent_action(self, raw_obs: Any, env_action: Any) -> np.ndarray:
+        obs = self._obs_per_layer(raw_obs)
+        a = np.asarray(env_action, dtype=np.float32)
+        for i, layer in enumerate(self.layers):
+            if isinstance(layer, ContactCommand):
+                a = layer.agent_action(obs[i], a)
+        return a
+
+    def pairs(self, raw_obs: np.ndarray, env_actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(agent observations, agent actions) of raw (observation, env action) pairs."""
+        o = [self.observation(x) for x in raw_obs]
+        a = [self.agent_action(x, y) for x, y in zip(raw_obs, env_actions)]
+        return np.asarray(o, dtype=np.float64), np.asarray(a, dtype=np.float32)

@@ -15,10 +15,14 @@ Phases of the mode controller:
   is asked at all (the sliders coast). Any slip of the foot is measured (contact-point speed relative
   to the surface), never corrected away.
 * FREE: the motors servo the joint rates to u, projected so that the foot never
-  goes below ``clearance`` and theta1 stays inside (0, pi).
+  goes below ``clearance`` and theta1 stays inside [edge_guard, pi - edge_guard].
 * LIFTOFF / TOUCHDOWN: the motors move the foot vertically (damped least squares
   on the foot Jacobian) up to ``clearance`` / down onto the surface at its current
-  horizontal position; touch-down ends when the foot is within CONTACT_GAP.
+  horizontal position (clamped so that theta1 lands inside the edge guard);
+  touch-down ends when the foot is within CONTACT_GAP. A touch-down that starts
+  high above the surface (> APPROACH_HEIGHT) or on the wrong elbow branch first
+  servos the joints to the S1-branch configuration at clearance above its point:
+  a vertical descent from there would fold the links through the surface.
 
 The brakes follow the mode: FREE, LIFTOFF and TOUCHDOWN brake the sliders (R1/R2
 only when ``stabiliser`` is on); contact modes release what ``RobotModel.released``
@@ -32,16 +36,18 @@ from dataclasses import dataclass, field
 from enum import IntEnum
 
 from lm_envs.physics import Fast, Scene
-from lm_envs.robot import Mode, RobotModel, allocate
+from lm_envs.robot import Mode, RobotModel, allocate, wrap_angle
 
 CONTACT_GAP = 2.0e-3          # foot-centre height [m] counted as "on the surface" (stratum S1)
 TOUCH_GAP = 2.0e-4            # touch-down completes when the foot centre reaches this height [m]
 LOST_CONTACT_GAP = 1.0e-3     # foot-centre height [m] at which CONTACT falls back to TOUCHDOWN
 FORCE_FILTER = 0.02           # [s] time constant of the contact-force demand filter
 CLEARANCE_GAIN = 5.0          # [1/s] rate at which FREE approaches the clearance height
-THETA1_MARGIN = 0.1           # [rad] FREE keeps theta1 in [margin, pi - margin]
 SLIP_SPEED = 5.0e-3           # [m/s] contact-point speed counted as a slip substep
 DLS_DAMPING = 0.05            # [m] damping of the foot-Jacobian inverse
+APPROACH_HEIGHT = 0.05        # [m] touch-down from higher first servos to clearance above its point
+APPROACH_BRANCH_TOL = 0.1     # [rad] ... as it does when theta2 is this far off the S1 elbow branch
+APPROACH_GAIN = 8.0           # [1/s] joint gain of that approach
 
 
 class Phase(IntEnum):
@@ -101,7 +107,14 @@ class LowLevelController:
         if phase == Phase.TOUCHDOWN:
             l1, l2 = self.scene.link1, self.scene.link2
             l = self.model.params.l
-            self.touchdown_x = l * math.cos(l1.angle) + l * math.cos(l2.angle)
+            x = l * math.cos(l1.angle) + l * math.cos(l2.angle)
+            # touch down where a contact stroke can start: on S1 theta1 inside the edge
+            # guard, and the foot at least fold_guard from the shoulder (at the fold Pymunk
+            # cannot hold the contact: landing there slid 5-35 mm per step)
+            p = self.model.params
+            x_max = 2.0 * l * math.cos(p.edge_guard)
+            side = math.copysign(1.0, x if x != 0.0 else math.cos(l1.angle))
+            self.touchdown_x = side * max(p.fold_guard, min(x_max, abs(x)))
         self.phase = phase
         self._apply_phase_actuation()
 
@@ -118,6 +131,14 @@ class LowLevelController:
                 self._set_phase(Phase.TOUCHDOWN)
             else:
                 self._apply_phase_actuation()
+
+    def _touchdown_needs_approach(self, th1: float, th2: float, h: float) -> bool:
+        """Touch-down descends vertically (damped least squares) only from near the
+        clearance height on the elbow branch of S1; from anywhere else a vertical
+        descent can fold the arm through the surface (theta1 out of (0, pi))."""
+        if h > APPROACH_HEIGHT:
+            return True
+        return abs(wrap_angle(th2 - self.model.theta2_at_height(th1, h))) > APPROACH_BRANCH_TOL
 
     # ---------------------------------------------------------- mode control
     def step_mode(self, mode: Mode, u1: float, u2: float) -> StepStats:
@@ -141,7 +162,7 @@ class LowLevelController:
         f_alpha = min(1.0, dt / FORCE_FILTER)
         grav = p.gravity
         fold_guard = p.fold_guard
-        a_brake = a_edge = 0.0
+        a_brake = a_edge = fx_pos = fx_neg = 0.0
         edge_guard = p.edge_guard
         if mode != Mode.FREE:
             # braking toward the fold or the stretched-arm edge uses at most half of
@@ -149,6 +170,8 @@ class LowLevelController:
             th1_now = F.angle(cl1)
             a_brake = 0.5 * model.max_contact_fx(th1_now, -math.cos(th1_now)) / m_red
             a_edge = 0.5 * model.max_contact_fx(th1_now, math.cos(th1_now)) / m_red
+            fx_pos = model.max_contact_fx(th1_now, 1.0)
+            fx_neg = model.max_contact_fx(th1_now, -1.0)
         inv_tau2 = 1.0 / (tau_max * tau_max)
         n = 0
         while n < p.substeps:
@@ -198,6 +221,11 @@ class LowLevelController:
                     stats.fold_guard = True
                 else:
                     fx_w = m_red * k_vel * (want - (vb - vp))
+                    # never ask more than the torque cone gives unsaturated at this theta1
+                    if fx_w > fx_pos:
+                        fx_w = fx_pos
+                    elif fx_w < -fx_neg:
+                        fx_w = -fx_neg
                 # smooth the demand: steps in torque on a stiff light chain lift the foot
                 fx_w = self.fx_filtered = self.fx_filtered + f_alpha * (fx_w - self.fx_filtered)
                 fx, fy, t1, t2, scale = allocate(l, mu_eff, preload, tau_max, s1, c1, s12, c12, fx_w)
@@ -213,18 +241,29 @@ class LowLevelController:
             else:
                 jy1 = l * c1 + l * c12
                 jy2 = l * c12
-                if phase == Phase.FREE:
+                approach = phase == Phase.TOUCHDOWN and self._touchdown_needs_approach(th1, th12 - th1, h)
+                if phase == Phase.FREE or approach:
                     umax = p.u_max
-                    a = max(-umax, min(umax, u1))
-                    b = max(-umax, min(umax, u2))
+                    if approach:
+                        # far above, or on the wrong elbow branch: servo in joint space to the
+                        # configuration at clearance above the touch-down point first
+                        th1_t = math.acos(self.touchdown_x / (2.0 * l))
+                        th2_t = model.theta2_at_height(th1_t, p.clearance)
+                        a = APPROACH_GAIN * (th1_t - th1)
+                        b = APPROACH_GAIN * wrap_angle(th2_t - (th12 - th1))
+                        a = max(-2 * umax, min(2 * umax, a))
+                        b = max(-2 * umax, min(2 * umax, b))
+                    else:
+                        a = max(-umax, min(umax, u1))
+                        b = max(-umax, min(umax, u2))
                     vy = jy1 * a + jy2 * b
                     vmin = CLEARANCE_GAIN * (p.clearance - h)
                     if vy < vmin:
                         corr = (vmin - vy) / (jy1 * jy1 + jy2 * jy2 + 1e-9)
                         a += corr * jy1
                         b += corr * jy2
-                    lo = THETA1_MARGIN - th1
-                    hi = math.pi - THETA1_MARGIN - th1
+                    lo = edge_guard - th1          # FREE keeps theta1 where contact strokes live
+                    hi = math.pi - edge_guard - th1
                     a = max(CLEARANCE_GAIN * lo, min(CLEARANCE_GAIN * hi, a))
                     a = max(-2 * umax, min(2 * umax, a))
                     b = max(-2 * umax, min(2 * umax, b))

@@ -74,9 +74,7 @@ class LMRobotEnv(gym.Env):
         self.control = control
         self.obs_format = obs_format
         self.render_mode = render_mode
-        self.goal_range = _finite_pair(goal_range, "goal_range")
-        if self.goal_range[0] < 0:
-            raise ValueError(f"goal_range must be non-negative magnitudes, got {goal_range!r}")
+        self.set_goal_range(goal_range)
         self.theta1_range = _finite_pair(theta1_range, "theta1_range")
         if not (0.0 < self.theta1_range[0] and self.theta1_range[1] < math.pi):
             raise ValueError(f"theta1_range must lie inside (0, pi), got {theta1_range!r}")
@@ -118,6 +116,14 @@ class LMRobotEnv(gym.Env):
         self._renderer = None
         self._last_info: dict[str, Any] = {}
         self._contact = (False, 0.0, 0.0)
+
+    def set_goal_range(self, goal_range: Sequence[float]) -> None:
+        """Range (low, high) [m] of the sampled goal displacement |goal - start| per
+        slider, from the next reset on (e.g. for a curriculum; default (0.05, 2.0))."""
+        lo, hi = _finite_pair(goal_range, "goal_range")
+        if lo < 0:
+            raise ValueError(f"goal_range must be non-negative magnitudes, got {goal_range!r}")
+        self.goal_range = (lo, hi)
 
     # ================================================================ actions
     def encode_action(self, mode: Mode | int | str, u: Sequence[float] = (0.0, 0.0)) -> np.ndarray:

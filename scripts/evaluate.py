@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import argparse
 import csv
-import json
 import glob
 import os
 import pickle
@@ -25,22 +24,20 @@ import gymnasium as gym
 import numpy as np
 
 import lm_envs  # noqa: F401
+from agents.bc import agent_spec
 from agents.config import episode_limit, wrapper_fn
 from agents.evaluation import RandomPolicy, run_episodes, stratified_bootstrap_ci, summarise
 
 
-def agent_wrapper(run_dir: str):
-    """The env_wrapper a run was trained with (its agent.json), or None."""
-    path = os.path.join(run_dir, "agent.json")
-    if not os.path.exists(path):
-        return None
-    with open(path) as fh:
-        spec = json.load(fh).get("env_wrapper") or []
+def agent_wrapper(path: str):
+    """The env_wrapper an agent (PPO run dir or saved BC policy) acts through, or None."""
+    spec = agent_spec(path).get("env_wrapper") or []
     return wrapper_fn(spec) if spec else None
 
 
 def build(spec: str, env_id: str, seed: int = 0) -> list[tuple[str, object, str | None]]:
-    """[(name, policy, run_dir)] for one spec; a ppo glob gives one entry per seed."""
+    """[(name, policy, agent path)] for one spec; a ppo glob gives one entry per seed.
+    The agent path (PPO run dir, BC policy file) holds the agent's env wrappers."""
     kind, _, arg = spec.partition(":")
     if kind == "oracle":
         from baselines import make_oracle
@@ -49,7 +46,7 @@ def build(spec: str, env_id: str, seed: int = 0) -> list[tuple[str, object, str 
         return [("random", RandomPolicy(gym.make(env_id).action_space, seed), None)]
     if kind == "bc":
         from agents.bc import load_bc
-        return [("bc", load_bc(arg), None)]
+        return [("bc", load_bc(arg), arg)]
     if kind == "ppo":
         from stable_baselines3 import PPO
 
@@ -85,9 +82,9 @@ def main() -> None:
     limit = args.max_steps or episode_limit(args.env)
     render = "rgb_array" if args.video else None
 
-    def env_maker(run_dir: str | None):
-        """The task env; a PPO run's agent sees it through its training wrappers (agent.json)."""
-        wrap = agent_wrapper(run_dir) if run_dir else None
+    def env_maker(agent_path: str | None):
+        """The task env; a learned agent sees it through its training wrappers (agent.json)."""
+        wrap = agent_wrapper(agent_path) if agent_path else None
 
         def make_env() -> gym.Env:
             env = gym.make(args.env, max_episode_steps=limit, render_mode=render)
@@ -98,11 +95,12 @@ def main() -> None:
     runs: dict[str, list] = {}
     frames: dict[str, list] = {}
     for spec in args.policies:
-        for name, policy, run_dir in build(spec, args.env):
+        for name, policy, agent_path in build(spec, args.env):
+            run_dir = agent_path if agent_path and os.path.isdir(agent_path) else None
             group = name.split(":")[0] if run_dir else name    # training seeds of one run tag pool
             fr: list = []
             print(f"{name}: {args.tasks} tasks", file=sys.stderr, flush=True)
-            eps = run_episodes(env_maker(run_dir), policy, name, args.tasks, args.task_set,
+            eps = run_episodes(env_maker(agent_path), policy, name, args.tasks, args.task_set,
                                frames=fr if args.video else None)
             groups.setdefault(group, []).append(eps)
             if run_dir:

@@ -7,7 +7,8 @@
 
 Starts from the Minari dataset lm_envs/<robot>/oracle-v0, then runs --dagger
 iterations of DAgger with the same oracle as labeller (agents.bc.dagger). The
-policy has PPO's architecture (agents/hyperparams/ppo.yml), so that
+policy has PPO's architecture and acts through PPO's env_wrapper (agent
+interface; agents/hyperparams/ppo.yml, saved as policy.zip.agent.json), so that
 `scripts/train_ppo.py --bc-warmstart runs/bc/R1/policy.zip` can start from it.
 """
 from __future__ import annotations
@@ -24,7 +25,8 @@ import torch
 
 import lm_envs  # noqa: F401
 from agents.bc import dagger, save_bc
-from agents.config import episode_limit, load_hyperparams
+from agents.config import DEFAULT_HYPERPARAMS, episode_limit, load_hyperparams
+from agents.wrappers import AgentInterface
 from baselines import make_oracle
 from lm_envs.observation import robot_name
 
@@ -49,6 +51,8 @@ def main() -> None:
     ap.add_argument("--refit-epochs", type=int, default=50, help="epochs of each DAgger refit")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", default=None, help="default runs/bc/<robot>/policy.zip")
+    ap.add_argument("--conf-file", default=DEFAULT_HYPERPARAMS,
+                    help="PPO hyperparameters: the clone gets PPO's network and env_wrapper (agent interface)")
     args = ap.parse_args()
     torch.set_num_threads(1)
     robot = robot_name(args.env)
@@ -58,14 +62,16 @@ def main() -> None:
     def make_env() -> gym.Env:
         return gym.make(args.env, max_episode_steps=limit)
 
-    hp = load_hyperparams(args.env)
-    print(f"behaviour cloning on {len(obs)} demonstrated pairs, then {args.dagger} DAgger iterations")
+    hp = load_hyperparams(args.env, args.conf_file)
+    interface = AgentInterface(args.env, hp["env_wrapper"])
+    print(f"behaviour cloning on {len(obs)} demonstrated pairs, then {args.dagger} DAgger iterations; "
+          f"agent interface {hp['env_wrapper'] or 'raw env'}")
     t0 = time.time()
     res = dagger(make_env, make_oracle(args.env, args.method), obs, act, iterations=args.dagger,
                  episodes=args.dagger_episodes, epochs=args.epochs, refit_epochs=args.refit_epochs,
-                 policy_kwargs=hp["ppo"].get("policy_kwargs"), seed=args.seed)
+                 policy_kwargs=hp["ppo"].get("policy_kwargs"), seed=args.seed, interface=interface)
     out = args.out or f"runs/bc/{robot}/policy.zip"
-    save_bc(res.result, out)
+    save_bc(res.result, out, args.env, hp["env_wrapper"])
     with open(os.path.join(os.path.dirname(out) or ".", "bc_log.json"), "w") as fh:
         json.dump({"pairs": len(res.observations), "wall_time_s": time.time() - t0,
                    "history": res.history, "losses": res.result.losses}, fh, indent=1)

@@ -37,7 +37,7 @@ from stable_baselines3.common.logger import configure
 from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
 import lm_envs  # noqa: F401  (registers the envs)
-from agents.config import DEFAULT_HYPERPARAMS, episode_limit, load_hyperparams, wrapper_fn
+from agents.config import DEFAULT_HYPERPARAMS, callbacks_from, episode_limit, load_hyperparams, wrapper_fn
 
 # ------------------------------------------------------------------ arguments
 ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -101,6 +101,12 @@ else:
     model = PPO(hp["policy"], env, seed=args.seed, device="cpu", verbose=0, **hp["ppo"])
     if args.bc_warmstart:
         from stable_baselines3.common.policies import ActorCriticPolicy
+
+        from agents.bc import agent_spec
+        clone_wrapper = agent_spec(args.bc_warmstart).get("env_wrapper") or []
+        if clone_wrapper != (hp["env_wrapper"] or []):
+            raise SystemExit(f"--bc-warmstart: {args.bc_warmstart} acts through env_wrapper {clone_wrapper}, "
+                             f"this run through {hp['env_wrapper']}; clone with the same --conf-file")
         bc = ActorCriticPolicy.load(args.bc_warmstart, device="cpu")
         missing = model.policy.load_state_dict(bc.state_dict(), strict=False)
         print(f"warm start from {args.bc_warmstart} (unmatched: {missing})")
@@ -156,6 +162,7 @@ callbacks = [
                        save_path=os.path.join(run_dir, "checkpoints"), name_prefix="model",
                        save_vecnormalize=True),
 ]
+callbacks += callbacks_from(hp["callback"])     # e.g. agents.callbacks.GoalCurriculum (ppo.yml)
 if args.bc_warmstart and args.critic_warmup > 0:
     callbacks.append(CriticWarmup(args.critic_warmup))
 

@@ -180,6 +180,49 @@ def test_stretched_arm_edge_is_guarded(env_id, mode, th0, u1):
     assert sum(i["slip"] for _, i in traj) < 1e-3
 
 
+@pytest.mark.parametrize("env_id", ["LMRobot-R1-v0", "LMRobot-R2-v0", "LMRobot-R3-v0"])
+def test_random_commands_keep_the_arm_in_c_free(env_id):
+    """Sticky random mode-control actions (what an exploring agent sends) keep theta1
+    inside the edge guard and the foot above the surface, and the foot barely slips.
+    Before the guards, such episodes reached theta1 = -0.37 or past pi (links through
+    the surface) and slid 19-57 mm per episode, mostly after touch-downs at the fold."""
+    env = gym.make(env_id, max_episode_steps=300)
+    g = env.unwrapped.params.edge_guard
+    rng = np.random.default_rng(1)
+    for ep in range(3):
+        env.reset(seed=ep)
+        slip, done = 0.0, False
+        while not done:
+            a = rng.uniform(-1, 1, env.action_space.shape)
+            for _ in range(int(rng.integers(1, 10))):
+                obs, _, term, trunc, info = env.step(a)
+                d = decode_observation(env_id, obs)
+                assert g - 0.01 < d["theta1"] < math.pi - g + 0.01, d["theta1"]
+                assert d["foot_height"] > -2e-3
+                slip += info["slip"]
+                done = term or trunc
+                if done:
+                    break
+        assert slip < 0.01
+
+
+def test_touchdown_lands_outside_the_fold():
+    """Touch-down with the foot under the shoulder moves it out to fold_guard first."""
+    env = gym.make("LMRobot-R1-v0")
+    env.reset(seed=0)
+    model = env.unwrapped.model
+    state = env.unwrapped.get_state()                  # foot at clearance, 0.14 m from the shoulder
+    state.update(theta1=1.50, theta2=model.theta2_at_height(1.50, model.params.clearance),
+                 mode=Mode.FREE, phase=int(Phase.FREE))
+    env.unwrapped.set_state(state)
+    traj = _run(env, Mode.LOCOMOTION, (0.0, 0.0), 15)
+    d, info = traj[-1]
+    assert info["phase"] == "CONTACT"
+    off = 2 * math.cos(d["theta1"])                    # foot offset from the shoulder on S1 (l = 1)
+    assert abs(off) >= env.unwrapped.params.fold_guard - 0.01
+    assert sum(i["slip"] for _, i in traj) < 2e-3
+
+
 def test_link_masses_keep_massless_model():
     """Contact torques from the massless model explain the physics to a few % of tau_max."""
     model = RobotModel("R1", lm_envs.RobotParams())

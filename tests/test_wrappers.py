@@ -6,7 +6,7 @@ import pytest
 import lm_envs  # noqa: F401
 from agents.wrappers import ContactCommand, RelativeObservation
 from baselines import make_oracle
-from lm_envs.observation import obs_fields
+from lm_envs.observation import decode_observation, obs_fields
 from lm_envs.robot import Mode
 
 ENV_IDS = ["LMRobot-R1-v0", "LMRobot-R2-v0", "LMRobot-R3-v0"]
@@ -15,10 +15,12 @@ ENV_IDS = ["LMRobot-R1-v0", "LMRobot-R2-v0", "LMRobot-R3-v0"]
 @pytest.mark.parametrize("env_id", ENV_IDS)
 def test_oracle_through_the_agent_parametrisation_still_succeeds(env_id):
     """agent_action inverts env_action: the oracle's actions, mapped into the agent's
-    space and back, reproduce its mode choices and solve the same tasks."""
+    space and back, keep its modes and theta1 commands (FREE theta2 is the wrapper's
+    clearance servo) and solve the same tasks."""
     env = ContactCommand(gym.make(env_id, max_episode_steps=1500))
     oracle = make_oracle(env_id, "stroke")
     k = len(env.modes)
+    assert env.action_space.shape == (k + 1,)
     for seed in range(3):
         obs, _ = env.reset(seed=seed)
         oracle.reset()
@@ -27,12 +29,26 @@ def test_oracle_through_the_agent_parametrisation_still_succeeds(env_id):
             agent = env.agent_action(obs, expert)
             back = env.env_action(obs, agent)
             assert np.array_equal(back[:k], expert[:k])
-            if np.argmax(expert[:k]) != 0:     # contact command: same joint rate unless clipped
-                assert abs(agent[k]) < 1.0 and back[k] == pytest.approx(expert[k], abs=1e-5)
+            assert back[k] == pytest.approx(expert[k], abs=1e-5)
+            if np.argmax(expert[:k]) != 0:     # contact command: inside the leaf-speed range
+                assert abs(agent[k]) < 1.0 and back[k + 1] == 0.0
             obs, _, term, trunc, _ = env.step(agent)
             if term or trunc:
                 break
         assert term, f"{env_id} task {seed} failed through the agent parametrisation"
+
+
+def test_free_command_swings_theta1_with_the_foot_at_clearance():
+    env = ContactCommand(gym.make("LMRobot-R1-v0"))
+    clearance = env.model.params.clearance
+    for th0, u in ((1.2, -0.5), (0.8, 0.5), (2.0, 0.5), (2.2, -0.5)):
+        env.reset(seed=0, options={"start": {"theta1": th0}})
+        for _ in range(8):
+            obs, _, _, _, info = env.step(np.array([1.0, -1.0, u]))
+            d = decode_observation("R1", obs)
+            assert info["mode"] == Mode.FREE and abs(d["foot_height"] - clearance) < 0.01
+        u_max = env.model.params.u_max                 # theta1 turns at u * u_max once lifted (~0.7 s of 0.8)
+        assert d["theta1"] - th0 == pytest.approx(0.7 * u * u_max, abs=0.1)
 
 
 def test_contact_command_is_a_leaf_speed():
@@ -43,7 +59,7 @@ def test_contact_command_is_a_leaf_speed():
         c = 0.2 if th1 < 1.5708 else -0.2    # head away from the fold
         speeds = []
         for _ in range(12):
-            obs, _, _, _, info = env.step(np.array([-1.0, 1.0, c, 0.0]))
+            obs, _, _, _, info = env.step(np.array([-1.0, 1.0, c]))
             speeds.append(obs[obs_fields("R1").index("xi_dot")])
         assert info["mode"] == Mode.LOCOMOTION and info["slip"] < 1e-3
         assert np.mean(speeds[-4:]) == pytest.approx(0.1 * np.sign(c), rel=0.1)
@@ -52,15 +68,15 @@ def test_contact_command_is_a_leaf_speed():
 def test_mode_hysteresis():
     env = ContactCommand(gym.make("LMRobot-R1-v0"), hysteresis=0.5)
     env.reset(seed=0)                                   # starts in LOCOMOTION, foot down
-    _, _, _, _, info = env.step(np.array([0.3, 0.0, 0.0, 0.0]))
+    _, _, _, _, info = env.step(np.array([0.3, 0.0, 0.0]))
     assert info["mode"] == Mode.LOCOMOTION              # FREE leads by 0.3 < 0.5: no switch
-    _, _, _, _, info = env.step(np.array([0.6, 0.0, 0.0, 0.0]))
+    _, _, _, _, info = env.step(np.array([0.6, 0.0, 0.0]))
     assert info["mode"] == Mode.FREE                    # leads by 0.6: switch
-    _, _, _, _, info = env.step(np.array([0.0, 0.4, 0.0, 0.0]))
+    _, _, _, _, info = env.step(np.array([0.0, 0.4, 0.0]))
     assert info["mode"] == Mode.FREE
     plain = ContactCommand(gym.make("LMRobot-R1-v0"), hysteresis=0.0)
     plain.reset(seed=0)
-    assert plain.step(np.array([0.01, 0.0, 0.0, 0.0]))[4]["mode"] == Mode.FREE
+    assert plain.step(np.array([0.01, 0.0, 0.0]))[4]["mode"] == Mode.FREE
 
 
 @pytest.mark.parametrize("env_id", ENV_IDS)
@@ -94,9 +110,75 @@ def test_wrappers_reject_bad_input():
         ContactCommand(RelativeObservation(gym.make("LMRobot-R1-v0")))
     env = ContactCommand(gym.make("LMRobot-R1-v0"))
     with pytest.raises(RuntimeError, match="reset"):
-        env.step(np.zeros(4))
+        env.step(np.zeros(3))
     env.reset(seed=0)
     with pytest.raises(ValueError, match="finite"):
-        env.step(np.array([0.0, 1.0, np.nan, 0.0]))
-    with pytest.raises(ValueError, match="4 finite"):
-        env.step(np.zeros(3))
+        env.step(np.array([0.0, 1.0, np.nan]))
+    with pytest.raises(ValueError, match="3 finite"):
+        env.step(np.zeros(4))
+
+
+def test_agent_interface_matches_the_wrapped_env():
+    """AgentInterface (what BC uses) gives the observation and env action the
+    wrapper stack gives, at the same states."""
+    from agents.config import load_hyperparams
+    from agents.wrappers import AgentInterface
+
+    for env_id in ("LMRobot-R1-v0", "LMRobot-R3-v0"):
+        spec = [{"agents.wrappers.ContactCommand": {"contact_speed": 0.4, "hysteresis": 0.3}},
+                "agents.wrappers.RelativeObservation"]
+        iface = AgentInterface(env_id, spec)
+        cc = ContactCommand(gym.make(env_id), contact_speed=0.4, hysteresis=0.3)
+        env = RelativeObservation(cc)
+        assert iface.observation_space == env.observation_space and iface.action_space == env.action_space
+        rng = np.random.default_rng(0)
+        obs, _ = env.reset(seed=3)
+        for _ in range(60):
+            raw = cc._obs
+            np.testing.assert_array_equal(iface.observation(raw), obs)
+            a = rng.uniform(-1, 1, env.action_space.shape)
+            np.testing.assert_allclose(iface.env_action(raw, a), cc.env_action(raw, a), atol=1e-6)
+            obs, *_ = env.step(a)
+        o, back = iface.pairs(np.stack([raw, raw]), np.stack([cc.env_action(raw, a)] * 2))
+        assert o.shape == (2,) + env.observation_space.shape and back.shape == (2,) + env.action_space.shape
+    raw_iface = AgentInterface("LMRobot-R1-v0", [])
+    assert raw_iface.action_space == gym.make("LMRobot-R1-v0").action_space
+    assert load_hyperparams("LMRobot-R1-v0")["env_wrapper"] is not None
+    with pytest.raises(ValueError, match="supports"):
+        AgentInterface("LMRobot-R1-v0", ["gymnasium.wrappers.ClipAction"])
+
+
+def test_goal_curriculum_widens_training_goals():
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.env_util import make_vec_env
+
+    from stable_baselines3.common.logger import Logger
+
+    from agents.callbacks import GoalCurriculum
+
+    venv = make_vec_env("LMRobot-R1-v0", n_envs=2, seed=0)
+    model = PPO("MlpPolicy", venv, n_steps=16, batch_size=16, device="cpu")
+    model.set_logger(Logger(folder=None, output_formats=[]))
+    cb = GoalCurriculum(start=0.5, step=0.25, final=0.75, threshold=0.5, min_episodes=4, verbose=0)
+    cb.init_callback(model)
+    cb.on_training_start({}, {})
+    assert venv.get_attr("goal_range") == [(0.05, 0.5)] * 2
+    for ok in (True, False, True, False):        # 50 % >= threshold after 4 episodes
+        cb.update_locals({"dones": [True, False], "infos": [{"is_success": ok}, {}]})
+        cb.on_step()
+    cb.on_rollout_end()
+    assert venv.get_attr("goal_range") == [(0.05, 0.75)] * 2
+    for ok in (True,) * 4:                       # at the final level: stays
+        cb.update_locals({"dones": [True, True], "infos": [{"is_success": ok}] * 2})
+        cb.on_step()
+    cb.on_rollout_end()
+    assert cb.goal_max == 0.75
+    env = gym.make("LMRobot-R1-v0")
+    env.unwrapped.set_goal_range((0.1, 0.3))
+    for seed in range(20):
+        _, info = env.reset(seed=seed)
+        assert 0.1 - 1e-9 <= info["distance"] <= 0.3 + 1e-9
+    with pytest.raises(ValueError, match="goal_range"):
+        env.unwrapped.set_goal_range((0.5, 0.1))
+    with pytest.raises(ValueError, match="GoalCurriculum"):
+        GoalCurriculum(start=3.0, final=2.0)

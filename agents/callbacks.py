@@ -1,0 +1,57 @@
+"""Training callbacks listed under ``callback`` in agents/hyperparams/ppo.yml (the
+rl-zoo format: ``- module.Class: {kwargs}``), used by scripts/train_ppo.py and rl_zoo3."""
+from __future__ import annotations
+
+from stable_baselines3.common.callbacks import BaseCallback
+
+
+class GoalCurriculum(BaseCallback):
+    """Widen the training goal distances as the agent learns.
+
+    Training tasks start with goal displacements |goal - start| in
+    (low, ``start``) [m] per slider; whenever at least ``min_episodes`` episodes
+    have ended at the current level and their success rate (``info["is_success"]``)
+    is >= ``threshold``, the upper bound grows by ``step`` until it reaches
+    ``final`` (the default tasks' 2.0 m). Only the training envs change
+    (``env.set_goal_range``); evaluation always runs on the default tasks. The
+    level is logged as ``curriculum/goal_max``. On ``--resume`` it starts again
+    from ``start`` and climbs back at the agent's current success rate.
+    """
+
+    def __init__(self, start: float = 0.5, step: float = 0.25, final: float = 2.0, low: float = 0.05,
+                 threshold: float = 0.7, min_episodes: int = 100, verbose: int = 1):
+        super().__init__(verbose)
+        if not (0 <= low < start <= final) or step <= 0 or not (0 < threshold <= 1) or min_episodes < 1:
+            raise ValueError(f"GoalCurriculum needs 0 <= low < start <= final, step > 0, 0 < threshold <= 1, "
+                             f"min_episodes >= 1; got low={low}, start={start}, final={final}, step={step}, "
+                             f"threshold={threshold}, min_episodes={min_episodes}")
+        self.low, self.start, self.step, self.final = low, start, step, final
+        self.threshold, self.min_episodes = threshold, min_episodes
+        self.goal_max = start
+        self._results: list[bool] = []
+
+    def _apply(self) -> None:
+        self.training_env.env_method("set_goal_range", (self.low, self.goal_max))
+        self.logger.record("curriculum/goal_max", self.goal_max)
+
+    def _on_training_start(self) -> None:
+        self._apply()
+
+    def _on_step(self) -> bool:
+        for done, info in zip(self.locals["dones"], self.locals["infos"]):
+            if done:
+                self._results.append(bool(info.get("is_success", False)))
+        return True
+
+    def _on_rollout_end(self) -> None:
+        self.logger.record("curriculum/goal_max", self.goal_max)
+        if self.goal_max >= self.final or len(self._results) < self.min_episodes:
+            return
+        rate = sum(self._results[-self.min_episodes:]) / self.min_episodes
+        if rate >= self.threshold:
+            self.goal_max = min(self.final, self.goal_max + self.step)
+            self._results.clear()
+            self._apply()
+            if self.verbose:
+                print(f"curriculum: success {rate:.0%} -> goal distances up to {self.goal_max:.2f} m "
+                      f"at {self.num_timesteps:,} steps")
