@@ -18,7 +18,6 @@ mode choice does.
 """
 from __future__ import annotations
 
-import json
 import os
 from dataclasses import dataclass
 from typing import Any, Callable
@@ -28,6 +27,8 @@ import numpy as np
 import torch
 from stable_baselines3.common.policies import ActorCriticPolicy
 from stable_baselines3.common.running_mean_std import RunningMeanStd
+
+from agents.config import save_agent_spec
 
 
 class FrozenRunningMeanStd(RunningMeanStd):
@@ -222,18 +223,7 @@ def save_bc(result: BCResult, path: str, env_id: str | None = None, env_wrapper:
     np.savez(path + ".obs_rms.npz", mean=result.obs_rms.mean, var=result.obs_rms.var,
              count=result.obs_rms.count)
     if env_id is not None:
-        with open(path + ".agent.json", "w") as fh:
-            json.dump({"env": env_id, "env_wrapper": list(env_wrapper or [])}, fh, indent=1)
-
-
-def agent_spec(path: str) -> dict:
-    """The agent.json of a PPO run directory or beside a saved policy ({} if none:
-    an agent of the raw env interface)."""
-    f = os.path.join(path, "agent.json") if os.path.isdir(path) else path + ".agent.json"
-    if not os.path.exists(f):
-        return {}
-    with open(f) as fh:
-        return json.load(fh)
+        save_agent_spec(path, env_id, env_wrapper)
 
 
 def load_bc(path: str) -> NormalisedPolicy:

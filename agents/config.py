@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import importlib
+import json
 import os
 from typing import Any, Callable
 
@@ -63,3 +64,32 @@ def episode_limit(env_id: str) -> int:
     """The RL episode limit of an env id (RL_EPISODE_STEPS)."""
     from lm_envs.observation import robot_name
     return RL_EPISODE_STEPS[robot_name(env_id)]
+
+
+# ------------------------------------------------------------ agent specs
+def _spec_file(path: str) -> str:
+    return os.path.join(path, "agent.json") if os.path.isdir(path) else path + ".agent.json"
+
+
+def save_agent_spec(path: str, env_id: str, env_wrapper: list | None, **extra: Any) -> None:
+    """Record how an agent sees its env: ``<run dir>/agent.json`` or ``<policy>.agent.json``."""
+    with open(_spec_file(path), "w") as fh:
+        json.dump({"env": env_id, "env_wrapper": list(env_wrapper or []), **extra}, fh, indent=1)
+
+
+def agent_spec(path: str) -> dict:
+    """The agent.json of a PPO run directory or beside a saved policy ({} if none:
+    an agent of the raw env interface)."""
+    f = _spec_file(path)
+    if not os.path.exists(f):
+        return {}
+    with open(f) as fh:
+        return json.load(fh)
+
+
+def make_agent_env(env_id: str, agent_path: str | None = None, **make_kwargs: Any) -> gym.Env:
+    """gym.make(env_id, **make_kwargs) seen through the env_wrapper of the agent at
+    ``agent_path`` (a run directory or a saved policy; None: the raw env)."""
+    env = gym.make(env_id, **make_kwargs)
+    spec = agent_spec(agent_path).get("env_wrapper") if agent_path else None
+    return wrapper_fn(spec)(env) if spec else env

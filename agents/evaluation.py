@@ -43,15 +43,21 @@ def task_seed(task_set: int, k: int) -> int:
 
 def run_episodes(make_env: Callable[[], gym.Env], policy: Any, name: str, n_tasks: int | None = None,
                  task_set: int = 0, on_episode: Callable[[Episode], None] | None = None,
-                 frames: list | None = None, seeds: Iterable[int] | None = None) -> list[Episode]:
+                 frames: list | None = None, seeds: Iterable[int] | None = None,
+                 deterministic: bool = True) -> list[Episode]:
     """Run ``policy`` (anything with predict(obs) -> (action, state)) on tasks
     reset(seed=task_seed(task_set, k)) for k < n_tasks, or on explicit ``seeds``.
-    ``frames`` collects the rendered frames of the first episode."""
+    ``frames`` collects the rendered frames of the first episode.
+    ``deterministic=False`` samples the policy's actions (torch seeded with the task
+    seed, so sampled episodes are reproducible too)."""
     env = make_env()
     seeds = list(seeds) if seeds is not None else [task_seed(task_set, k) for k in range(n_tasks or 0)]
     out = []
     for k, seed in enumerate(seeds):
         obs, info = env.reset(seed=seed)
+        if not deterministic:
+            import torch
+            torch.manual_seed(seed)
         if hasattr(policy, "reset"):
             policy.reset()
         d0 = info["distance"]
@@ -60,7 +66,7 @@ def run_episodes(make_env: Callable[[], gym.Env], policy: Any, name: str, n_task
         if frames is not None and k == 0:
             frames.append(env.render())
         while True:
-            action, _ = policy.predict(obs, episode_start=np.array([start]), deterministic=True)
+            action, _ = policy.predict(obs, episode_start=np.array([start]), deterministic=deterministic)
             start = False
             obs, _, term, trunc, info = env.step(np.asarray(action, dtype=np.float32).reshape(env.action_space.shape))
             steps += 1

@@ -27,7 +27,12 @@ _COMMON_ARGS = """
 
     ## Version History
 
-    * v0: initial version (Pymunk 7, 240 Hz physics, 10 Hz control).
+    * v0: initial version (Pymunk 7, 240 Hz physics, 10 Hz control). Revised
+      before any release (session 3): the controller keeps the arm in C_free under
+      any command (edge guard, touch-down outside the fold band, joint-space
+      approach for high touch-downs, contact demand capped at the unsaturated
+      torque cone). Before, exploring agents could fold the links through the
+      surface and slid 2-8 cm per episode; oracle results are unchanged (100 %).
 """
 
 _COMMON_MODE = """
@@ -35,10 +40,13 @@ _COMMON_MODE = """
     `[score per allowed mode..., u1 / u_max, u2 / u_max]`; the mode with the largest
     score is used; u (rad/s, u_max = 2 rad/s by default) is the paper's kinematic
     input. In FREE both joints follow u (the foot keeps a 2 cm clearance and
-    theta1 stays in (0, pi)); in a contact mode u1 drives theta1 along the leaf
-    (theta2 follows to keep the contact) and u2 is ignored. Switching into a
-    contact mode from FREE lowers the foot onto the surface at its current
-    horizontal position (touch-down); switching to FREE lifts it (lift-off). Build
+    theta1 stays in [edge_guard, pi - edge_guard] = [0.3, pi - 0.3]); in a contact
+    mode u1 drives theta1 along the leaf (theta2 follows to keep the contact) and u2
+    is ignored; a stroke is braked to stop short of the fold (foot under the
+    shoulder) and of the stretched arm (theta1 within edge_guard of 0 or pi).
+    Switching into a contact mode from FREE lowers the foot onto the surface at its
+    current horizontal position, moved out of the fold band and inside the edge
+    guard (touch-down); switching to FREE lifts it (lift-off). Build
     actions with `env.unwrapped.encode_action(mode, u)`; read them with
     `env.unwrapped.decode_action(a)`.
 

@@ -20,7 +20,7 @@ import numpy as np
 
 import lm_envs  # noqa: F401
 from agents.bc import load_bc
-from agents.config import episode_limit
+from agents.config import episode_limit, make_agent_env
 from agents.evaluation import RandomPolicy, run_episodes, summarise
 from baselines import make_oracle
 
@@ -41,8 +41,9 @@ def main() -> None:
     limit = episode_limit(args.env)
     print(f"{args.env}: {args.tasks} seeded tasks (task set 0), episode limit {limit} steps; agent {path}")
 
-    def make_env():
-        return gym.make(args.env, max_episode_steps=limit, render_mode="rgb_array" if args.gif else None)
+    def env_maker(agent_path=None):
+        return lambda: make_agent_env(args.env, agent_path, max_episode_steps=limit,
+                                      render_mode="rgb_array" if args.gif else None)
 
     policies = {"oracle:stroke": make_oracle(args.env, "stroke"),
                 "agent (shipped)": load_bc(path),
@@ -50,7 +51,8 @@ def main() -> None:
     frames, rows = {}, []
     for name, policy in policies.items():
         fr: list = []
-        eps = run_episodes(make_env, policy, name, args.tasks, frames=fr if args.gif else None)
+        agent_path = path if name == "agent (shipped)" else None     # the agent sees the env through its wrappers
+        eps = run_episodes(env_maker(agent_path), policy, name, args.tasks, frames=fr if args.gif else None)
         frames[name] = fr
         s = summarise(eps)
         rows.append(f"| {name} | {100 * s['success']:.0f} % | {s['final_distance']:.3f} | {s['time_to_goal']:.1f} | "

@@ -6,8 +6,10 @@
 
 Policy specs: oracle:<stroke|bracket>, random, bc:<policy.zip>, ppo:<run dir or glob>
 (each matching run dir is one training seed; its model.zip and vecnormalize.pkl are
-used, and the env wrappers listed in its agent.json). Every policy runs tasks reset(seed=task_set * 100000 + k), k < --tasks.
-Writes <out>/results.md (table), <out>/episodes.csv, plots (success vs goal
+used, and the env wrappers listed in its agent.json). Every policy runs tasks
+reset(seed=task_set * 100000 + k), k < --tasks.
+Learned policies act deterministically (the mean action); --sampled adds rows with
+sampled actions. Writes <out>/results.md (table), <out>/episodes.csv, plots (success vs goal
 distance, time-to-goal relative to the first oracle, learning curves of PPO runs)
 and, with --video, a side-by-side GIF of task 0.
 """
@@ -24,15 +26,8 @@ import gymnasium as gym
 import numpy as np
 
 import lm_envs  # noqa: F401
-from agents.bc import agent_spec
-from agents.config import episode_limit, wrapper_fn
+from agents.config import episode_limit, make_agent_env
 from agents.evaluation import RandomPolicy, run_episodes, stratified_bootstrap_ci, summarise
-
-
-def agent_wrapper(path: str):
-    """The env_wrapper an agent (PPO run dir or saved BC policy) acts through, or None."""
-    spec = agent_spec(path).get("env_wrapper") or []
-    return wrapper_fn(spec) if spec else None
 
 
 def build(spec: str, env_id: str, seed: int = 0) -> list[tuple[str, object, str | None]]:
@@ -77,6 +72,8 @@ def main() -> None:
     ap.add_argument("--max-steps", type=int, default=None, help="default: the RL episode limit of ppo.yml")
     ap.add_argument("--out", default="results")
     ap.add_argument("--video", action="store_true")
+    ap.add_argument("--sampled", action="store_true",
+                    help="also run every learned policy with sampled (stochastic) actions, as extra rows")
     args = ap.parse_args()
     os.makedirs(args.out, exist_ok=True)
     limit = args.max_steps or episode_limit(args.env)
@@ -84,12 +81,7 @@ def main() -> None:
 
     def env_maker(agent_path: str | None):
         """The task env; a learned agent sees it through its training wrappers (agent.json)."""
-        wrap = agent_wrapper(agent_path) if agent_path else None
-
-        def make_env() -> gym.Env:
-            env = gym.make(args.env, max_episode_steps=limit, render_mode=render)
-            return wrap(env) if wrap else env
-        return make_env
+        return lambda: make_agent_env(args.env, agent_path, max_episode_steps=limit, render_mode=render)
 
     groups: dict[str, list] = {}
     runs: dict[str, list] = {}
@@ -98,14 +90,17 @@ def main() -> None:
         for name, policy, agent_path in build(spec, args.env):
             run_dir = agent_path if agent_path and os.path.isdir(agent_path) else None
             group = name.split(":")[0] if run_dir else name    # training seeds of one run tag pool
-            fr: list = []
-            print(f"{name}: {args.tasks} tasks", file=sys.stderr, flush=True)
-            eps = run_episodes(env_maker(agent_path), policy, name, args.tasks, args.task_set,
-                               frames=fr if args.video else None)
-            groups.setdefault(group, []).append(eps)
-            if run_dir:
-                runs.setdefault(group, []).append(run_dir)
-            frames.setdefault(group, fr)
+            for sampled in ((False, True) if (args.sampled and agent_path) else (False,)):
+                fr: list = []
+                g = group + " (sampled)" if sampled else group
+                print(f"{name}{' sampled' if sampled else ''}: {args.tasks} tasks", file=sys.stderr, flush=True)
+                eps = run_episodes(env_maker(agent_path), policy, name + (" (sampled)" if sampled else ""),
+                                   args.tasks, args.task_set,
+                                   frames=fr if args.video else None, deterministic=not sampled)
+                groups.setdefault(g, []).append(eps)
+                if run_dir and not sampled:
+                    runs.setdefault(g, []).append(run_dir)
+                frames.setdefault(g, fr)
 
     # ------------------------------------------------------------- table + csv
     oracle_name = next((g for g in groups if g.startswith("oracle")), None)

@@ -4,7 +4,8 @@
     python scripts/export_policy.py runs/LMRobot-R3-v0/ppo_bc/seed0 agents/pretrained/LMRobot-R3-v0/policy.zip
 
 Writes the SB3 ActorCriticPolicy (no optimiser state) and the run's observation
-statistics beside it (policy.zip.obs_rms.npz), the format of agents.bc.save_bc;
+statistics beside it (policy.zip.obs_rms.npz) and its agent.json (the env wrappers
+it acts through: policy.zip.agent.json), the format of agents.bc.save_bc;
 load it with agents.bc.load_bc (also `scripts/evaluate.py --policies bc:<path>`).
 """
 from __future__ import annotations
@@ -16,6 +17,7 @@ import pickle
 from stable_baselines3 import PPO
 
 from agents.bc import BCResult, save_bc
+from agents.config import agent_spec
 
 
 def main() -> None:
@@ -26,7 +28,8 @@ def main() -> None:
     model = PPO.load(os.path.join(args.run_dir, "model.zip"), device="cpu")
     with open(os.path.join(args.run_dir, "vecnormalize.pkl"), "rb") as fh:
         rms = pickle.load(fh).obs_rms
-    save_bc(BCResult(model.policy, rms, []), args.out)
+    spec = agent_spec(args.run_dir)      # the agent keeps the env wrappers it was trained with
+    save_bc(BCResult(model.policy, rms, []), args.out, spec.get("env"), spec.get("env_wrapper"))
     print(f"wrote {args.out} ({model.num_timesteps:,} training steps)")
 
 

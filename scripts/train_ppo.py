@@ -23,7 +23,6 @@ the shell would ignore it) and SIGTERM save a usable model and normalisation fir
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import signal
 import time
@@ -37,7 +36,8 @@ from stable_baselines3.common.logger import configure
 from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
 import lm_envs  # noqa: F401  (registers the envs)
-from agents.config import DEFAULT_HYPERPARAMS, callbacks_from, episode_limit, load_hyperparams, wrapper_fn
+from agents.config import (DEFAULT_HYPERPARAMS, agent_spec, callbacks_from, episode_limit, load_hyperparams,
+                           save_agent_spec, wrapper_fn)
 
 # ------------------------------------------------------------------ arguments
 ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -64,9 +64,8 @@ n_envs = args.n_envs or hp["n_envs"]
 timesteps = args.timesteps or hp["n_timesteps"]
 run_dir = os.path.join(args.out, args.env.split(":")[-1], args.tag, f"seed{args.seed}")
 os.makedirs(run_dir, exist_ok=True)
-with open(os.path.join(run_dir, "agent.json"), "w") as fh:    # how evaluate.py rebuilds the agent's env
-    json.dump({"env": args.env, "env_wrapper": hp["env_wrapper"],
-               "max_episode_steps": args.max_episode_steps or episode_limit(args.env)}, fh, indent=1)
+save_agent_spec(run_dir, args.env, hp["env_wrapper"],          # how evaluate.py rebuilds the agent's env
+                max_episode_steps=args.max_episode_steps or episode_limit(args.env))
 print(f"run {run_dir}: {timesteps:,} steps, {n_envs} envs, hyperparameters {hp['ppo']}")
 
 # ----------------------------------------------------------------------- envs
@@ -102,7 +101,6 @@ else:
     if args.bc_warmstart:
         from stable_baselines3.common.policies import ActorCriticPolicy
 
-        from agents.bc import agent_spec
         clone_wrapper = agent_spec(args.bc_warmstart).get("env_wrapper") or []
         if clone_wrapper != (hp["env_wrapper"] or []):
             raise SystemExit(f"--bc-warmstart: {args.bc_warmstart} acts through env_wrapper {clone_wrapper}, "

@@ -50,9 +50,19 @@ def test_smoke_training_loads_and_evaluates(tmp_path):
         assert (run / f).exists(), f
     model = PPO.load(run / "model.zip", device="cpu")
     assert model.num_timesteps >= 2048
-    env = gym.make("LMRobot-R1-v0", max_episode_steps=50)
+    # the agent acts through its recorded env wrappers (agent.json), e.g. on R1 3 action numbers
+    from agents.config import agent_spec, load_hyperparams, make_agent_env
+    assert agent_spec(str(run))["env_wrapper"] == load_hyperparams("LMRobot-R1-v0")["env_wrapper"]
+    env = make_agent_env("LMRobot-R1-v0", str(run), max_episode_steps=50)
+    assert model.action_space == env.action_space and model.observation_space == env.observation_space
     mean, _ = evaluate_policy(model, env, n_eval_episodes=2)
     assert np.isfinite(mean)
+    res = subprocess.run([sys.executable, os.path.join(ROOT, "scripts", "evaluate.py"), "--env", "LMRobot-R1-v0",
+                          "--tasks", "2", "--max-steps", "60", "--out", str(tmp_path / "eval"),
+                          "--policies", "oracle:stroke", f"ppo:{run}"], capture_output=True, text=True,
+                         timeout=600, env=dict(os.environ, PYTHONPATH=ROOT))
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert "| ppo | 1 |" in (tmp_path / "eval" / "results.md").read_text()
     # --resume continues the run: more steps, and the learning curve is extended, not restarted
     before = np.load(run / "eval" / "evaluations.npz")["timesteps"]
     res = subprocess.run(cmd[:4] + ["--timesteps", "1024"] + cmd[6:] + ["--resume"], capture_output=True,
@@ -216,20 +226,28 @@ def test_warm_start_keeps_the_cloned_actor_during_critic_warmup(demos, tmp_path)
     from train_bc import load_pairs
 
     from agents.bc import behaviour_clone, save_bc
-    from agents.config import load_hyperparams
+    from agents.config import load_hyperparams, make_agent_env
+    from agents.wrappers import AgentInterface
 
     obs, act = load_pairs("lm_envs/R1/oracle-v0")
-    env = gym.make("LMRobot-R1-v0")
-    res = behaviour_clone(obs, act, env.observation_space, env.action_space,
-                          load_hyperparams("LMRobot-R1-v0")["ppo"]["policy_kwargs"], epochs=5, log_every=0)
+    hp = load_hyperparams("LMRobot-R1-v0")
+    iface = AgentInterface("LMRobot-R1-v0", hp["env_wrapper"])      # clone in PPO's parametrisation
+    res = behaviour_clone(*iface.pairs(obs, act), iface.observation_space, iface.action_space,
+                          hp["ppo"]["policy_kwargs"], epochs=5, log_every=0)
     bc_path = str(tmp_path / "bc" / "policy.zip")
-    save_bc(res, bc_path)
+    save_bc(res, bc_path, "LMRobot-R1-v0", hp["env_wrapper"])
     cmd = [sys.executable, os.path.join(ROOT, "scripts", "train_ppo.py"), "--env", "LMRobot-R1-v0",
            "--timesteps", "4096", "--n-envs", "2", "--out", str(tmp_path), "--eval-freq", "100000",
            "--max-episode-steps", "100", "--bc-warmstart", bc_path, "--critic-warmup", "100000",
            "--tag", "ppo_bc"]
     out = subprocess.run(cmd, capture_output=True, text=True, timeout=600, env=dict(os.environ, PYTHONPATH=ROOT))
     assert out.returncode == 0, out.stderr[-2000:]
+    # a clone of another interface (here: the raw env) is refused with the reason
+    raw_path = str(tmp_path / "raw" / "policy.zip")
+    save_bc(res, raw_path, "LMRobot-R1-v0", [])
+    bad_cmd = [c if c != bc_path else raw_path for c in cmd[:-2]] + ["--tag", "bad"]
+    bad = subprocess.run(bad_cmd, capture_output=True, text=True, timeout=600, env=dict(os.environ, PYTHONPATH=ROOT))
+    assert bad.returncode != 0 and "env_wrapper" in bad.stderr
     run = tmp_path / "LMRobot-R1-v0" / "ppo_bc" / "seed0"
     ppo = PPO.load(run / "model.zip", device="cpu").policy.state_dict()
     bc = ActorCriticPolicy.load(bc_path, device="cpu").state_dict()
@@ -238,7 +256,7 @@ def test_warm_start_keeps_the_cloned_actor_during_critic_warmup(demos, tmp_path)
     assert actor and critic
     assert all(torch.equal(ppo[k], bc[k]) for k in actor)
     assert any(not torch.equal(ppo[k], bc[k]) for k in critic)
-    norm = VecNormalize.load(str(run / "vecnormalize.pkl"), DummyVecEnv([lambda: gym.make("LMRobot-R1-v0")]))
+    norm = VecNormalize.load(str(run / "vecnormalize.pkl"), DummyVecEnv([lambda: make_agent_env("LMRobot-R1-v0", str(run))]))
     assert np.array_equal(norm.obs_rms.mean, res.obs_rms.mean)
 
 

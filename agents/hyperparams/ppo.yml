@@ -9,6 +9,14 @@
 # TimeLimit env_wrapper: make_vec_env puts Monitor inside env_wrapper, so Monitor
 # would never see those episodes end (and EvalCallback would wait for them forever).
 LMRobot-R1-v0: &defaults
+  # the agent's action/observation parametrisation (agents/wrappers.py; evaluate.py
+  # re-applies it from each run's agent.json); the env itself is unchanged
+  env_wrapper:
+    - agents.wrappers.ContactCommand: {contact_speed: 0.5, hysteresis: 0.5}
+    - agents.wrappers.RelativeObservation
+  # training goals widen from 0.5 m to the default 2.0 m as the agent succeeds
+  callback:
+    - agents.callbacks.GoalCurriculum: {start: 0.5, step: 0.25, final: 2.0, threshold: 0.7}
   n_envs: 8
   n_timesteps: !!float 2e6
   policy: 'MlpPolicy'
@@ -23,7 +31,7 @@ LMRobot-R1-v0: &defaults
   ent_coef: 0.0
   vf_coef: 0.5
   max_grad_norm: 0.5
-  policy_kwargs: "dict(net_arch=dict(pi=[256, 256], vf=[256, 256]), log_std_init=-0.5)"
+  policy_kwargs: "dict(net_arch=dict(pi=[256, 256], vf=[256, 256]), log_std_init=-1.0)"
 
 LMRobot-R2-v0:
   <<: *defaults
