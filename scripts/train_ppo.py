@@ -55,6 +55,9 @@ ap.add_argument("--eval-freq", type=int, default=20_000, help="env steps between
 ap.add_argument("--eval-episodes", type=int, default=20)
 ap.add_argument("--checkpoint-freq", type=int, default=100_000)
 ap.add_argument("--tag", default="ppo", help="algo directory name, e.g. ppo or ppo_bc")
+ap.add_argument("--no-curriculum", action="store_true",
+                help="train on the default goal distances from the start (drop GoalCurriculum from the "
+                     "conf file's callbacks; e.g. for a warm start from a clone of the full task)")
 ap.add_argument("--max-episode-steps", type=int, default=None, help="default: agents.config.RL_EPISODE_STEPS")
 args = ap.parse_args()
 
@@ -160,7 +163,11 @@ callbacks = [
                        save_path=os.path.join(run_dir, "checkpoints"), name_prefix="model",
                        save_vecnormalize=True),
 ]
-callbacks += callbacks_from(hp["callback"])     # e.g. agents.callbacks.GoalCurriculum (ppo.yml)
+extra = callbacks_from(hp["callback"])           # e.g. agents.callbacks.GoalCurriculum (ppo.yml)
+if args.no_curriculum:
+    from agents.callbacks import GoalCurriculum
+    extra = [cb for cb in extra if not isinstance(cb, GoalCurriculum)]
+callbacks += extra
 if args.bc_warmstart and args.critic_warmup > 0:
     callbacks.append(CriticWarmup(args.critic_warmup))
 

@@ -46,8 +46,9 @@ def test_smoke_training_loads_and_evaluates(tmp_path):
     res = subprocess.run(cmd, capture_output=True, text=True, timeout=600, env=dict(os.environ, PYTHONPATH=ROOT))
     assert res.returncode == 0, res.stderr[-2000:]
     run = tmp_path / "LMRobot-R1-v0" / "ppo" / "seed0"
-    for f in ("model.zip", "vecnormalize.pkl", "progress.csv", "eval/evaluations.npz"):
+    for f in ("model.zip", "vecnormalize.pkl", "progress.csv", "eval/evaluations.npz", "agent.json"):
         assert (run / f).exists(), f
+    assert "curriculum/goal_max" in (run / "progress.csv").read_text().splitlines()[0]   # ppo.yml's callback
     model = PPO.load(run / "model.zip", device="cpu")
     assert model.num_timesteps >= 2048
     # the agent acts through its recorded env wrappers (agent.json), e.g. on R1 3 action numbers
@@ -239,7 +240,7 @@ def test_warm_start_keeps_the_cloned_actor_during_critic_warmup(demos, tmp_path)
     cmd = [sys.executable, os.path.join(ROOT, "scripts", "train_ppo.py"), "--env", "LMRobot-R1-v0",
            "--timesteps", "4096", "--n-envs", "2", "--out", str(tmp_path), "--eval-freq", "100000",
            "--max-episode-steps", "100", "--bc-warmstart", bc_path, "--critic-warmup", "100000",
-           "--tag", "ppo_bc"]
+           "--no-curriculum", "--tag", "ppo_bc"]
     out = subprocess.run(cmd, capture_output=True, text=True, timeout=600, env=dict(os.environ, PYTHONPATH=ROOT))
     assert out.returncode == 0, out.stderr[-2000:]
     # a clone of another interface (here: the raw env) is refused with the reason
@@ -249,6 +250,7 @@ def test_warm_start_keeps_the_cloned_actor_during_critic_warmup(demos, tmp_path)
     bad = subprocess.run(bad_cmd, capture_output=True, text=True, timeout=600, env=dict(os.environ, PYTHONPATH=ROOT))
     assert bad.returncode != 0 and "env_wrapper" in bad.stderr
     run = tmp_path / "LMRobot-R1-v0" / "ppo_bc" / "seed0"
+    assert "curriculum/goal_max" not in (run / "progress.csv").read_text().splitlines()[0]
     ppo = PPO.load(run / "model.zip", device="cpu").policy.state_dict()
     bc = ActorCriticPolicy.load(bc_path, device="cpu").state_dict()
     actor = [k for k in bc if k.startswith(("mlp_extractor.policy_net", "action_net", "log_std"))]
@@ -261,12 +263,14 @@ def test_warm_start_keeps_the_cloned_actor_during_critic_warmup(demos, tmp_path)
 
 
 def test_demo_runs_the_shipped_agent():
-    """`make demo`'s script: the shipped R3 agent loads, acts through the env's action
+    """`make demo`'s script: the shipped R3 agent loads, acts through its recorded
     interface, and the comparison table is printed (one task, no GIF)."""
     from agents.bc import load_bc
+    from agents.config import make_agent_env
 
-    policy = load_bc(os.path.join(ROOT, "agents", "pretrained", "LMRobot-R3-v0", "policy.zip"))
-    env = gym.make("LMRobot-R3-v0")
+    path = os.path.join(ROOT, "agents", "pretrained", "LMRobot-R3-v0", "policy.zip")
+    policy = load_bc(path)
+    env = make_agent_env("LMRobot-R3-v0", path)       # through the agent's recorded interface
     obs, _ = env.reset(seed=0)
     action, _ = policy.predict(obs)
     assert env.action_space.contains(np.asarray(action, dtype=np.float32))
