@@ -141,9 +141,7 @@ class ContactCommand(gym.Wrapper):
         feed-forward along constant height plus a servo onto it."""
         model = self.model
         th2_star = model.theta2_at_height(th1, model.params.clearance)
-        c1, c12 = math.cos(th1), math.cos(th1 + th2)
-        ff = -(c1 + c12) / c12 * u1 if abs(c12) > 0.2 else 0.0
-        u2 = ff + CLEARANCE_SERVO * wrap_angle(th2_star - th2)
+        u2 = model.theta2_rate_at_constant_height(th1, th2, u1) + CLEARANCE_SERVO * wrap_angle(th2_star - th2)
         return max(-self._u_max, min(self._u_max, u2))
 
     def agent_action(self, obs: Any, env_action: Any) -> np.ndarray:

@@ -216,6 +216,13 @@ class RobotModel:
         th12 = math.asin(s) if math.cos(th1) >= 0.0 else -math.pi - math.asin(s)
         return wrap_angle(th12 - th1)
 
+    def theta2_rate_at_constant_height(self, th1: float, th2: float, th1_dot: float) -> float:
+        """theta2_dot that keeps the foot height constant while theta1 turns at th1_dot
+        (from d/dt (l sin th1 + l sin(th1 + th2)) = 0); 0 where link 2 is vertical
+        (|cos(th1 + th2)| <= 0.2), where theta2 cannot hold the height."""
+        c1, c12 = math.cos(th1), math.cos(th1 + th2)
+        return -(c1 + c12) / c12 * th1_dot if abs(c12) > 0.2 else 0.0
+
     def leaf_rate(self, th1: float) -> float:
         """d(delta)/d(theta1) on S1: 2 l sin th1 + r.
 

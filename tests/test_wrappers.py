@@ -182,3 +182,17 @@ def test_goal_curriculum_widens_training_goals():
         env.unwrapped.set_goal_range((0.5, 0.1))
     with pytest.raises(ValueError, match="GoalCurriculum"):
         GoalCurriculum(start=3.0, final=2.0)
+
+
+def test_theta2_rate_holds_the_foot_height():
+    """RobotModel.theta2_rate_at_constant_height: d(height)/dt = 0 to first order."""
+    from lm_envs.robot import RobotModel
+    import lm_envs as le
+
+    model = RobotModel("R1", le.RobotParams())
+    dt = 1e-6
+    for th1, th2 in ((0.8, -1.2), (2.0, 1.0), (1.2, -2.5)):
+        w2 = model.theta2_rate_at_constant_height(th1, th2, 1.0)
+        h0 = model.foot_height(th1, th2)
+        h1 = model.foot_height(th1 + dt, th2 + w2 * dt)
+        assert abs(h1 - h0) / dt < 1e-4
