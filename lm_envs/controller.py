@@ -91,6 +91,7 @@ class LowLevelController:
         self.mode = mode
         self.phase = phase
         self.touchdown_x = touchdown_x
+        self._approach_target = self._approach_config() if touchdown_x is not None else (0.0, 0.0)
         self.fx_filtered = 0.0
         self._apply_phase_actuation()
 
@@ -115,6 +116,7 @@ class LowLevelController:
             x_max = 2.0 * l * math.cos(p.edge_guard)
             side = math.copysign(1.0, x if x != 0.0 else math.cos(l1.angle))
             self.touchdown_x = side * max(p.fold_guard, min(x_max, abs(x)))
+            self._approach_target = self._approach_config()   # once per touch-down, not per substep
         self.phase = phase
         self._apply_phase_actuation()
 
@@ -131,6 +133,11 @@ class LowLevelController:
                 self._set_phase(Phase.TOUCHDOWN)
             else:
                 self._apply_phase_actuation()
+
+    def _approach_config(self) -> tuple[float, float]:
+        """(theta1, theta2) at clearance above the touch-down point, on the S1 branch."""
+        th1_t = math.acos(self.touchdown_x / (2.0 * self.model.params.l))
+        return th1_t, self.model.theta2_at_height(th1_t, self.model.params.clearance)
 
     def _touchdown_needs_approach(self, th1: float, th2: float, h: float) -> bool:
         """Touch-down descends vertically (damped least squares) only from near the
@@ -247,8 +254,7 @@ class LowLevelController:
                     if approach:
                         # far above, or on the wrong elbow branch: servo in joint space to the
                         # configuration at clearance above the touch-down point first
-                        th1_t = math.acos(self.touchdown_x / (2.0 * l))
-                        th2_t = model.theta2_at_height(th1_t, p.clearance)
+                        th1_t, th2_t = self._approach_target
                         a = APPROACH_GAIN * (th1_t - th1)
                         b = APPROACH_GAIN * wrap_angle(th2_t - (th12 - th1))
                         a = max(-2 * umax, min(2 * umax, a))
