@@ -143,7 +143,9 @@ def test_agent_interface_matches_the_wrapped_env():
         assert o.shape == (2,) + env.observation_space.shape and back.shape == (2,) + env.action_space.shape
     raw_iface = AgentInterface("LMRobot-R1-v0", [])
     assert raw_iface.action_space == gym.make("LMRobot-R1-v0").action_space
-    assert load_hyperparams("LMRobot-R1-v0")["env_wrapper"] is not None
+    for env_id in ENV_IDS:                 # the zoo config gives every agent this interface
+        names = [next(iter(w)) if isinstance(w, dict) else w for w in load_hyperparams(env_id)["env_wrapper"]]
+        assert names == ["agents.wrappers.ContactCommand", "agents.wrappers.RelativeObservation"]
     with pytest.raises(ValueError, match="supports"):
         AgentInterface("LMRobot-R1-v0", ["gymnasium.wrappers.ClipAction"])
 
