@@ -131,13 +131,97 @@ class Executor:
         if abs(rem) > self.best_rem + REPLAN_ERROR or self.leg_steps > LEG_TIMEOUT:
             self.plan = None      # tracking lost: re-plan from here on the next call
             return encode_mode_action(m, prim.mode, (0.0, 0.0))
+        return self._brake_command(prim.mode, rem, th1, ddelta, lo, hi)
+
+    def _brake_command(self, mode: Mode, rem: float, th1: float, ddelta: float,
+                       lo: float, hi: float) -> np.ndarray:
+        """Contact command that moves delta by ``rem`` on the side [lo, hi] and stops there."""
+        m, P = self.model, self.planner
         brake_dir = -1.0 if rem > 0 else 1.0
         th_end = P.U_inv(P.U(th1) + rem, lo, hi)
         fx = min(m.max_contact_fx(th1, brake_dir), m.max_contact_fx(th_end, brake_dir))
-        a = max(0.005, BRAKE_SHARE * fx / m.reduced_mass(prim.mode))
+        a = max(0.005, BRAKE_SHARE * fx / m.reduced_mass(mode))
         rem_eff = rem - ddelta * LAG
         rate = m.leaf_rate(th1)
         # braking curve, linear near the target (the sqrt's infinite slope at 0 chatters)
         v = math.copysign(min(0.9 * m.params.u_max * rate, math.sqrt(2.0 * a * abs(rem_eff)),
                               FINAL_GAIN * abs(rem_eff)), rem_eff)
-        return encode_mode_action(m, prim.mode, (v / rate, 0.0))
+        return encode_mode_action(m, mode, (v / rate, 0.0))
+
+
+class FeedbackExecutor(Executor):
+    """The stroke oracle as a state-feedback law: every action is a function of the
+    current observation alone (no plan, no leg index), so a Markov policy (a cloned
+    MLP) can represent it and DAgger gets the same label for a state however it was
+    reached. The plan-following :class:`Executor` keeps hidden state (which leg it is
+    on, where a multi-stroke period was centred); re-planning it from scratch every
+    step fails (e.g. a touch-down in progress is re-planned as a FREE swing:
+    ``scripts/bc_diagnostics.py``).
+
+    The rules, per contact segment ``d`` (the delta change a contact mode still has
+    to make: R1 xi* - xi in LOCOMOTION, R2 -(alpha* - alpha) in MANIPULATION, R3 both):
+
+    * in a contact mode (also while touching down): keep working on that mode's
+      segment while it is unfinished, else switch mode in contact to the unfinished
+      one. Stroke ``d``, or up to the edge of the side when ``d`` does not fit in the
+      room left, with the braking curve; stopped at the edge with ``d`` left: lift off.
+    * in FREE: take the unfinished segment with the largest ``|d|``; swing to its
+      stroke start (centred on the side when ``d`` fits in one side, else at the far
+      edge) and touch down there in its mode.
+    * all segments within ``hold_tolerance`` and the sliders at rest: hold.
+    """
+
+    EDGE_SHARE = 0.015   # a full-side stroke starts this share of the side inside its far edge
+
+    def act(self, f: Mapping[str, float]) -> np.ndarray:
+        m, P = self.model, self.planner
+        sliders = m.sliders
+        pos = {s: float(f[s]) for s in sliders}
+        goal = {s: float(f[s + "_goal"]) for s in sliders}
+        speed = max(abs(float(f[s + "_dot"])) for s in sliders)
+        mode_now = Mode(int(f["mode"]))
+        contact = float(f["contact"]) > 0.5
+        th1 = float(f["theta1"])
+        todo = {mode: d for mode, d in P.segments(pos, goal)[0]}
+        unfinished = sorted((mode for mode, d in todo.items() if abs(d) > self.hold_tolerance),
+                            key=lambda mode: -abs(todo[mode]))
+        if not unfinished and speed < 0.5 * SPEED_TOL:
+            hold = mode_now if (contact and mode_now != Mode.FREE) else Mode.FREE
+            return encode_mode_action(m, hold, (0.0, 0.0))
+        if mode_now == Mode.FREE:
+            if not unfinished:
+                return encode_mode_action(m, Mode.FREE, (0.0, 0.0))   # FREE brakes the sliders
+            seg = unfinished[0]
+            start = self.stroke_start(todo[seg], th1)
+            action = self._free(Primitive(Mode.FREE, start), f)
+            return action if action is not None else encode_mode_action(m, seg, (0.0, 0.0))
+        # a contact mode (touching down or in contact)
+        if mode_now in todo and (mode_now in unfinished or not unfinished):
+            seg = mode_now
+        else:
+            seg = unfinished[0]
+        if seg != mode_now or not contact:
+            return encode_mode_action(m, seg, (0.0, 0.0))      # switch in contact / touch-down
+        d = todo[seg]
+        lo, hi = P.side_of(th1) or P.nearest_side(th1)
+        room = max(0.0, P.U(hi) - P.U(th1) if d > 0 else P.U(th1) - P.U(lo))
+        rem = d if abs(d) <= room else math.copysign(room, d)
+        ddelta = float(f.get("xi_dot", 0.0)) - float(f.get("alpha_dot", 0.0))
+        if abs(rem) < DELTA_TOL and abs(ddelta) < SPEED_TOL and abs(d) > self.hold_tolerance:
+            # at the edge with the segment unfinished: lift off, swing back
+            start = self.stroke_start(d, th1)
+            action = self._free(Primitive(Mode.FREE, start), f)
+            return action if action is not None else encode_mode_action(m, Mode.FREE, (0.0, 0.0))
+        return self._brake_command(seg, rem, th1, ddelta, lo, hi)
+
+    def stroke_start(self, d: float, th1: float) -> float:
+        """theta1 where a stroke of delta change ``d`` starts on the side nearest ``th1``:
+        centred when it fits (the planner's 0.97 of the side), else at the far edge."""
+        P = self.planner
+        lo, hi = P.nearest_side(th1)
+        u_lo, u_hi = P.U(lo), P.U(hi)
+        span = u_hi - u_lo
+        if abs(d) <= 0.97 * span:
+            return P.U_inv(0.5 * (u_lo + u_hi) - 0.5 * d, lo, hi)
+        inset = self.EDGE_SHARE * span
+        return P.U_inv(u_lo + inset if d > 0 else u_hi - inset, lo, hi)

@@ -6,7 +6,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from baselines.executor import Executor
+from baselines.executor import Executor, FeedbackExecutor
 from baselines.planner import METHODS, SIZINGS, KinematicPlanner
 from lm_envs.observation import decode_observation, robot_name
 from lm_envs.params import RobotParams
@@ -19,13 +19,20 @@ class OraclePolicy:
     Works from observations alone (via :func:`lm_envs.decode_observation`), for a
     single observation or a batch from any VecEnv; one executor per batch entry.
     Plans are re-made when an episode starts (``episode_start``) or the goal moves.
+    ``markov=True`` (stroke method only) runs :class:`FeedbackExecutor` instead: a
+    function of the current observation alone, the expert for behaviour cloning.
     """
 
-    def __init__(self, model: RobotModel, method: str = "stroke", sizing: str = "exact"):
+    def __init__(self, model: RobotModel, method: str = "stroke", sizing: str = "exact", markov: bool = False):
+        if markov and method != "stroke":
+            raise ValueError(f"markov=True is the stroke oracle as a feedback law; got method={method!r} "
+                             f"(valid with markov: ['stroke'])")
         self.model = model
         self.method = method
         self.sizing = sizing
+        self.markov = bool(markov)
         self.planner = KinematicPlanner(model, method, sizing)
+        self._executor_cls = FeedbackExecutor if markov else Executor
         self.executors: list[Executor] = []
         self._goals: list[tuple] = []
 
@@ -44,7 +51,7 @@ class OraclePolicy:
         single = np.ndim(fields["theta1"]) == 0
         n = 1 if single else len(fields["theta1"])
         while len(self.executors) < n:
-            self.executors.append(Executor(self.model, self.planner))
+            self.executors.append(self._executor_cls(self.model, self.planner))
             self._goals.append(None)
         starts = np.zeros(n, bool) if episode_start is None else np.asarray(episode_start, bool).reshape(n)
         actions = []
@@ -59,8 +66,13 @@ class OraclePolicy:
         return (out[0] if single else out), state
 
 
-def make_oracle(env_id_or_env: Any, method: str = "stroke", sizing: str = "exact") -> OraclePolicy:
-    """The oracle for an env id ('LMRobot-R3-v0', 'R3') or an env (its params are used)."""
+def make_oracle(env_id_or_env: Any, method: str = "stroke", sizing: str = "exact",
+                markov: bool = False) -> OraclePolicy:
+    """The oracle for an env id ('LMRobot-R3-v0', 'R3') or an env (its params are used).
+
+    ``markov=True``: the stroke oracle as a state-feedback law (no plan memory; see
+    :class:`baselines.executor.FeedbackExecutor`), the expert that behaviour cloning
+    and DAgger imitate."""
     if method not in METHODS:
         raise ValueError(f"method={method!r} is not valid; choose one of {list(METHODS)}")
     if sizing not in SIZINGS:
@@ -74,4 +86,4 @@ def make_oracle(env_id_or_env: Any, method: str = "stroke", sizing: str = "exact
             raise ValueError("oracles act through contact-mode actions: make the env with control='mode'")
     elif isinstance(env_id_or_env, gym.vector.VectorEnv):
         params = env_id_or_env.get_attr("params")[0]
-    return OraclePolicy(RobotModel(robot, params), method, sizing)
+    return OraclePolicy(RobotModel(robot, params), method, sizing, markov)

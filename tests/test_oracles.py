@@ -79,6 +79,45 @@ def test_batched_predict_and_sb3_evaluate_policy():
     venv.close()
 
 
+@pytest.mark.parametrize("env_id", list(lm_envs.ENV_IDS))
+def test_markov_oracle_success_small_seeded_set(env_id):
+    env = gym.make(env_id)
+    policy = make_oracle(env, markov=True)
+    wins, modes = 0, set()
+    for seed in range(1000, 1000 + SMALL["stroke"]):
+        term, info, phases, m, slip = run(env, policy, seed)
+        wins += term
+        modes |= m
+        assert slip < 0.01
+    assert wins == SMALL["stroke"]
+    assert set(env.unwrapped.model.contact_modes) - {Mode.LOCO_MANIP} <= modes
+
+
+@pytest.mark.parametrize("env_id", ["LMRobot-R1-v0", "LMRobot-R3-v0"])
+def test_markov_oracle_is_a_function_of_the_observation(env_id):
+    """Along an episode, the running feedback oracle and a fresh one (no history) give
+    the same action at every step; the plan-following oracle does not (its plan is
+    hidden state), which shows the comparison can tell them apart."""
+    env = gym.make(env_id)
+    for markov in (True, False):
+        policy = make_oracle(env, markov=markov)
+        obs, _ = env.reset(seed=5)
+        policy.reset()
+        differs = 0
+        for _ in range(2000):
+            action, _ = policy.predict(obs)
+            fresh, _ = make_oracle(env, markov=markov).predict(obs)
+            differs += not np.array_equal(action, fresh)
+            obs, _, term, trunc, _ = env.step(action)
+            if term or trunc:
+                break
+        assert term
+        if markov:
+            assert differs == 0
+        else:
+            assert differs > 0
+
+
 def test_oracle_from_goal_observations():
     env = gym.make("LMRobot-R1-v0", obs_format="goal")
     term, *_ = run(env, make_oracle(env, "stroke"), 11)
@@ -92,6 +131,8 @@ def test_make_oracle_rejects_bad_input():
         make_oracle(gym.make("LMRobot-R1-v0", control="torque"))
     with pytest.raises(ValueError, match="unknown robot"):
         make_oracle("LMRobot-R9-v0")
+    with pytest.raises(ValueError, match="markov=True .* method='bracket'"):
+        make_oracle("LMRobot-R1-v0", method="bracket", markov=True)
 
 
 @pytest.mark.slow
@@ -100,5 +141,14 @@ def test_make_oracle_rejects_bad_input():
 def test_oracle_success_500_tasks(env_id, method):
     env = gym.make(env_id)
     policy = make_oracle(env, method)
+    wins = sum(run(env, policy, seed)[0] for seed in range(500))
+    assert wins >= 495
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("env_id", list(lm_envs.ENV_IDS))
+def test_markov_oracle_success_500_tasks(env_id):
+    env = gym.make(env_id)
+    policy = make_oracle(env, markov=True)
     wins = sum(run(env, policy, seed)[0] for seed in range(500))
     assert wins >= 495
