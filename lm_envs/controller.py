@@ -47,6 +47,7 @@ SLIP_SPEED = 5.0e-3           # [m/s] contact-point speed counted as a slip subs
 DLS_DAMPING = 0.05            # [m] damping of the foot-Jacobian inverse
 APPROACH_HEIGHT = 0.05        # [m] touch-down from higher first servos to clearance above its point
 APPROACH_BRANCH_TOL = 0.1     # [rad] ... as it does when theta2 is this far off the S1 elbow branch
+_BRANCH_COS = math.sin(0.5 * APPROACH_BRANCH_TOL)
 APPROACH_GAIN = 8.0           # [1/s] joint gain of that approach
 
 
@@ -139,13 +140,19 @@ class LowLevelController:
         th1_t = math.acos(self.touchdown_x / (2.0 * self.model.params.l))
         return th1_t, self.model.theta2_at_height(th1_t, self.model.params.clearance)
 
-    def _touchdown_needs_approach(self, th1: float, th2: float, h: float) -> bool:
+    @staticmethod
+    def _touchdown_needs_approach(c1: float, c12: float, h: float) -> bool:
         """Touch-down descends vertically (damped least squares) only from near the
         clearance height on the elbow branch of S1; from anywhere else a vertical
-        descent can fold the arm through the surface (theta1 out of (0, pi))."""
+        descent can fold the arm through the surface (theta1 out of (0, pi)).
+
+        The branch test without trigonometry: the foot height fixes sin(theta1 + theta2),
+        so link 2 is at one of two angles, RobotModel.theta2_at_height's branch (cos of
+        link 2's angle of the sign of cos theta1) or its mirror, APPROACH_BRANCH_TOL
+        away exactly when |cos(theta1 + theta2)| > sin(APPROACH_BRANCH_TOL / 2)."""
         if h > APPROACH_HEIGHT:
             return True
-        return abs(wrap_angle(th2 - self.model.theta2_at_height(th1, h))) > APPROACH_BRANCH_TOL
+        return (c12 < 0.0 if c1 >= 0.0 else c12 > 0.0) and abs(c12) > _BRANCH_COS
 
     # ---------------------------------------------------------- mode control
     def step_mode(self, mode: Mode, u1: float, u2: float) -> StepStats:
@@ -180,8 +187,13 @@ class LowLevelController:
             fx_pos = model.max_contact_fx(th1_now, 1.0)
             fx_neg = model.max_contact_fx(th1_now, -1.0)
         inv_tau2 = 1.0 / (tau_max * tau_max)
+        # parameters read once per env step (attribute and property look-ups in the
+        # substep loop cost more than its arithmetic)
+        substeps = p.substeps
+        u_max, clearance, lift_speed = p.u_max, p.clearance, p.lift_speed
+        lam2 = DLS_DAMPING * DLS_DAMPING
         n = 0
-        while n < p.substeps:
+        while n < substeps:
             th1 = F.angle(cl1)
             th12 = F.angle(cl2)
             s1, c1 = math.sin(th1), math.cos(th1)
@@ -248,9 +260,9 @@ class LowLevelController:
             else:
                 jy1 = l * c1 + l * c12
                 jy2 = l * c12
-                approach = phase == Phase.TOUCHDOWN and self._touchdown_needs_approach(th1, th12 - th1, h)
+                approach = phase == Phase.TOUCHDOWN and self._touchdown_needs_approach(c1, c12, h)
                 if phase == Phase.FREE or approach:
-                    umax = p.u_max
+                    umax = u_max
                     if approach:
                         # far above, or on the wrong elbow branch: servo in joint space to the
                         # configuration at clearance above the touch-down point first
@@ -263,7 +275,7 @@ class LowLevelController:
                         a = max(-umax, min(umax, u1))
                         b = max(-umax, min(umax, u2))
                     vy = jy1 * a + jy2 * b
-                    vmin = CLEARANCE_GAIN * (p.clearance - h)
+                    vmin = CLEARANCE_GAIN * (clearance - h)
                     if vy < vmin:
                         corr = (vmin - vy) / (jy1 * jy1 + jy2 * jy2 + 1e-9)
                         a += corr * jy1
@@ -277,20 +289,19 @@ class LowLevelController:
                     jx1 = -l * s1 - l * s12
                     jx2 = -l * s12
                     if phase == Phase.LIFTOFF:
-                        vx, vy = 0.0, p.lift_speed
-                        if h >= p.clearance:
+                        vx, vy = 0.0, lift_speed
+                        if h >= clearance:
                             self._set_phase(Phase.FREE)
                     else:  # TOUCHDOWN
                         xr = l * c1 + l * c12
                         vx = 5.0 * (self.touchdown_x - xr)
-                        vy = -max(0.05, min(p.lift_speed, 10.0 * h))
+                        vy = -max(0.05, min(lift_speed, 10.0 * h))
                         if h <= TOUCH_GAP:
                             self._set_phase(Phase.CONTACT)
                             F.set_rate(cm1, 0.0)
                             F.set_rate(cm2, 0.0)
                             continue  # same substep, now as CONTACT
                     # damped least squares: qdot = J^T (J J^T + lam^2 I)^-1 v
-                    lam2 = DLS_DAMPING * DLS_DAMPING
                     a11 = jx1 * jx1 + jx2 * jx2 + lam2
                     a12 = jx1 * jy1 + jx2 * jy2
                     a22 = jy1 * jy1 + jy2 * jy2 + lam2
@@ -299,7 +310,7 @@ class LowLevelController:
                     z2 = (a11 * vy - a12 * vx) / det
                     a = jx1 * z1 + jy1 * z2
                     b = jx2 * z1 + jy2 * z2
-                    umax = 2.0 * p.u_max
+                    umax = 2.0 * u_max
                     a = max(-umax, min(umax, a))
                     b = max(-umax, min(umax, b))
                 F.set_rate(cm1, -a)
@@ -315,7 +326,7 @@ class LowLevelController:
             effort += (t1 * t1 + t2 * t2) * inv_tau2
         stats.torque = (t1, t2)
         stats.torque_peak = (peak1, peak2)
-        stats.effort = effort / p.substeps
+        stats.effort = effort / substeps
         return stats
 
     def settle(self, seconds: float = 0.1) -> None:

@@ -8,7 +8,9 @@
    the contact command (fraction of the action range) that brakes from 5 cm out.
 1. A memoryless oracle: the stroke oracle re-planning from scratch at every step
    (its executor reset each step), i.e. a function of the observation alone, which
-   is what a cloned MLP can represent. Success on task set 0 per robot.
+   is what a cloned MLP can represent; and the feedback oracle written to be one
+   (make_oracle(markov=True), the expert of scripts/train_bc.py). Success on task
+   set 0 per robot.
 2. Plain BC (no DAgger) on 200 R1 oracle demonstrations (task seeds 1,000,000 + k)
    after 40 and 200 epochs: closed-loop success on task set 0.
 """
@@ -65,7 +67,7 @@ def main() -> None:
             a.append(m.max_contact_fx(th1, -1.0) / m.reduced_mass(mode))
             u.append(np.sqrt(2.0 * a[-1] * 0.05) / m.leaf_rate(th1) / m.params.u_max)
         print(f"| {robot} | {min(a):.3f}-{max(a):.3f} | {min(u):.3f}-{max(u):.3f} |")
-    print("\n| robot | oracle | memoryless oracle |\n|---|---|---|")
+    print("\n| robot | oracle | memoryless oracle | markov oracle |\n|---|---|---|---|")
     for robot in ("R1", "R2", "R3"):
         env_id = f"LMRobot-{robot}-v0"
 
@@ -73,8 +75,10 @@ def main() -> None:
             return gym.make(env_id, max_episode_steps=episode_limit(env_id))
         full = run_episodes(make_env, make_oracle(env_id), "oracle", args.tasks)
         memoryless = run_episodes(make_env, MemorylessOracle(make_oracle(env_id)), "memoryless", args.tasks)
+        markov = run_episodes(make_env, make_oracle(env_id, markov=True), "markov", args.tasks)
         print(f"| {robot} | {sum(e.success for e in full)}/{args.tasks} | "
-              f"{sum(e.success for e in memoryless)}/{args.tasks} |", flush=True)
+              f"{sum(e.success for e in memoryless)}/{args.tasks} | "
+              f"{sum(e.success for e in markov)}/{args.tasks} |", flush=True)
 
     env_id = "LMRobot-R1-v0"
     env = gym.make(env_id)

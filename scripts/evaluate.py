@@ -4,7 +4,7 @@
     python scripts/evaluate.py --env LMRobot-R1-v0 --policies oracle:stroke random \
         "ppo:runs/LMRobot-R1-v0/ppo/seed*" bc:runs/bc/R1/policy.zip --tasks 100 --out results/R1
 
-Policy specs: oracle:<stroke|bracket>, random, bc:<policy.zip>, ppo:<run dir or glob>
+Policy specs: oracle:<stroke|bracket|markov>, random, bc:<policy.zip>, ppo:<run dir or glob>
 (each matching run dir is one training seed; its model.zip and vecnormalize.pkl are
 used, and the env wrappers listed in its agent.json). Every policy runs tasks
 reset(seed=task_set * 100000 + k), k < --tasks.
@@ -36,7 +36,12 @@ def build(spec: str, env_id: str, seed: int = 0) -> list[tuple[str, object, str 
     kind, _, arg = spec.partition(":")
     if kind == "oracle":
         from baselines import make_oracle
-        return [(f"oracle:{arg or 'stroke'}", make_oracle(env_id, arg or "stroke"), None)]
+        method = arg or "stroke"
+        if method == "markov":     # the stroke oracle as a state-feedback law (the BC expert)
+            return [("oracle:markov", make_oracle(env_id, "stroke", markov=True), None)]
+        if method not in ("stroke", "bracket"):
+            raise SystemExit(f"unknown oracle {method!r}; use oracle:stroke, oracle:bracket or oracle:markov")
+        return [(f"oracle:{method}", make_oracle(env_id, method), None)]
     if kind == "random":
         return [("random", RandomPolicy(gym.make(env_id).action_space, seed), None)]
     if kind == "bc":

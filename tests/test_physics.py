@@ -303,3 +303,29 @@ def test_disposed_scene_leaves_nothing_for_pymunks_space_finaliser():
         assert lib.cpBodyGetSpace(scene.space.static_body._body) == ffi.NULL
         env.close()
         env.close()
+
+
+def test_touchdown_branch_test_matches_its_definition():
+    """The controller's trigonometry-free elbow-branch test equals the definition:
+    theta2 more than APPROACH_BRANCH_TOL from RobotModel.theta2_at_height(theta1, h)."""
+    import math
+
+    from lm_envs import controller as ctl
+    from lm_envs.params import RobotParams
+    from lm_envs.robot import wrap_angle
+
+    model = RobotModel("R1", RobotParams())
+    l = model.params.l
+    rng = np.random.default_rng(0)
+    checked = 0
+    for th1, th12 in rng.uniform([0.05, -math.pi], [math.pi - 0.05, math.pi], size=(20000, 2)):
+        h = l * math.sin(th1) + l * math.sin(th12)
+        if not -0.5 * l < h <= ctl.APPROACH_HEIGHT:
+            continue
+        off = abs(wrap_angle((th12 - th1) - model.theta2_at_height(th1, h)))
+        if abs(off - ctl.APPROACH_BRANCH_TOL) < 1e-6:
+            continue
+        fast = ctl.LowLevelController._touchdown_needs_approach(math.cos(th1), math.cos(th12), h)
+        assert fast == (off > ctl.APPROACH_BRANCH_TOL), (th1, th12, h)
+        checked += 1
+    assert checked > 1000
