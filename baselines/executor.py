@@ -34,6 +34,8 @@ BRAKE_SHARE = 0.75       # share of the torque cone's braking force the curve re
 END_DEVIATION = 0.15     # [rad] a leg ending this far from its planned theta1 forces a re-plan
 REPLAN_ERROR = 0.05      # [m] growth of a contact leg's error that forces a re-plan
 LEG_TIMEOUT = 300        # [steps] a leg taking longer forces a re-plan
+TOUCH_BAND_MIN = 0.02    # [m of delta] FeedbackExecutor: narrowest touch-down band around a stroke start
+TOUCH_SPEED = 0.6        # [rad/s] FeedbackExecutor: touch down only swinging slower than this
 
 
 class Executor:
@@ -192,6 +194,8 @@ class FeedbackExecutor(Executor):
             if not unfinished:
                 return encode_mode_action(m, Mode.FREE, (0.0, 0.0))   # FREE brakes the sliders
             seg = unfinished[0]
+            if self.can_touch_down(todo[seg], th1, float(f["theta1_dot"])):
+                return encode_mode_action(m, seg, (0.0, 0.0))
             start = self.stroke_start(todo[seg], th1)
             action = self._free(Primitive(Mode.FREE, start), f)
             return action if action is not None else encode_mode_action(m, seg, (0.0, 0.0))
@@ -213,6 +217,19 @@ class FeedbackExecutor(Executor):
             action = self._free(Primitive(Mode.FREE, start), f)
             return action if action is not None else encode_mode_action(m, Mode.FREE, (0.0, 0.0))
         return self._brake_command(seg, rem, th1, ddelta, lo, hi)
+
+    def can_touch_down(self, d: float, th1: float, th1_dot: float) -> bool:
+        """In FREE: close enough to the stroke start to touch down. The band is a
+        quarter of the slack a stroke of ``d`` leaves on the side (at least
+        TOUCH_BAND_MIN of delta), so the decision is not a 0.01 rad needle a clone
+        has to hit: the stroke then starts a little off centre and still fits."""
+        P = self.planner
+        lo, hi = P.nearest_side(th1)
+        if not lo <= th1 <= hi or abs(th1_dot) > TOUCH_SPEED:
+            return False
+        span = P.U(hi) - P.U(lo)
+        band = max(TOUCH_BAND_MIN, 0.25 * (0.97 * span - abs(d)))
+        return abs(P.U(th1) - P.U(self.stroke_start(d, th1))) <= band
 
     def stroke_start(self, d: float, th1: float) -> float:
         """theta1 where a stroke of delta change ``d`` starts on the side nearest ``th1``:
