@@ -128,6 +128,29 @@ def test_demos_roundtrip_through_minari(demos):
     assert bool(ep.terminations[-1])
 
 
+def test_markov_demos_roundtrip_under_their_own_id(tmp_path, monkeypatch):
+    """collect_demos --markov records the feedback oracle under lm_envs/<robot>/oracle-markov-v0."""
+    import minari
+    from baselines import make_oracle
+
+    monkeypatch.setenv("MINARI_DATASETS_PATH", str(tmp_path / "minari"))
+    sys.path.insert(0, os.path.join(ROOT, "scripts"))
+    from collect_demos import collect, default_dataset_id
+
+    assert default_dataset_id("LMRobot-R3-v0", markov=True) == "lm_envs/R3/oracle-markov-v0"
+    collect("LMRobot-R3-v0", "stroke", 2, seed0=4, markov=True)
+    ds = minari.load_dataset("lm_envs/R3/oracle-markov-v0")
+    assert ds.total_episodes == 2 and "markov" in ds.storage.metadata["algorithm_name"]
+    ep = next(ds.iterate_episodes(episode_indices=[1]))
+    env, oracle = gym.make("LMRobot-R3-v0"), make_oracle("R3", markov=True)
+    obs, _ = env.reset(seed=5)
+    for t in range(len(ep.actions)):
+        a, _ = oracle.predict(obs)
+        assert np.allclose(ep.actions[t], a)
+        obs, *_ = env.step(a)
+    assert bool(ep.terminations[-1])
+
+
 def test_bc_imitates_the_oracle(demos):
     sys.path.insert(0, os.path.join(ROOT, "scripts"))
     from train_bc import load_pairs
@@ -188,31 +211,39 @@ def test_dagger_labels_every_visited_state_with_the_oracle(demos):
 
 @pytest.mark.slow
 def test_dagger_policy_beats_random_in_closed_loop(tmp_path, monkeypatch):
-    """The README's BC recipe (200 demos, BC, 4 DAgger rounds) on R1 solves tasks
-    the random policy never solves, on a task set it was not trained on."""
+    """The README's BC recipe (200 demos of the feedback oracle, BC, 4 DAgger rounds, in
+    PPO's agent interface) on R1 solves nearly every task of a task set it was not
+    trained on (the README's clone: 100/100); random solves none."""
     monkeypatch.setenv("MINARI_DATASETS_PATH", str(tmp_path / "minari"))
     sys.path.insert(0, os.path.join(ROOT, "scripts"))
     from collect_demos import collect
     from train_bc import load_pairs
 
     from agents.bc import NormalisedPolicy, dagger
-    from agents.config import load_hyperparams
+    from agents.config import load_hyperparams, wrapper_fn
     from agents.evaluation import RandomPolicy, run_episodes
+    from agents.wrappers import AgentInterface
     from baselines import make_oracle
 
-    collect("LMRobot-R1-v0", "stroke", 200)
-    obs, act = load_pairs("lm_envs/R1/oracle-v0")
+    collect("LMRobot-R1-v0", "stroke", 200, markov=True)
+    obs, act = load_pairs("lm_envs/R1/oracle-markov-v0")
 
     def make_env():
         return gym.make("LMRobot-R1-v0", max_episode_steps=400)
 
-    res = dagger(make_env, make_oracle("R1"), obs, act, epochs=150, refit_epochs=50, log=None,
-                 policy_kwargs=load_hyperparams("LMRobot-R1-v0")["ppo"]["policy_kwargs"])
+    hp = load_hyperparams("LMRobot-R1-v0")
+    iface = AgentInterface("LMRobot-R1-v0", hp["env_wrapper"])
+    res = dagger(make_env, make_oracle("R1", markov=True), obs, act, epochs=150, refit_epochs=50, log=None,
+                 policy_kwargs=hp["ppo"]["policy_kwargs"], interface=iface)
     learner = NormalisedPolicy(res.result.policy, res.result.obs_rms)
-    bc = run_episodes(make_env, learner, "bc", n_tasks=20)
+
+    def make_agent_env():
+        return wrapper_fn(hp["env_wrapper"])(make_env())
+
+    bc = run_episodes(make_agent_env, learner, "bc", n_tasks=20)
     rnd = run_episodes(make_env, RandomPolicy(make_env().action_space, seed=0), "random", n_tasks=20)
-    assert sum(e.success for e in bc) >= 2 > sum(e.success for e in rnd)
-    assert np.median([e.distance for e in bc]) < 0.5 * np.median([e.distance for e in rnd])
+    assert sum(e.success for e in bc) >= 18 > 0 == sum(e.success for e in rnd)
+    assert np.median([e.distance for e in bc]) < 0.1 * np.median([e.distance for e in rnd])
 
 
 def test_warm_start_keeps_the_cloned_actor_during_critic_warmup(demos, tmp_path):
