@@ -36,12 +36,14 @@ REPLAN_ERROR = 0.05      # [m] growth of a contact leg's error that forces a re-
 LEG_TIMEOUT = 300        # [steps] a leg taking longer forces a re-plan
 TOUCH_BAND_MIN = 0.02    # [m of delta] FeedbackExecutor: narrowest touch-down band around a stroke start
 TOUCH_SPEED = 0.6        # [rad/s] FeedbackExecutor: touch down only swinging slower than this
+HOLD_TOLERANCE = 0.008   # [m] default: executors stop correcting within this of every goal
+SWITCH_TOL = 0.015       # [m] FeedbackExecutor: a segment this close is left for a bigger one (R3)
 
 
 class Executor:
     """Executes plans of a :class:`KinematicPlanner` on one env, from observations."""
 
-    def __init__(self, model: RobotModel, planner: KinematicPlanner, hold_tolerance: float = 0.008):
+    def __init__(self, model: RobotModel, planner: KinematicPlanner, hold_tolerance: float = HOLD_TOLERANCE):
         self.model = model
         self.planner = planner
         self.hold_tolerance = hold_tolerance
@@ -164,8 +166,11 @@ class FeedbackExecutor(Executor):
     to make: R1 xi* - xi in LOCOMOTION, R2 -(alpha* - alpha) in MANIPULATION, R3 both):
 
     * in a contact mode (also while touching down): keep working on that mode's
-      segment while it is unfinished, else switch mode in contact to the unfinished
-      one. Stroke ``d``, or up to the edge of the side when ``d`` does not fit in the
+      segment while it is unfinished; when it is within ``switch_tolerance`` (1.5 cm) and
+      another segment is not, switch mode in contact to that one (a switch threshold
+      at the hold tolerance itself made the expert's labels flip between the two
+      modes while a clone's residual error hovered around it); small remainders are
+      fixed to the hold tolerance once no segment is bigger. Stroke ``d``, or up to the edge of the side when ``d`` does not fit in the
       room left, with the braking curve; stopped at the edge with ``d`` left: lift off.
     * in FREE: take the unfinished segment with the largest ``|d|``; swing to its
       stroke start (centred on the side when ``d`` fits in one side, else at the far
@@ -174,6 +179,11 @@ class FeedbackExecutor(Executor):
     """
 
     EDGE_SHARE = 0.015   # a full-side stroke starts this share of the side inside its far edge
+
+    def __init__(self, model: RobotModel, planner: KinematicPlanner, hold_tolerance: float = HOLD_TOLERANCE,
+                 switch_tolerance: float = SWITCH_TOL):
+        super().__init__(model, planner, hold_tolerance)
+        self.switch_tolerance = max(hold_tolerance, switch_tolerance)
 
     def act(self, f: Mapping[str, float]) -> np.ndarray:
         m, P = self.model, self.planner
@@ -187,23 +197,30 @@ class FeedbackExecutor(Executor):
         todo = {mode: d for mode, d in P.segments(pos, goal)[0]}
         unfinished = sorted((mode for mode, d in todo.items() if abs(d) > self.hold_tolerance),
                             key=lambda mode: -abs(todo[mode]))
+        big = [mode for mode in unfinished if abs(todo[mode]) > self.switch_tolerance]
         if not unfinished and speed < 0.5 * SPEED_TOL:
             hold = mode_now if (contact and mode_now != Mode.FREE) else Mode.FREE
             return encode_mode_action(m, hold, (0.0, 0.0))
         if mode_now == Mode.FREE:
             if not unfinished:
                 return encode_mode_action(m, Mode.FREE, (0.0, 0.0))   # FREE brakes the sliders
-            seg = unfinished[0]
+            seg = (big or unfinished)[0]
             if self.can_touch_down(todo[seg], th1, float(f["theta1_dot"])):
                 return encode_mode_action(m, seg, (0.0, 0.0))
             start = self.stroke_start(todo[seg], th1)
             action = self._free(Primitive(Mode.FREE, start), f)
             return action if action is not None else encode_mode_action(m, seg, (0.0, 0.0))
-        # a contact mode (touching down or in contact)
-        if mode_now in todo and (mode_now in unfinished or not unfinished):
+        # a contact mode (touching down or in contact): stay on this mode's segment
+        # unless it is within switch_tolerance and another one is not (then switch in
+        # contact); small remainders are fixed once no segment is big
+        others_big = [mode for mode in big if mode != mode_now]
+        others = [mode for mode in unfinished if mode != mode_now]
+        d_now = abs(todo.get(mode_now, 0.0))
+        if mode_now in todo and (d_now > self.switch_tolerance or (d_now > self.hold_tolerance and not others_big)
+                                 or not others):
             seg = mode_now
         else:
-            seg = unfinished[0]
+            seg = (others_big or others or [next(iter(todo))])[0]
         if seg != mode_now or not contact:
             return encode_mode_action(m, seg, (0.0, 0.0))      # switch in contact / touch-down
         d = todo[seg]

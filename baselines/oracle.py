@@ -6,11 +6,13 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from baselines.executor import Executor, FeedbackExecutor
+from baselines.executor import HOLD_TOLERANCE, SWITCH_TOL, Executor, FeedbackExecutor
 from baselines.planner import METHODS, SIZINGS, KinematicPlanner
 from lm_envs.observation import decode_observation, robot_name
 from lm_envs.params import RobotParams
 from lm_envs.robot import RobotModel
+
+DEFAULT_TOLERANCE = 0.02   # [m] the envs' default success tolerance (LMRobotEnv tolerance)
 
 
 class OraclePolicy:
@@ -23,7 +25,8 @@ class OraclePolicy:
     function of the current observation alone, the expert for behaviour cloning.
     """
 
-    def __init__(self, model: RobotModel, method: str = "stroke", sizing: str = "exact", markov: bool = False):
+    def __init__(self, model: RobotModel, method: str = "stroke", sizing: str = "exact", markov: bool = False,
+                 tolerance: float = 0.02):
         if markov and method != "stroke":
             raise ValueError(f"markov=True is the stroke oracle as a feedback law; got method={method!r} "
                              f"(valid with markov: ['stroke'])")
@@ -32,7 +35,10 @@ class OraclePolicy:
         self.sizing = sizing
         self.markov = bool(markov)
         self.planner = KinematicPlanner(model, method, sizing)
-        self._executor_cls = FeedbackExecutor if markov else Executor
+        # the executors hold (stop correcting) within 0.4 of the task tolerance, at most 8 mm;
+        # the feedback law leaves a segment for another within 0.75 of it, at most 15 mm
+        self.hold_tolerance = min(HOLD_TOLERANCE, 0.4 * tolerance)
+        self.switch_tolerance = max(self.hold_tolerance, min(SWITCH_TOL, 0.75 * tolerance))
         self.executors: list[Executor] = []
         self._goals: list[tuple] = []
 
@@ -51,7 +57,11 @@ class OraclePolicy:
         single = np.ndim(fields["theta1"]) == 0
         n = 1 if single else len(fields["theta1"])
         while len(self.executors) < n:
-            self.executors.append(self._executor_cls(self.model, self.planner))
+            if self.markov:
+                ex = FeedbackExecutor(self.model, self.planner, self.hold_tolerance, self.switch_tolerance)
+            else:
+                ex = Executor(self.model, self.planner, self.hold_tolerance)
+            self.executors.append(ex)
             self._goals.append(None)
         starts = np.zeros(n, bool) if episode_start is None else np.asarray(episode_start, bool).reshape(n)
         actions = []
@@ -68,7 +78,8 @@ class OraclePolicy:
 
 def make_oracle(env_id_or_env: Any, method: str = "stroke", sizing: str = "exact",
                 markov: bool = False) -> OraclePolicy:
-    """The oracle for an env id ('LMRobot-R3-v0', 'R3') or an env (its params are used).
+    """The oracle for an env id ('LMRobot-R3-v0', 'R3') or an env (its params and its
+    success tolerance are used; an env id means the defaults).
 
     ``markov=True``: the stroke oracle as a state-feedback law (no plan memory; see
     :class:`baselines.executor.FeedbackExecutor`), the expert that behaviour cloning
@@ -79,11 +90,14 @@ def make_oracle(env_id_or_env: Any, method: str = "stroke", sizing: str = "exact
         raise ValueError(f"sizing={sizing!r} is not valid; choose one of {list(SIZINGS)}")
     robot = robot_name(env_id_or_env)
     params = RobotParams()
+    tolerance = DEFAULT_TOLERANCE
     unwrapped = getattr(env_id_or_env, "unwrapped", None)
     if unwrapped is not None and hasattr(unwrapped, "params"):
         params = unwrapped.params
+        tolerance = float(getattr(unwrapped, "tolerance", DEFAULT_TOLERANCE))
         if getattr(unwrapped, "control", "mode") != "mode":
             raise ValueError("oracles act through contact-mode actions: make the env with control='mode'")
     elif isinstance(env_id_or_env, gym.vector.VectorEnv):
         params = env_id_or_env.get_attr("params")[0]
-    return OraclePolicy(RobotModel(robot, params), method, sizing, markov)
+        tolerance = float(env_id_or_env.get_attr("tolerance")[0])
+    return OraclePolicy(RobotModel(robot, params), method, sizing, markov, tolerance)

@@ -118,6 +118,19 @@ def test_markov_oracle_is_a_function_of_the_observation(env_id):
             assert differs > 0
 
 
+@pytest.mark.parametrize("markov", [False, True])
+def test_oracles_meet_a_tighter_env_tolerance(markov):
+    """make_oracle(env) holds within 0.4 of the env's tolerance (8 mm at the default
+    2 cm): with tolerance=5 mm a fixed 8 mm hold would stop short of success."""
+    env = gym.make("LMRobot-R3-v0", tolerance=0.005, max_episode_steps=1500)
+    policy = make_oracle(env, markov=markov)
+    assert policy.hold_tolerance == pytest.approx(0.002)
+    assert make_oracle("LMRobot-R3-v0", markov=markov).hold_tolerance == pytest.approx(0.008)
+    for seed in (1, 2, 3):
+        term, info, *_ = run(env, policy, seed)
+        assert term, info
+
+
 def test_oracle_from_goal_observations():
     env = gym.make("LMRobot-R1-v0", obs_format="goal")
     term, *_ = run(env, make_oracle(env, "stroke"), 11)
