@@ -10,6 +10,7 @@ Run layout (one directory per run):
     runs/<env>/<algo>/seed<k>/
         model.zip  vecnormalize.pkl      final (or Ctrl-C) model and its normalisation
         agent.json                       env id, env_wrapper list and episode limit of the agent
+        hyperparams.json                 the PPO arguments it trained with (conf file + --hyperparams)
         best/best_model.zip              best by the eval callback's mean reward
         checkpoints/                     model_<steps>_steps.zip (+ vecnormalize)
         eval/evaluations.npz             EvalCallback log: timesteps, results, successes
@@ -23,12 +24,15 @@ the shell would ignore it) and SIGTERM save a usable model and normalisation fir
 from __future__ import annotations
 
 import argparse
+import inspect
+import json
 import os
 import signal
 import time
 
 import numpy as np
 import torch
+import yaml
 from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback, EvalCallback
 from stable_baselines3.common.env_util import make_vec_env
@@ -59,16 +63,34 @@ ap.add_argument("--no-curriculum", action="store_true",
                 help="train on the default goal distances from the start (drop GoalCurriculum from the "
                      "conf file's callbacks; e.g. for a warm start from a clone of the full task)")
 ap.add_argument("--max-episode-steps", type=int, default=None, help="default: agents.config.RL_EPISODE_STEPS")
+ap.add_argument("--hyperparams", nargs="+", default=[], metavar="KEY:VALUE",
+                help="override PPO keyword arguments of the conf file, as rl_zoo3 does, "
+                     "e.g. learning_rate:3e-5 target_kl:0.02 (values parsed as YAML)")
 args = ap.parse_args()
 
 torch.set_num_threads(1)   # PPO with small MLPs: one thread per process is fastest
 hp = load_hyperparams(args.env, args.conf_file)
+for item in args.hyperparams:
+    key, sep, value = item.partition(":")
+    if not sep or not key:
+        ap.error(f"--hyperparams takes KEY:VALUE items, got {item!r}")
+    valid = set(inspect.signature(PPO.__init__).parameters) - {"self", "policy", "env", "device", "seed", "verbose", "_init_setup_model"}
+    if key not in valid:
+        ap.error(f"--hyperparams: {key!r} is not a PPO argument; valid: {sorted(valid)}")
+    hp["ppo"][key] = yaml.safe_load(value)
 n_envs = args.n_envs or hp["n_envs"]
 timesteps = args.timesteps or hp["n_timesteps"]
 run_dir = os.path.join(args.out, args.env.split(":")[-1], args.tag, f"seed{args.seed}")
 os.makedirs(run_dir, exist_ok=True)
 save_agent_spec(run_dir, args.env, hp["env_wrapper"],          # how evaluate.py rebuilds the agent's env
                 max_episode_steps=args.max_episode_steps or episode_limit(args.env))
+if args.resume and args.hyperparams:
+    ap.error("--hyperparams applies to new runs; a resumed run keeps the hyperparameters saved in its model.zip")
+if not args.resume:
+    with open(os.path.join(run_dir, "hyperparams.json"), "w") as fh:   # what this run trained with
+        json.dump({"ppo": hp["ppo"], "n_envs": n_envs, "conf_file": args.conf_file, "overrides": args.hyperparams,
+                   "bc_warmstart": args.bc_warmstart,
+                   "critic_warmup": args.critic_warmup if args.bc_warmstart else 0}, fh, indent=1, default=str)
 print(f"run {run_dir}: {timesteps:,} steps, {n_envs} envs, hyperparameters {hp['ppo']}")
 
 # ----------------------------------------------------------------------- envs

@@ -43,11 +43,15 @@ def test_smoke_training_loads_and_evaluates(tmp_path):
     cmd = [sys.executable, os.path.join(ROOT, "scripts", "train_ppo.py"), "--env", "LMRobot-R1-v0",
            "--timesteps", "2048", "--n-envs", "2", "--out", str(tmp_path), "--eval-freq", "1024",
            "--eval-episodes", "1", "--max-episode-steps", "100"]
-    res = subprocess.run(cmd, capture_output=True, text=True, timeout=600, env=dict(os.environ, PYTHONPATH=ROOT))
+    res = subprocess.run(cmd + ["--hyperparams", "n_epochs:2", "target_kl:0.02"], capture_output=True,
+                         text=True, timeout=600, env=dict(os.environ, PYTHONPATH=ROOT))
     assert res.returncode == 0, res.stderr[-2000:]
     run = tmp_path / "LMRobot-R1-v0" / "ppo" / "seed0"
     for f in ("model.zip", "vecnormalize.pkl", "progress.csv", "eval/evaluations.npz", "agent.json"):
         assert (run / f).exists(), f
+    import json
+    saved = json.loads((run / "hyperparams.json").read_text())["ppo"]
+    assert saved["n_epochs"] == 2 and saved["target_kl"] == 0.02        # --hyperparams overrides, recorded
     assert "curriculum/goal_max" in (run / "progress.csv").read_text().splitlines()[0]   # ppo.yml's callback
     model = PPO.load(run / "model.zip", device="cpu")
     assert model.num_timesteps >= 2048
@@ -69,7 +73,8 @@ def test_smoke_training_loads_and_evaluates(tmp_path):
     res = subprocess.run(cmd[:4] + ["--timesteps", "1024"] + cmd[6:] + ["--resume"], capture_output=True,
                          text=True, timeout=600, env=dict(os.environ, PYTHONPATH=ROOT))
     assert res.returncode == 0, res.stderr[-2000:]
-    assert PPO.load(run / "model.zip", device="cpu").num_timesteps >= model.num_timesteps + 1024
+    resumed = PPO.load(run / "model.zip", device="cpu")
+    assert resumed.num_timesteps >= model.num_timesteps + 1024 and resumed.n_epochs == 2
     after = np.load(run / "eval" / "evaluations.npz")["timesteps"]
     assert len(after) > len(before) and np.array_equal(after[:len(before)], before)
     assert np.all(np.diff(after) > 0)
