@@ -163,19 +163,39 @@ class ContactCommand(gym.Wrapper):
 
 
 class RelativeObservation(gym.ObservationWrapper):
-    """Flat observation without the absolute slider positions and goals (errors kept)."""
+    """Flat observation without the absolute slider positions and goals (errors kept).
 
-    def __init__(self, env: gym.Env):
+    Args:
+        fine_scale: if given [m], also ``<slider>_error_fine`` = tanh(error / fine_scale)
+            per slider: the errors at the scale of the last centimetres. Normalised by
+            their spread over a task (~1 m), the decisions an expert takes at 1-2 cm
+            (stop, switch segment) are 0.02 standard deviations apart; this channel
+            puts them ~0.3 apart.
+    """
+
+    def __init__(self, env: gym.Env, fine_scale: float | None = None):
         super().__init__(env)
         base = _lm_env(env, "RelativeObservation")
+        if fine_scale is not None and not (isinstance(fine_scale, (int, float)) and math.isfinite(fine_scale)
+                                           and fine_scale > 0):
+            raise ValueError(f"fine_scale must be a length > 0 [m] or None, got {fine_scale!r}")
         names = obs_fields(base.model.name)
         drop = set(base.sliders) | {s + "_goal" for s in base.sliders}
-        self.fields = tuple(n for n in names if n not in drop)
-        self._keep = np.array([names.index(n) for n in self.fields])
-        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(len(self._keep),), dtype=np.float32)
+        kept = tuple(n for n in names if n not in drop)
+        self._keep = np.array([names.index(n) for n in kept])
+        self.fine_scale = None if fine_scale is None else float(fine_scale)
+        self._errors = np.array([names.index(s + "_error") for s in base.sliders])
+        fine = tuple(s + "_error_fine" for s in base.sliders) if fine_scale is not None else ()
+        self.fields = kept + fine
+        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(len(self.fields),), dtype=np.float32)
 
     def observation(self, observation: np.ndarray) -> np.ndarray:
-        return np.asarray(observation, dtype=np.float32)[..., self._keep]
+        obs = np.asarray(observation, dtype=np.float32)
+        out = obs[..., self._keep]
+        if self.fine_scale is None:
+            return out
+        fine = np.tanh(obs[..., self._errors] / np.float32(self.fine_scale)).astype(np.float32)
+        return np.concatenate([out, fine], axis=-1)
 
 
 class AgentInterface:

@@ -37,6 +37,8 @@ LEG_TIMEOUT = 300        # [steps] a leg taking longer forces a re-plan
 TOUCH_BAND_MIN = 0.02    # [m of delta] FeedbackExecutor: narrowest touch-down band around a stroke start
 TOUCH_SPEED = 0.6        # [rad/s] FeedbackExecutor: touch down only swinging slower than this
 HOLD_TOLERANCE = 0.008   # [m] default: executors stop correcting within this of every goal
+LIFT_ROOM = 0.03         # [m of delta] FeedbackExecutor: lift off with less room than this left ...
+LIFT_SPEED = 0.05        # [m/s] ... once the slider is slower than this
 SWITCH_TOL = 0.015       # [m] FeedbackExecutor: a segment this close is left for a bigger one (R3)
 
 
@@ -171,7 +173,8 @@ class FeedbackExecutor(Executor):
       at the hold tolerance itself made the expert's labels flip between the two
       modes while a clone's residual error hovered around it); small remainders are
       fixed to the hold tolerance once no segment is bigger. Stroke ``d``, or up to the edge of the side when ``d`` does not fit in the
-      room left, with the braking curve; stopped at the edge with ``d`` left: lift off.
+      room left, with the braking curve; within ``LIFT_ROOM`` of the edge with ``d``
+      left and the slider slow: lift off.
     * in FREE: take the unfinished segment with the largest ``|d|``; swing to its
       stroke start (centred on the side when ``d`` fits in one side, else at the far
       edge) and touch down there in its mode.
@@ -228,8 +231,9 @@ class FeedbackExecutor(Executor):
         room = max(0.0, P.U(hi) - P.U(th1) if d > 0 else P.U(th1) - P.U(lo))
         rem = d if abs(d) <= room else math.copysign(room, d)
         ddelta = float(f.get("xi_dot", 0.0)) - float(f.get("alpha_dot", 0.0))
-        if abs(rem) < DELTA_TOL and abs(ddelta) < SPEED_TOL and abs(d) > self.hold_tolerance:
-            # at the edge with the segment unfinished: lift off, swing back
+        if abs(d) > room and room < LIFT_ROOM and abs(ddelta) < LIFT_SPEED:
+            # near the edge with more to go than fits: lift off, swing back (a band, not
+            # a stop at the edge itself, whose last millimetres a clone crawls forever)
             start = self.stroke_start(d, th1)
             action = self._free(Primitive(Mode.FREE, start), f)
             return action if action is not None else encode_mode_action(m, Mode.FREE, (0.0, 0.0))

@@ -43,7 +43,7 @@ def test_smoke_training_loads_and_evaluates(tmp_path):
     cmd = [sys.executable, os.path.join(ROOT, "scripts", "train_ppo.py"), "--env", "LMRobot-R1-v0",
            "--timesteps", "2048", "--n-envs", "2", "--out", str(tmp_path), "--eval-freq", "1024",
            "--eval-episodes", "1", "--max-episode-steps", "100"]
-    res = subprocess.run(cmd + ["--hyperparams", "n_epochs:2", "target_kl:0.02"], capture_output=True,
+    res = subprocess.run(cmd + ["--hyperparams", "n_epochs:2", "target_kl:2e-2"], capture_output=True,
                          text=True, timeout=600, env=dict(os.environ, PYTHONPATH=ROOT))
     assert res.returncode == 0, res.stderr[-2000:]
     run = tmp_path / "LMRobot-R1-v0" / "ppo" / "seed0"

@@ -12,13 +12,14 @@ from lm_envs.robot import Mode
 ENV_IDS = ["LMRobot-R1-v0", "LMRobot-R2-v0", "LMRobot-R3-v0"]
 
 
+@pytest.mark.parametrize("markov", [False, True])
 @pytest.mark.parametrize("env_id", ENV_IDS)
-def test_oracle_through_the_agent_parametrisation_still_succeeds(env_id):
+def test_oracle_through_the_agent_parametrisation_still_succeeds(env_id, markov):
     """agent_action inverts env_action: the oracle's actions, mapped into the agent's
     space and back, keep its modes and theta1 commands (FREE theta2 is the wrapper's
     clearance servo) and solve the same tasks."""
     env = ContactCommand(gym.make(env_id, max_episode_steps=1500))
-    oracle = make_oracle(env_id, "stroke")
+    oracle = make_oracle(env_id, "stroke", markov=markov)
     k = len(env.modes)
     assert env.action_space.shape == (k + 1,)
     for seed in range(3):
@@ -97,6 +98,20 @@ def test_relative_observation_keeps_errors_drops_absolute_positions(env_id):
     a, _ = env.reset(seed=1, options={"start": dict(start, theta1=1.0), "goal": {s: 1.0 for s in sliders}})
     b, _ = env.reset(seed=1, options={"start": dict(shifted, theta1=1.0), "goal": {s: 0.3 for s in sliders}})
     np.testing.assert_allclose(a, b, atol=1e-5)
+
+
+def test_relative_observation_fine_error_channel():
+    """fine_scale adds tanh(error / fine_scale) per slider after the kept fields."""
+    env = RelativeObservation(ContactCommand(gym.make("LMRobot-R3-v0")), fine_scale=0.05)
+    plain = RelativeObservation(ContactCommand(gym.make("LMRobot-R3-v0")))
+    assert env.fields == plain.fields + ("xi_error_fine", "alpha_error_fine")
+    o, _ = env.reset(seed=2, options={"start": {"xi": 0.0, "alpha": 0.0}, "goal": {"xi": 0.01, "alpha": -1.0}})
+    p, _ = plain.reset(seed=2, options={"start": {"xi": 0.0, "alpha": 0.0}, "goal": {"xi": 0.01, "alpha": -1.0}})
+    assert env.observation_space.shape == o.shape and np.array_equal(o[:len(p)], p)
+    assert o[-2] == pytest.approx(np.tanh(0.01 / 0.05), abs=1e-3)     # 1 cm: resolved
+    assert o[-1] == pytest.approx(-1.0, abs=1e-6)                       # 1 m: saturated
+    with pytest.raises(ValueError, match="fine_scale"):
+        RelativeObservation(ContactCommand(gym.make("LMRobot-R3-v0")), fine_scale=0.0)
 
 
 def test_wrappers_reject_bad_input():

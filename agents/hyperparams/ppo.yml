@@ -38,3 +38,8 @@ LMRobot-R2-v0:
 
 LMRobot-R3-v0:
   <<: *defaults
+  # R3's expert decides at 1-2 cm of error (stop, switch LOCOMOTION <-> MANIPULATION);
+  # the fine error channel tanh(error / 5 cm) resolves that scale (agents/wrappers.py)
+  env_wrapper:
+    - agents.wrappers.ContactCommand: {contact_speed: 0.5, hysteresis: 0.5}
+    - agents.wrappers.RelativeObservation: {fine_scale: 0.05}
