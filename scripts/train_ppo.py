@@ -53,6 +53,10 @@ ap.add_argument("--out", default="runs", help="root of the run layout")
 ap.add_argument("--conf-file", default=DEFAULT_HYPERPARAMS)
 ap.add_argument("--resume", action="store_true", help="continue the run in its directory")
 ap.add_argument("--bc-warmstart", default=None, help="policy.zip from scripts/train_bc.py")
+ap.add_argument("--warmstart-std", type=float, default=0.0,
+                help="with --bc-warmstart: raise the clone's action std to at least this. BC fits a narrow "
+                     "Gaussian (R3 clone: 0.12), and PPO's Adam steps move its log-probabilities by nats "
+                     "(KL 0.1-1 per update even at lr 3e-5; success fell); the mean action is unchanged")
 ap.add_argument("--critic-warmup", type=int, default=50_000,
                 help="with --bc-warmstart: env steps during which only the value function learns")
 ap.add_argument("--eval-freq", type=int, default=20_000, help="env steps between evaluations")
@@ -77,7 +81,13 @@ for item in args.hyperparams:
     valid = set(inspect.signature(PPO.__init__).parameters) - {"self", "policy", "env", "device", "seed", "verbose", "_init_setup_model"}
     if key not in valid:
         ap.error(f"--hyperparams: {key!r} is not a PPO argument; valid: {sorted(valid)}")
-    hp["ppo"][key] = yaml.safe_load(value)
+    parsed = yaml.safe_load(value)
+    if isinstance(parsed, str):      # YAML 1.1 reads 3e-5 (no dot) as a string
+        try:
+            parsed = float(parsed)
+        except ValueError:
+            pass
+    hp["ppo"][key] = parsed
 n_envs = args.n_envs or hp["n_envs"]
 timesteps = args.timesteps or hp["n_timesteps"]
 run_dir = os.path.join(args.out, args.env.split(":")[-1], args.tag, f"seed{args.seed}")
@@ -89,7 +99,7 @@ if args.resume and args.hyperparams:
 if not args.resume:
     with open(os.path.join(run_dir, "hyperparams.json"), "w") as fh:   # what this run trained with
         json.dump({"ppo": hp["ppo"], "n_envs": n_envs, "conf_file": args.conf_file, "overrides": args.hyperparams,
-                   "bc_warmstart": args.bc_warmstart,
+                   "bc_warmstart": args.bc_warmstart, "warmstart_std": args.warmstart_std,
                    "critic_warmup": args.critic_warmup if args.bc_warmstart else 0}, fh, indent=1, default=str)
 print(f"run {run_dir}: {timesteps:,} steps, {n_envs} envs, hyperparameters {hp['ppo']}")
 
@@ -133,6 +143,11 @@ else:
         bc = ActorCriticPolicy.load(args.bc_warmstart, device="cpu")
         missing = model.policy.load_state_dict(bc.state_dict(), strict=False)
         print(f"warm start from {args.bc_warmstart} (unmatched: {missing})")
+        if args.warmstart_std > 0:
+            with torch.no_grad():
+                log_std = model.policy.log_std
+                log_std.clamp_(min=float(np.log(args.warmstart_std)))
+            print(f"action std raised to >= {args.warmstart_std}: {log_std.detach().exp().numpy().round(3)}")
 model.set_logger(configure(run_dir, ["stdout", "csv", "tensorboard"]))
 
 # ------------------------------------------------------------------ callbacks
