@@ -35,6 +35,7 @@ END_DEVIATION = 0.15     # [rad] a leg ending this far from its planned theta1 f
 REPLAN_ERROR = 0.05      # [m] growth of a contact leg's error that forces a re-plan
 LEG_TIMEOUT = 300        # [steps] a leg taking longer forces a re-plan
 TOUCH_BAND_MIN = 0.02    # [m of delta] FeedbackExecutor: narrowest touch-down band around a stroke start
+FULL_STROKE_BAND = 0.1  # FeedbackExecutor: a full-side stroke may start this share of the side from its far end
 TOUCH_SPEED = 0.6        # [rad/s] FeedbackExecutor: touch down only swinging slower than this
 HOLD_TOLERANCE = 0.008   # [m] default: executors stop correcting within this of every goal
 LIFT_ROOM = 0.03         # [m of delta] FeedbackExecutor: lift off with less room than this left ...
@@ -243,13 +244,18 @@ class FeedbackExecutor(Executor):
         """In FREE: close enough to the stroke start to touch down. The band is a
         quarter of the slack a stroke of ``d`` leaves on the side (at least
         TOUCH_BAND_MIN of delta), so the decision is not a 0.01 rad needle a clone
-        has to hit: the stroke then starts a little off centre and still fits."""
+        has to hit: the stroke then starts a little off centre and still fits. A
+        stroke longer than the side may start within FULL_STROKE_BAND of the side
+        from its far end (the rest is one more stroke)."""
         P = self.planner
         lo, hi = P.nearest_side(th1)
         if not lo <= th1 <= hi or abs(th1_dot) > TOUCH_SPEED:
             return False
         span = P.U(hi) - P.U(lo)
-        band = max(TOUCH_BAND_MIN, 0.25 * (0.97 * span - abs(d)))
+        if abs(d) > 0.97 * span:     # a full-side stroke: anywhere in the last FULL_STROKE_BAND of the far end
+            band = FULL_STROKE_BAND * span
+        else:
+            band = max(TOUCH_BAND_MIN, 0.25 * (0.97 * span - abs(d)))
         return abs(P.U(th1) - P.U(self.stroke_start(d, th1))) <= band
 
     def stroke_start(self, d: float, th1: float) -> float:
