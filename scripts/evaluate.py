@@ -4,9 +4,10 @@
     python scripts/evaluate.py --env LMRobot-R1-v0 --policies oracle:stroke random \
         "ppo:runs/LMRobot-R1-v0/ppo/seed*" bc:runs/bc/R1/policy.zip --tasks 100 --out results/R1
 
-Policy specs: oracle:<stroke|bracket|markov>, random, bc:<policy.zip>, ppo:<run dir or glob>
+Policy specs: oracle:<stroke|bracket|markov>, random, bc:<policy.zip or glob>, ppo:<run dir or glob>
 (each matching run dir is one training seed; its model.zip and vecnormalize.pkl are
-used, and the env wrappers listed in its agent.json). Every policy runs tasks
+used, and the env wrappers listed in its agent.json; each policy.zip a bc glob matches
+is one training seed of a clone, with its own agent.json). Every policy runs tasks
 reset(seed=task_set * 100000 + k), k < --tasks.
 Learned policies act deterministically (the mean action); --sampled adds rows with
 sampled actions. Writes <out>/results.md (table), <out>/episodes.csv, plots (success vs goal
@@ -46,7 +47,13 @@ def build(spec: str, env_id: str, seed: int = 0) -> list[tuple[str, object, str 
         return [("random", RandomPolicy(gym.make(env_id).action_space, seed), None)]
     if kind == "bc":
         from agents.bc import load_bc
-        return [("bc", load_bc(arg), arg)]
+        paths = sorted(glob.glob(arg))
+        if not paths:
+            raise SystemExit(f"no policy matches {arg!r}")
+        if len(paths) == 1:
+            return [("bc", load_bc(paths[0]), paths[0])]
+        # several clones (training seeds of one recipe): one group, named by directory
+        return [(f"bc:{os.path.dirname(p) or p}", load_bc(p), p) for p in paths]
     if kind == "ppo":
         from stable_baselines3 import PPO
 
@@ -94,7 +101,8 @@ def main() -> None:
     for spec in args.policies:
         for name, policy, agent_path in build(spec, args.env):
             run_dir = agent_path if agent_path and os.path.isdir(agent_path) else None
-            group = name.split(":")[0] if run_dir else name    # training seeds of one run tag pool
+            # training seeds pool: of one run tag (ppo) or of one clone glob (bc)
+            group = name.split(":")[0] if (run_dir or name.startswith("bc:")) else name
             for sampled in ((False, True) if (args.sampled and agent_path) else (False,)):
                 fr: list = []
                 g = group + " (sampled)" if sampled else group
