@@ -315,3 +315,30 @@ def test_demo_runs_the_shipped_agent():
     assert res.returncode == 0, res.stderr[-2000:]
     for name in ("oracle:stroke", "agent (shipped)", "random"):
         assert f"| {name} |" in res.stdout
+
+
+def test_evaluate_pools_clone_seeds_from_a_glob(demos, tmp_path):
+    """evaluate.py bc:<glob>: each matching clone is one training seed of one row."""
+    sys.path.insert(0, os.path.join(ROOT, "scripts"))
+    from train_bc import load_pairs
+
+    from agents.bc import behaviour_clone, save_bc
+    from agents.config import load_hyperparams
+    from agents.wrappers import AgentInterface
+
+    obs, act = load_pairs("lm_envs/R1/oracle-v0")
+    hp = load_hyperparams("LMRobot-R1-v0")
+    iface = AgentInterface("LMRobot-R1-v0", hp["env_wrapper"])
+    for seed in (0, 1):
+        res = behaviour_clone(*iface.pairs(obs, act), iface.observation_space, iface.action_space,
+                              hp["ppo"]["policy_kwargs"], epochs=1, seed=seed, log_every=0)
+        save_bc(res, str(tmp_path / "clones" / f"s{seed}" / "policy.zip"), "LMRobot-R1-v0", hp["env_wrapper"])
+    out = tmp_path / "eval"
+    res = subprocess.run([sys.executable, os.path.join(ROOT, "scripts", "evaluate.py"), "--env", "LMRobot-R1-v0",
+                          "--tasks", "2", "--max-steps", "20", "--out", str(out),
+                          "--policies", f"bc:{tmp_path}/clones/*/policy.zip"], capture_output=True, text=True,
+                         timeout=600, env=dict(os.environ, PYTHONPATH=ROOT))
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert "| bc | 2 |" in (out / "results.md").read_text()
+    names = {line.split(",")[0] for line in (out / "episodes.csv").read_text().splitlines()[1:]}
+    assert names == {f"bc:{tmp_path}/clones/s0", f"bc:{tmp_path}/clones/s1"}
