@@ -61,18 +61,26 @@ class Executor:
         self.replans = 0
 
     # ----------------------------------------------------------------- action
-    def act(self, f: Mapping[str, float]) -> np.ndarray:
-        m = self.model
-        sliders = m.sliders
+    def _read(self, f: Mapping[str, float]) -> tuple[dict, dict, float, Mode, bool]:
+        """(slider positions, goals, fastest slider speed, current mode, foot contact)."""
+        sliders = self.model.sliders
         pos = {s: float(f[s]) for s in sliders}
         goal = {s: float(f[s + "_goal"]) for s in sliders}
         speed = max(abs(float(f[s + "_dot"])) for s in sliders)
-        mode_now = Mode(int(f["mode"]))
-        contact = float(f["contact"]) > 0.5
+        return pos, goal, speed, Mode(int(f["mode"])), float(f["contact"]) > 0.5
+
+    def _hold(self, mode_now: Mode, contact: bool) -> np.ndarray:
+        """Zero command in the current contact mode (foot down) or in FREE."""
+        hold = mode_now if (contact and mode_now != Mode.FREE) else Mode.FREE
+        return encode_mode_action(self.model, hold, (0.0, 0.0))
+
+    def act(self, f: Mapping[str, float]) -> np.ndarray:
+        m = self.model
+        sliders = m.sliders
+        pos, goal, speed, mode_now, contact = self._read(f)
         if (all(abs(goal[s] - pos[s]) <= self.hold_tolerance for s in sliders) and speed < 0.5 * SPEED_TOL):
             self.plan = None
-            hold = mode_now if (contact and mode_now != Mode.FREE) else Mode.FREE
-            return encode_mode_action(m, hold, (0.0, 0.0))
+            return self._hold(mode_now, contact)
         for _ in range(4):  # skip legs that are already done
             if self.plan is None or self.k >= len(self.plan.primitives):
                 self._replan(f, pos, goal, contact and mode_now != Mode.FREE)
@@ -191,20 +199,14 @@ class FeedbackExecutor(Executor):
 
     def act(self, f: Mapping[str, float]) -> np.ndarray:
         m, P = self.model, self.planner
-        sliders = m.sliders
-        pos = {s: float(f[s]) for s in sliders}
-        goal = {s: float(f[s + "_goal"]) for s in sliders}
-        speed = max(abs(float(f[s + "_dot"])) for s in sliders)
-        mode_now = Mode(int(f["mode"]))
-        contact = float(f["contact"]) > 0.5
+        pos, goal, speed, mode_now, contact = self._read(f)
         th1 = float(f["theta1"])
         todo = {mode: d for mode, d in P.segments(pos, goal)[0]}
         unfinished = sorted((mode for mode, d in todo.items() if abs(d) > self.hold_tolerance),
                             key=lambda mode: -abs(todo[mode]))
         big = [mode for mode in unfinished if abs(todo[mode]) > self.switch_tolerance]
         if not unfinished and speed < 0.5 * SPEED_TOL:
-            hold = mode_now if (contact and mode_now != Mode.FREE) else Mode.FREE
-            return encode_mode_action(m, hold, (0.0, 0.0))
+            return self._hold(mode_now, contact)
         if mode_now == Mode.FREE:
             if not unfinished:
                 return encode_mode_action(m, Mode.FREE, (0.0, 0.0))   # FREE brakes the sliders
