@@ -20,7 +20,7 @@ from typing import Mapping
 
 import numpy as np
 
-from baselines.planner import KinematicPlanner, Plan, Primitive
+from baselines.planner import STROKE_SHARE, KinematicPlanner, Plan, Primitive
 from lm_envs.actions import encode_mode_action
 from lm_envs.robot import Mode, RobotModel, wrap_angle
 
@@ -41,6 +41,11 @@ HOLD_TOLERANCE = 0.008   # [m] default: executors stop correcting within this of
 LIFT_ROOM = 0.03         # [m of delta] FeedbackExecutor: lift off with less room than this left ...
 LIFT_SPEED = 0.05        # [m/s] ... once the slider is slower than this
 SWITCH_TOL = 0.015       # [m] FeedbackExecutor: a segment this close is left for a bigger one (R3)
+
+
+def delta_rate(f: Mapping[str, float]) -> float:
+    """d(delta)/dt = xi_dot - alpha_dot from decoded observation fields (absent sliders: 0)."""
+    return float(f.get("xi_dot", 0.0)) - float(f.get("alpha_dot", 0.0))
 
 
 class Executor:
@@ -129,7 +134,7 @@ class Executor:
         if not contact or mode_now != prim.mode:
             return encode_mode_action(m, prim.mode, (0.0, 0.0))   # touch-down / brake switch
         delta = float(f.get("xi", 0.0)) - float(f.get("alpha", 0.0))
-        ddelta = float(f.get("xi_dot", 0.0)) - float(f.get("alpha_dot", 0.0))
+        ddelta = delta_rate(f)
         rem = prim.delta - delta
         th1 = float(f["theta1"])
         # never leave the contact side (touch-down drift moves theta1 off plan):
@@ -233,7 +238,7 @@ class FeedbackExecutor(Executor):
         lo, hi = P.side_of(th1) or P.nearest_side(th1)
         room = max(0.0, P.U(hi) - P.U(th1) if d > 0 else P.U(th1) - P.U(lo))
         rem = d if abs(d) <= room else math.copysign(room, d)
-        ddelta = float(f.get("xi_dot", 0.0)) - float(f.get("alpha_dot", 0.0))
+        ddelta = delta_rate(f)
         if abs(d) > room and room < LIFT_ROOM and abs(ddelta) < LIFT_SPEED:
             # near the edge with more to go than fits: lift off, swing back (a band, not
             # a stop at the edge itself, whose last millimetres a clone crawls forever)
@@ -253,21 +258,21 @@ class FeedbackExecutor(Executor):
         lo, hi = P.nearest_side(th1)
         if not lo <= th1 <= hi or abs(th1_dot) > TOUCH_SPEED:
             return False
-        span = P.U(hi) - P.U(lo)
-        if abs(d) > 0.97 * span:     # a full-side stroke: anywhere in the last FULL_STROKE_BAND of the far end
+        span = P.span((lo, hi))
+        if abs(d) > STROKE_SHARE * span:     # a full-side stroke: anywhere in the last FULL_STROKE_BAND of the far end
             band = FULL_STROKE_BAND * span
         else:
-            band = max(TOUCH_BAND_MIN, 0.25 * (0.97 * span - abs(d)))
+            band = max(TOUCH_BAND_MIN, 0.25 * (STROKE_SHARE * span - abs(d)))
         return abs(P.U(th1) - P.U(self.stroke_start(d, th1))) <= band
 
     def stroke_start(self, d: float, th1: float) -> float:
         """theta1 where a stroke of delta change ``d`` starts on the side nearest ``th1``:
-        centred when it fits (the planner's 0.97 of the side), else at the far edge."""
+        centred when it fits (STROKE_SHARE of the side, as the planner), else at the far edge."""
         P = self.planner
         lo, hi = P.nearest_side(th1)
         u_lo, u_hi = P.U(lo), P.U(hi)
         span = u_hi - u_lo
-        if abs(d) <= 0.97 * span:
+        if abs(d) <= STROKE_SHARE * span:
             return P.U_inv(0.5 * (u_lo + u_hi) - 0.5 * d, lo, hi)
         inset = self.EDGE_SHARE * span
         return P.U_inv(u_lo + inset if d > 0 else u_hi - inset, lo, hi)

@@ -37,6 +37,7 @@ from lm_envs.robot import Mode, RobotModel
 THETA_MIN = 0.35          # [rad] contact keeps theta1 in [THETA_MIN, pi - THETA_MIN]
 FOLD_MARGIN = 0.03        # [rad] extra distance from the fold guard
 EDGE_MARGIN = 0.05        # [rad] loops keep this far inside their side
+STROKE_SHARE = 0.97       # a stroke spans at most this share of its side (stroke method and feedback oracle)
 PH_EPS_TAN = 0.3          # philip_hall sizing keeps eps * |tan th_b| <= this
 METHODS = ("stroke", "bracket")
 SIZINGS = ("exact", "philip_hall")
@@ -124,6 +125,10 @@ class KinematicPlanner:
             th = th_new if a < th_new < b else 0.5 * (a + b)
         return th
 
+    def span(self, side: tuple[float, float]) -> float:
+        """Change of delta along a whole side (lo, hi): U(hi) - U(lo)."""
+        return self.U(side[1]) - self.U(side[0])
+
     def side_of(self, th: float) -> tuple[float, float] | None:
         for lo, hi in self.sides:
             if lo - 1e-9 <= th <= hi + 1e-9:
@@ -173,7 +178,7 @@ class KinematicPlanner:
 
     def _strokes(self, th: float, delta: float, segs: list[tuple[Mode, float]],
                  in_contact: bool) -> list[Primitive]:
-        cap = 0.97 * min(self.U(hi) - self.U(lo) for lo, hi in self.sides)
+        cap = STROKE_SHARE * min(self.span(side) for side in self.sides)
         pieces: list[tuple[Mode, float]] = []
         for mode, d in segs:                 # a segment longer than a side: n strokes
             n = max(1, math.ceil(abs(d) / cap))
