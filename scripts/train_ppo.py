@@ -4,6 +4,8 @@
     python scripts/train_ppo.py --env LMRobot-R1-v0 --timesteps 2000000 --seed 0
     python scripts/train_ppo.py --env LMRobot-R1-v0 --seed 0 --resume
     python scripts/train_ppo.py --env LMRobot-R1-v0 --seed 0 --bc-warmstart runs/bc/R1/policy.zip
+    python scripts/train_ppo.py --env LMRobot-R3-v0 --seed 0 --bc-warmstart runs/bc_m5/R3/policy.zip \
+        --warmstart-std 0.3 --anchor-coef 1.0 --no-curriculum     # KL-anchored to the clone
 
 Run layout (one directory per run):
 
@@ -24,6 +26,7 @@ the shell would ignore it) and SIGTERM save a usable model and normalisation fir
 from __future__ import annotations
 
 import argparse
+import copy
 import inspect
 import json
 import os
@@ -57,6 +60,9 @@ ap.add_argument("--warmstart-std", type=float, default=0.0,
                 help="with --bc-warmstart: raise the clone's action std to at least this. BC fits a narrow "
                      "Gaussian (R3 clone: 0.12), and PPO's Adam steps move its log-probabilities by nats "
                      "(KL 0.1-1 per update even at lr 3e-5; success fell); the mean action is unchanged")
+ap.add_argument("--anchor-coef", type=float, default=0.0,
+                help="with --bc-warmstart: weight of KL(clone || policy) in PPO's loss (agents.anchored_ppo); "
+                     "0 = plain PPO. Without it PPO's first updates move the clone's mean action away")
 ap.add_argument("--critic-warmup", type=int, default=50_000,
                 help="with --bc-warmstart: env steps during which only the value function learns")
 ap.add_argument("--eval-freq", type=int, default=20_000, help="env steps between evaluations")
@@ -96,11 +102,24 @@ save_agent_spec(run_dir, args.env, hp["env_wrapper"],          # how evaluate.py
                 max_episode_steps=args.max_episode_steps or episode_limit(args.env))
 if args.resume and args.hyperparams:
     ap.error("--hyperparams applies to new runs; a resumed run keeps the hyperparameters saved in its model.zip")
+if args.anchor_coef and not args.bc_warmstart and not args.resume:
+    ap.error("--anchor-coef anchors PPO to the clone of --bc-warmstart; give --bc-warmstart")
+if args.anchor_coef < 0:
+    ap.error(f"--anchor-coef must be >= 0, got {args.anchor_coef}")
+if args.resume:     # a resumed run keeps its warm start and anchor
+    saved = os.path.join(run_dir, "hyperparams.json")
+    if os.path.exists(saved):
+        with open(saved) as fh:
+            saved = json.load(fh)
+        args.bc_warmstart = args.bc_warmstart or saved.get("bc_warmstart")
+        args.warmstart_std = args.warmstart_std or saved.get("warmstart_std", 0.0)
+        args.anchor_coef = args.anchor_coef or saved.get("anchor_coef", 0.0)
 if not args.resume:
     with open(os.path.join(run_dir, "hyperparams.json"), "w") as fh:   # what this run trained with
         json.dump({"ppo": hp["ppo"], "n_envs": n_envs, "conf_file": args.conf_file, "overrides": args.hyperparams,
                    "bc_warmstart": args.bc_warmstart, "warmstart_std": args.warmstart_std,
-                   "critic_warmup": args.critic_warmup if args.bc_warmstart else 0}, fh, indent=1, default=str)
+                   "critic_warmup": args.critic_warmup if args.bc_warmstart else 0,
+                   "anchor_coef": args.anchor_coef}, fh, indent=1, default=str)
 print(f"run {run_dir}: {timesteps:,} steps, {n_envs} envs, hyperparameters {hp['ppo']}")
 
 # ----------------------------------------------------------------------- envs
@@ -125,29 +144,46 @@ if hp["normalize"]:
     eval_env = VecNormalize(eval_env, training=False, norm_reward=False)   # synced by EvalCallback
 
 # ---------------------------------------------------------------------- model
+def warm_start(policy, clone_path: str, std: float) -> None:
+    """Load the cloned policy's weights into `policy`, its action std raised to >= `std`."""
+    from stable_baselines3.common.policies import ActorCriticPolicy
+
+    clone_wrapper = agent_spec(clone_path).get("env_wrapper") or []
+    if clone_wrapper != (hp["env_wrapper"] or []):
+        raise SystemExit(f"--bc-warmstart: {clone_path} acts through env_wrapper {clone_wrapper}, "
+                         f"this run through {hp['env_wrapper']}; clone with the same --conf-file")
+    missing = policy.load_state_dict(ActorCriticPolicy.load(clone_path, device="cpu").state_dict(), strict=False)
+    print(f"warm start from {clone_path} (unmatched: {missing})")
+    if std > 0:
+        with torch.no_grad():
+            policy.log_std.clamp_(min=float(np.log(std)))
+        print(f"action std raised to >= {std}: {policy.log_std.detach().exp().numpy().round(3)}")
+
+
+algo = PPO
+if args.anchor_coef > 0:
+    from agents.anchored_ppo import AnchoredPPO
+    algo = AnchoredPPO
 model_path = os.path.join(run_dir, "model.zip")
 if args.resume:
     if not os.path.exists(model_path):
         raise SystemExit(f"--resume: no {model_path}")
-    model = PPO.load(model_path, env=env, device="cpu")
+    model = algo.load(model_path, env=env, device="cpu")
     print(f"resumed at {model.num_timesteps:,} steps")
+    if args.anchor_coef > 0:       # the anchor is the warm start, rebuilt (it is not saved)
+        model.anchor_coef = args.anchor_coef
+        anchor = copy.deepcopy(model.policy)
+        warm_start(anchor, args.bc_warmstart, args.warmstart_std)
+        model.set_anchor(anchor)
+        print(f"anchored to the warm start with coefficient {args.anchor_coef} (rebuilt from {args.bc_warmstart})")
 else:
-    model = PPO(hp["policy"], env, seed=args.seed, device="cpu", verbose=0, **hp["ppo"])
+    extra_kwargs = {"anchor_coef": args.anchor_coef} if args.anchor_coef > 0 else {}
+    model = algo(hp["policy"], env, seed=args.seed, device="cpu", verbose=0, **hp["ppo"], **extra_kwargs)
     if args.bc_warmstart:
-        from stable_baselines3.common.policies import ActorCriticPolicy
-
-        clone_wrapper = agent_spec(args.bc_warmstart).get("env_wrapper") or []
-        if clone_wrapper != (hp["env_wrapper"] or []):
-            raise SystemExit(f"--bc-warmstart: {args.bc_warmstart} acts through env_wrapper {clone_wrapper}, "
-                             f"this run through {hp['env_wrapper']}; clone with the same --conf-file")
-        bc = ActorCriticPolicy.load(args.bc_warmstart, device="cpu")
-        missing = model.policy.load_state_dict(bc.state_dict(), strict=False)
-        print(f"warm start from {args.bc_warmstart} (unmatched: {missing})")
-        if args.warmstart_std > 0:
-            with torch.no_grad():
-                log_std = model.policy.log_std
-                log_std.clamp_(min=float(np.log(args.warmstart_std)))
-            print(f"action std raised to >= {args.warmstart_std}: {log_std.detach().exp().numpy().round(3)}")
+        warm_start(model.policy, args.bc_warmstart, args.warmstart_std)
+    if args.anchor_coef > 0:
+        model.set_anchor()           # a frozen copy of the warm start
+        print(f"anchored to the warm start with coefficient {args.anchor_coef}")
 model.set_logger(configure(run_dir, ["stdout", "csv", "tensorboard"]))
 
 # ------------------------------------------------------------------ callbacks

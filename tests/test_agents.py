@@ -1,5 +1,6 @@
 """Agents pipeline: statistics against rliable and known values, smoke training,
 Minari demonstrations, behaviour cloning."""
+import json
 import os
 import subprocess
 import sys
@@ -276,9 +277,10 @@ def test_warm_start_keeps_the_cloned_actor_during_critic_warmup(demos, tmp_path)
     cmd = [sys.executable, os.path.join(ROOT, "scripts", "train_ppo.py"), "--env", "LMRobot-R1-v0",
            "--timesteps", "4096", "--n-envs", "2", "--out", str(tmp_path), "--eval-freq", "100000",
            "--max-episode-steps", "100", "--bc-warmstart", bc_path, "--critic-warmup", "100000",
-           "--no-curriculum", "--tag", "ppo_bc"]
+           "--anchor-coef", "1.0", "--no-curriculum", "--tag", "ppo_bc"]
     out = subprocess.run(cmd, capture_output=True, text=True, timeout=600, env=dict(os.environ, PYTHONPATH=ROOT))
     assert out.returncode == 0, out.stderr[-2000:]
+    assert "anchored to the warm start" in out.stdout
     # a clone of another interface (here: the raw env) is refused with the reason
     raw_path = str(tmp_path / "raw" / "policy.zip")
     save_bc(res, raw_path, "LMRobot-R1-v0", [])
@@ -296,6 +298,67 @@ def test_warm_start_keeps_the_cloned_actor_during_critic_warmup(demos, tmp_path)
     assert any(not torch.equal(ppo[k], bc[k]) for k in critic)
     norm = VecNormalize.load(str(run / "vecnormalize.pkl"), DummyVecEnv([lambda: make_agent_env("LMRobot-R1-v0", str(run))]))
     assert np.array_equal(norm.obs_rms.mean, res.obs_rms.mean)
+    assert json.loads((run / "hyperparams.json").read_text())["anchor_coef"] == 1.0
+    # --resume rebuilds the anchor from the saved warm start (it is not in model.zip)
+    resumed = subprocess.run([*cmd[:4], "--timesteps", "2048", "--n-envs", "2", "--out", str(tmp_path),
+                              "--eval-freq", "100000", "--max-episode-steps", "100", "--tag", "ppo_bc", "--resume"],
+                             capture_output=True, text=True, timeout=600, env=dict(os.environ, PYTHONPATH=ROOT))
+    assert resumed.returncode == 0, resumed.stderr[-2000:]
+    assert "rebuilt from" in resumed.stdout and bc_path in resumed.stdout
+    # an anchor needs a clone to anchor to
+    lone = subprocess.run([*cmd[:4], "--timesteps", "512", "--anchor-coef", "1.0", "--out", str(tmp_path), "--tag", "x"],
+                          capture_output=True, text=True, timeout=600, env=dict(os.environ, PYTHONPATH=ROOT))
+    assert lone.returncode != 0 and "--bc-warmstart" in lone.stderr
+
+
+def test_anchored_ppo_kl_is_the_gaussian_closed_form():
+    """AnchoredPPO.anchor_kl = sum over action dims of
+    log(s/s_a) + (s_a^2 + (m_a - m)^2) / (2 s^2) - 1/2, zero at the anchor."""
+    import torch
+
+    from agents.anchored_ppo import AnchoredPPO
+
+    model = AnchoredPPO("MlpPolicy", "Pendulum-v1", n_steps=64, batch_size=64, seed=0, device="cpu", anchor_coef=1.0)
+    model.set_anchor()
+    obs = torch.as_tensor(np.random.default_rng(0).normal(size=(32, 3)), dtype=torch.float32)
+    assert model.anchor_kl(obs).item() == pytest.approx(0.0, abs=1e-7)
+    with torch.no_grad():
+        model.policy.action_net.bias.add_(0.3)
+        model.policy.log_std.add_(0.2)
+    m_a = model.anchor_policy.get_distribution(obs).distribution
+    m = model.policy.get_distribution(obs).distribution
+    s_a, s, d = m_a.stddev, m.stddev, m_a.mean - m.mean
+    expected = (torch.log(s / s_a) + (s_a ** 2 + d ** 2) / (2 * s ** 2) - 0.5).sum(-1).mean()
+    assert model.anchor_kl(obs).item() == pytest.approx(expected.item(), rel=1e-5)
+    assert expected.item() > 0.01
+
+
+def test_anchored_ppo_keeps_the_mean_action_near_its_anchor(tmp_path):
+    """The same PPO updates move the mean action far less with a strong anchor, and
+    the model saves and loads as a plain PPO without the anchor."""
+    import torch
+    from stable_baselines3 import PPO
+
+    from agents.anchored_ppo import AnchoredPPO
+
+    probe = torch.as_tensor(np.random.default_rng(1).uniform(-1, 1, size=(256, 3)), dtype=torch.float32)
+    drift = {}
+    for coef in (0.0, 10.0):
+        model = AnchoredPPO("MlpPolicy", "Pendulum-v1", n_steps=256, batch_size=64, learning_rate=1e-3,
+                            seed=0, device="cpu", anchor_coef=coef)
+        model.set_anchor()
+        start = model.policy.get_distribution(probe).distribution.mean.detach()
+        model.learn(2048)
+        end = model.policy.get_distribution(probe).distribution.mean.detach()
+        drift[coef] = (end - start).abs().mean().item()
+    assert drift[10.0] < drift[0.0] / 3, drift
+    model.save(tmp_path / "anchored.zip")
+    plain = PPO.load(tmp_path / "anchored.zip", device="cpu")
+    assert getattr(plain, "anchor_policy", None) is None
+    with pytest.raises(ValueError, match="anchor_coef"):
+        AnchoredPPO("MlpPolicy", "Pendulum-v1", anchor_coef=-1.0)
+    with pytest.raises(ValueError, match="Box"):
+        AnchoredPPO("MlpPolicy", "CartPole-v1", anchor_coef=1.0)
 
 
 def test_demo_runs_the_shipped_agent():
