@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 import copy
+import csv
 import inspect
 import json
 import os
@@ -39,7 +40,7 @@ import yaml
 from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback, EvalCallback
 from stable_baselines3.common.env_util import make_vec_env
-from stable_baselines3.common.logger import configure
+from stable_baselines3.common.logger import CSVOutputFormat, configure
 from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
 import lm_envs  # noqa: F401  (registers the envs)
@@ -114,12 +115,13 @@ if args.resume:     # a resumed run keeps its warm start and anchor
         args.bc_warmstart = args.bc_warmstart or saved.get("bc_warmstart")
         args.warmstart_std = args.warmstart_std or saved.get("warmstart_std", 0.0)
         args.anchor_coef = args.anchor_coef or saved.get("anchor_coef", 0.0)
+        args.no_curriculum = args.no_curriculum or saved.get("no_curriculum", False)
 if not args.resume:
     with open(os.path.join(run_dir, "hyperparams.json"), "w") as fh:   # what this run trained with
         json.dump({"ppo": hp["ppo"], "n_envs": n_envs, "conf_file": args.conf_file, "overrides": args.hyperparams,
                    "bc_warmstart": args.bc_warmstart, "warmstart_std": args.warmstart_std,
                    "critic_warmup": args.critic_warmup if args.bc_warmstart else 0,
-                   "anchor_coef": args.anchor_coef}, fh, indent=1, default=str)
+                   "anchor_coef": args.anchor_coef, "no_curriculum": args.no_curriculum}, fh, indent=1, default=str)
 print(f"run {run_dir}: {timesteps:,} steps, {n_envs} envs, hyperparameters {hp['ppo']}")
 
 # ----------------------------------------------------------------------- envs
@@ -184,7 +186,25 @@ else:
     if args.anchor_coef > 0:
         model.set_anchor()           # a frozen copy of the warm start
         print(f"anchored to the warm start with coefficient {args.anchor_coef}")
-model.set_logger(configure(run_dir, ["stdout", "csv", "tensorboard"]))
+
+
+class ContinuedCSV(CSVOutputFormat):
+    """SB3's CSV log, continuing an existing progress.csv (on --resume) instead of
+    truncating it; new columns are added to the old rows as SB3 does."""
+
+    def __init__(self, filename: str):
+        old = open(filename).read() if os.path.exists(filename) else ""
+        super().__init__(filename)
+        if old.strip():
+            self.file.write(old if old.endswith("\n") else old + "\n")
+            self.file.flush()
+            self.keys = next(csv.reader([old.splitlines()[0]]))
+
+
+logger = configure(run_dir, ["stdout", "tensorboard"])
+logger.output_formats.append(ContinuedCSV(os.path.join(run_dir, "progress.csv")) if args.resume
+                             else CSVOutputFormat(os.path.join(run_dir, "progress.csv")))
+model.set_logger(logger)
 
 # ------------------------------------------------------------------ callbacks
 class CriticWarmup(BaseCallback):

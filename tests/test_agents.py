@@ -1,5 +1,6 @@
 """Agents pipeline: statistics against rliable and known values, smoke training,
 Minari demonstrations, behaviour cloning."""
+import csv
 import json
 import os
 import subprocess
@@ -305,6 +306,11 @@ def test_warm_start_keeps_the_cloned_actor_during_critic_warmup(demos, tmp_path)
                              capture_output=True, text=True, timeout=600, env=dict(os.environ, PYTHONPATH=ROOT))
     assert resumed.returncode == 0, resumed.stderr[-2000:]
     assert "rebuilt from" in resumed.stdout and bc_path in resumed.stdout
+    # ... and keeps the run's --no-curriculum and its CSV log (continued, not truncated)
+    rows = list(csv.DictReader((run / "progress.csv").open()))
+    steps = [int(float(r["time/total_timesteps"])) for r in rows]
+    assert "curriculum/goal_max" not in rows[0]
+    assert steps == sorted(steps) and steps[0] <= 4096 < steps[-1], steps
     # an anchor needs a clone to anchor to
     lone = subprocess.run([*cmd[:4], "--timesteps", "512", "--anchor-coef", "1.0", "--out", str(tmp_path), "--tag", "x"],
                           capture_output=True, text=True, timeout=600, env=dict(os.environ, PYTHONPATH=ROOT))
