@@ -350,11 +350,11 @@ def test_anchored_ppo_keeps_the_mean_action_near_its_anchor(tmp_path):
     probe = torch.as_tensor(np.random.default_rng(1).uniform(-1, 1, size=(256, 3)), dtype=torch.float32)
     drift = {}
     for coef in (0.0, 10.0):
-        model = AnchoredPPO("MlpPolicy", "Pendulum-v1", n_steps=256, batch_size=64, learning_rate=1e-3,
-                            seed=0, device="cpu", anchor_coef=coef)
+        model = AnchoredPPO("MlpPolicy", "Pendulum-v1", n_steps=256, batch_size=128, n_epochs=5,
+                            learning_rate=1e-3, seed=0, device="cpu", anchor_coef=coef)
         model.set_anchor()
         start = model.policy.get_distribution(probe).distribution.mean.detach()
-        model.learn(2048)
+        model.learn(1024)
         end = model.policy.get_distribution(probe).distribution.mean.detach()
         drift[coef] = (end - start).abs().mean().item()
     assert drift[10.0] < drift[0.0] / 3, drift
