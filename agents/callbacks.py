@@ -55,3 +55,54 @@ class GoalCurriculum(BaseCallback):
             if self.verbose:
                 print(f"curriculum: success {rate:.0%} -> goal distances up to {self.goal_max:.2f} m "
                       f"at {self.num_timesteps:,} steps")
+
+
+class ActionStdSchedule(BaseCallback):
+    """Set the Gaussian policy's action std by a schedule instead of learning it.
+
+    The std goes geometrically from ``start`` to ``end`` over the run (by SB3's
+    progress, so ``--resume`` continues it) and is set before each rollout, so each
+    rollout and the update after it use one std. PPO optimises the *sampled*
+    policy; with a fixed std of 0.3 the fine-tuned clones solve 94-99 % of the tasks
+    sampled but 81-89 % with the mean action. Shrinking the noise makes the policy PPO
+    optimises converge on the one a deterministic agent executes (and PPO's ratio
+    clip bounds each update's change of the mean to a fraction of the std). Logged as
+    ``train/std_schedule``. Needs a state-independent ``log_std`` (SB3's default
+    Gaussian policy, not gSDE).
+    """
+
+    def __init__(self, start: float, end: float, verbose: int = 0):
+        super().__init__(verbose)
+        if not (start > 0 and end > 0):
+            raise ValueError(f"ActionStdSchedule needs start > 0 and end > 0, got start={start}, end={end}")
+        self.start, self.end = float(start), float(end)
+
+    def std(self, progress_remaining: float) -> float:
+        done = min(max(1.0 - progress_remaining, 0.0), 1.0)
+        return self.start * (self.end / self.start) ** done
+
+    def _set(self) -> None:
+        import numpy as np
+        import torch
+
+        log_std = getattr(self.model.policy, "log_std", None)
+        if not isinstance(log_std, torch.nn.Parameter) or getattr(self.model, "use_sde", False):
+            raise ValueError("ActionStdSchedule needs a Gaussian policy with a log_std parameter (not gSDE)")
+        std = self.std(self.model._current_progress_remaining)
+        with torch.no_grad():
+            log_std.fill_(float(np.log(std)))
+        log_std.requires_grad_(False)
+        self.logger.record("train/std_schedule", std)
+
+    def _on_training_start(self) -> None:
+        self._set()
+
+    def _on_rollout_start(self) -> None:
+        self._set()
+
+    def _on_rollout_end(self) -> None:
+        # another callback (CriticWarmup's release) may have re-enabled its gradient
+        self.model.policy.log_std.requires_grad_(False)
+
+    def _on_step(self) -> bool:
+        return True

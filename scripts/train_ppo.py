@@ -64,6 +64,9 @@ ap.add_argument("--warmstart-std", type=float, default=0.0,
 ap.add_argument("--anchor-coef", type=float, default=0.0,
                 help="with --bc-warmstart: weight of KL(clone || policy) in PPO's loss (agents.anchored_ppo); "
                      "0 = plain PPO. Without it PPO's first updates move the clone's mean action away")
+ap.add_argument("--std-schedule", default=None, metavar="START:END",
+                help="set the action std geometrically from START to END over the run instead of learning it "
+                     "(agents.callbacks.ActionStdSchedule), e.g. 0.3:0.05")
 ap.add_argument("--critic-warmup", type=int, default=50_000,
                 help="with --bc-warmstart: env steps during which only the value function learns")
 ap.add_argument("--eval-freq", type=int, default=20_000, help="env steps between evaluations")
@@ -97,16 +100,23 @@ for item in args.hyperparams:
     hp["ppo"][key] = parsed
 n_envs = args.n_envs or hp["n_envs"]
 timesteps = args.timesteps or hp["n_timesteps"]
-run_dir = os.path.join(args.out, args.env.split(":")[-1], args.tag, f"seed{args.seed}")
-os.makedirs(run_dir, exist_ok=True)
-save_agent_spec(run_dir, args.env, hp["env_wrapper"],          # how evaluate.py rebuilds the agent's env
-                max_episode_steps=args.max_episode_steps or episode_limit(args.env))
 if args.resume and args.hyperparams:
     ap.error("--hyperparams applies to new runs; a resumed run keeps the hyperparameters saved in its model.zip")
 if args.anchor_coef and not args.bc_warmstart and not args.resume:
     ap.error("--anchor-coef anchors PPO to the clone of --bc-warmstart; give --bc-warmstart")
+std_schedule = None
+if args.std_schedule:
+    try:
+        std_schedule = tuple(float(v) for v in args.std_schedule.split(":"))
+        assert len(std_schedule) == 2 and min(std_schedule) > 0
+    except (ValueError, AssertionError):
+        ap.error(f"--std-schedule takes START:END with two positive numbers, e.g. 0.3:0.05; got {args.std_schedule!r}")
 if args.anchor_coef < 0:
     ap.error(f"--anchor-coef must be >= 0, got {args.anchor_coef}")
+run_dir = os.path.join(args.out, args.env.split(":")[-1], args.tag, f"seed{args.seed}")
+os.makedirs(run_dir, exist_ok=True)
+save_agent_spec(run_dir, args.env, hp["env_wrapper"],          # how evaluate.py rebuilds the agent's env
+                max_episode_steps=args.max_episode_steps or episode_limit(args.env))
 if args.resume:     # a resumed run keeps its warm start and anchor
     saved = os.path.join(run_dir, "hyperparams.json")
     if os.path.exists(saved):
@@ -116,12 +126,16 @@ if args.resume:     # a resumed run keeps its warm start and anchor
         args.warmstart_std = args.warmstart_std or saved.get("warmstart_std", 0.0)
         args.anchor_coef = args.anchor_coef or saved.get("anchor_coef", 0.0)
         args.no_curriculum = args.no_curriculum or saved.get("no_curriculum", False)
+        std_schedule = std_schedule or saved.get("std_schedule")
+    if args.anchor_coef and not args.bc_warmstart:
+        ap.error(f"--resume --anchor-coef: {run_dir} has no saved bc_warmstart to anchor to")
 if not args.resume:
     with open(os.path.join(run_dir, "hyperparams.json"), "w") as fh:   # what this run trained with
         json.dump({"ppo": hp["ppo"], "n_envs": n_envs, "conf_file": args.conf_file, "overrides": args.hyperparams,
                    "bc_warmstart": args.bc_warmstart, "warmstart_std": args.warmstart_std,
                    "critic_warmup": args.critic_warmup if args.bc_warmstart else 0,
-                   "anchor_coef": args.anchor_coef, "no_curriculum": args.no_curriculum}, fh, indent=1, default=str)
+                   "anchor_coef": args.anchor_coef, "no_curriculum": args.no_curriculum,
+                   "std_schedule": std_schedule}, fh, indent=1, default=str)
 print(f"run {run_dir}: {timesteps:,} steps, {n_envs} envs, hyperparameters {hp['ppo']}")
 
 # ----------------------------------------------------------------------- envs
@@ -263,6 +277,9 @@ if args.no_curriculum:
 callbacks += extra
 if args.bc_warmstart and args.critic_warmup > 0:
     callbacks.append(CriticWarmup(args.critic_warmup))
+if std_schedule:                                  # after CriticWarmup: it keeps log_std out of the updates
+    from agents.callbacks import ActionStdSchedule
+    callbacks.append(ActionStdSchedule(*std_schedule))
 
 
 def save() -> None:

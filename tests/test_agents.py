@@ -415,3 +415,22 @@ def test_evaluate_pools_clone_seeds_from_a_glob(demos, tmp_path):
     assert "| bc | 2 |" in (out / "results.md").read_text()
     names = {line.split(",")[0] for line in (out / "episodes.csv").read_text().splitlines()[1:]}
     assert names == {f"bc:{tmp_path}/clones/s0", f"bc:{tmp_path}/clones/s1"}
+
+
+def test_action_std_schedule_sets_the_std_and_keeps_it_out_of_the_updates():
+    """ActionStdSchedule: before each rollout the std is start * (end/start)**done
+    (done = 1 - SB3's progress remaining), the same in every action dimension, and
+    PPO's updates do not change it."""
+    from stable_baselines3 import PPO
+
+    from agents.callbacks import ActionStdSchedule
+
+    model = PPO("MlpPolicy", "Pendulum-v1", n_steps=128, batch_size=64, n_epochs=2, seed=0, device="cpu")
+    schedule = ActionStdSchedule(0.5, 0.1)
+    assert schedule.std(1.0) == pytest.approx(0.5) and schedule.std(0.0) == pytest.approx(0.1)
+    model.learn(512, callback=schedule)          # 4 rollouts; the last starts at progress remaining 0.25
+    std = model.policy.log_std.detach().exp().numpy()
+    assert np.allclose(std, 0.5 * 0.2 ** 0.75, rtol=1e-5), std
+    assert not model.policy.log_std.requires_grad
+    with pytest.raises(ValueError, match="start > 0"):
+        ActionStdSchedule(0.3, 0.0)
