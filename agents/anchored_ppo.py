@@ -1,10 +1,11 @@
 """PPO with a KL anchor to a reference policy, for fine-tuning a behaviour clone.
 
-Plain PPO started from a clone of the oracle loses the clone's deterministic
-success within a few updates (R3, session 4: the evaluation went from 20 % to 0 %
-while the sampled rollouts held at 61-66 %). The untrained advantage estimates move
-the mean action wherever exploration noise happens to pay, and the mean is what a
-deterministic agent executes. :class:`AnchoredPPO` adds, to PPO's loss on each
+Plain PPO started from a clone of the oracle moves the clone's mean action wherever
+exploration noise happens to pay, and the mean is what a deterministic agent
+executes: from a weak (37 %) R3 clone the evaluation went from 20 % to 0 % while the
+sampled rollouts held at 61-66 %; from the final clones success held on average but
+moved both ways per seed (R1 85/96/92 % -> 92/79/99 %) and R3's mode switches per
+episode rose from the oracle's 3.9 to 10.8 (README, session 5). :class:`AnchoredPPO` adds, to PPO's loss on each
 minibatch, ``anchor_coef`` times the mean KL divergence
 
     KL( pi_anchor(. | s) || pi_theta(. | s) )

@@ -63,7 +63,8 @@ ap.add_argument("--warmstart-std", type=float, default=0.0,
                      "(KL 0.1-1 per update even at lr 3e-5; success fell); the mean action is unchanged")
 ap.add_argument("--anchor-coef", type=float, default=0.0,
                 help="with --bc-warmstart: weight of KL(clone || policy) in PPO's loss (agents.anchored_ppo); "
-                     "0 = plain PPO. Without it PPO's first updates move the clone's mean action away")
+                     "0 = plain PPO. It keeps the clone's behaviour where the advantages do not pay for a "
+                     "change (R3: 3.9 mode switches per episode as the oracle, 10.8 without)")
 ap.add_argument("--std-schedule", default=None, metavar="START:END",
                 help="set the action std geometrically from START to END over the run instead of learning it "
                      "(agents.callbacks.ActionStdSchedule), e.g. 0.3:0.05")
@@ -207,7 +208,10 @@ class ContinuedCSV(CSVOutputFormat):
     truncating it; new columns are added to the old rows as SB3 does."""
 
     def __init__(self, filename: str):
-        old = open(filename).read() if os.path.exists(filename) else ""
+        old = ""
+        if os.path.exists(filename):
+            with open(filename) as fh:
+                old = fh.read()
         super().__init__(filename)
         if old.strip():
             self.file.write(old if old.endswith("\n") else old + "\n")
