@@ -4,8 +4,8 @@ Plain PPO started from a clone of the oracle moves the clone's mean action where
 exploration noise happens to pay, and the mean is what a deterministic agent
 executes: from a weak (37 %) R3 clone the evaluation went from 20 % to 0 % while the
 sampled rollouts held at 61-66 %; from the final clones success held on average but
-moved both ways per seed (R1 85/96/92 % -> 92/79/99 %) and R3's mode switches per
-episode rose from the oracle's 3.9 to 10.8 (README, session 5). :class:`AnchoredPPO` adds, to PPO's loss on each
+moved both ways per seed (R1 85/96/92 % -> 92/79/99 %), and R3 switched mode 10.8
+times per episode (clone 5.2, anchored 3.9, oracle 3.9; README, session 5). :class:`AnchoredPPO` adds, to PPO's loss on each
 minibatch, ``anchor_coef`` times the mean KL divergence
 
     KL( pi_anchor(. | s) || pi_theta(. | s) )
