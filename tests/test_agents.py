@@ -434,3 +434,20 @@ def test_action_std_schedule_sets_the_std_and_keeps_it_out_of_the_updates():
     assert not model.policy.log_std.requires_grad
     with pytest.raises(ValueError, match="start > 0"):
         ActionStdSchedule(0.3, 0.0)
+
+
+def test_trace_episode_prints_the_agent_next_to_the_oracle_label():
+    """scripts/trace_episode.py runs one agent episode with the feedback oracle's label
+    in the agent's interface; a spec that is not one trained agent is refused."""
+    script = os.path.join(ROOT, "scripts", "trace_episode.py")
+    agent = "bc:" + os.path.join(ROOT, "agents", "pretrained", "LMRobot-R3-v0", "policy.zip")
+    out = subprocess.run([sys.executable, script, "--env", "LMRobot-R3-v0", "--policy", agent, "--task", "0",
+                          "--every", "100"], capture_output=True, text=True, timeout=600,
+                         env=dict(os.environ, PYTHONPATH=ROOT))
+    assert out.returncode == 0, out.stderr[-2000:]
+    rows = [line for line in out.stdout.splitlines() if line.startswith("t=")]
+    assert rows and all("oracle=[" in r and "xi_error=" in r and "alpha_error=" in r for r in rows)
+    assert "end after" in out.stdout and "success=True" in out.stdout     # the shipped agent solves task 0
+    bad = subprocess.run([sys.executable, script, "--env", "LMRobot-R3-v0", "--policy", "random"],
+                         capture_output=True, text=True, timeout=600, env=dict(os.environ, PYTHONPATH=ROOT))
+    assert bad.returncode != 0 and "one trained agent" in bad.stderr
