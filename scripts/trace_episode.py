@@ -19,9 +19,11 @@ import sys
 import numpy as np
 
 import lm_envs  # noqa: F401
-from agents.config import episode_limit, make_agent_env
+import gymnasium as gym
+
+from agents.config import agent_spec, episode_limit
 from agents.evaluation import task_seed
-from agents.wrappers import ContactCommand, obs_fields
+from agents.wrappers import AgentInterface, obs_fields
 from baselines import make_oracle
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
@@ -42,30 +44,28 @@ def main() -> None:
     if len(agents) != 1 or agents[0][2] is None:
         raise SystemExit(f"--policy must name one trained agent (ppo:<run dir> or bc:<policy.zip>), got {args.policy!r}")
     name, policy, path = agents[0]
-    env = make_agent_env(args.env, path, max_episode_steps=episode_limit(args.env))
-    command = env
-    while not isinstance(command, ContactCommand):
-        if not hasattr(command, "env"):
-            raise SystemExit(f"{path}: the agent does not act through agents.wrappers.ContactCommand")
-        command = command.env
-    names = obs_fields(command.model.name)
+    # the raw env seen through the agent's wrappers as functions (as DAgger labels states)
+    iface = AgentInterface(args.env, agent_spec(path).get("env_wrapper"))
+    env = gym.make(args.env, max_episode_steps=episode_limit(args.env))
+    base = env.unwrapped
+    names = obs_fields(base.model.name)
     errors = [i for i, n in enumerate(names) if n.endswith("_error")]
     oracle = make_oracle(args.env, "stroke", markov=True)
     seed = task_seed(args.task_set, args.task)
-    obs, info = env.reset(seed=seed)
+    raw, info = env.reset(seed=seed)
     if args.sampled:
         import torch
         torch.manual_seed(seed)
     print(f"{name} on {args.env} task {args.task} (reset seed {seed}); action = mode scores "
-          f"{[m.name for m in command.modes]} then u; oracle = the feedback oracle's label")
+          f"{[m.name for m in base.modes]} then u; oracle = the feedback oracle's label")
     t = 0
     while True:
-        raw = command._obs                     # the env's flat observation the oracle reads
-        action, _ = policy.predict(obs, deterministic=not args.sampled)
-        label = command.agent_action(raw, oracle.predict(raw, deterministic=True)[0])
-        obs, reward, terminated, truncated, info = env.step(action)
+        action, _ = policy.predict(iface.observation(raw), deterministic=not args.sampled)
+        label = iface.agent_action(raw, oracle.predict(raw, deterministic=True)[0])
+        shown = raw
+        raw, reward, terminated, truncated, info = env.step(iface.env_action(raw, action))
         if t % args.every == 0 or terminated or truncated:
-            err = " ".join(f"{names[i]}={raw[i]:+.3f}" for i in errors)
+            err = " ".join(f"{names[i]}={shown[i]:+.3f}" for i in errors)
             print(f"t={t:4d} mode={info['mode'].name:12s} {err}  agent={np.round(action, 2)}  "
                   f"oracle={np.round(label, 2)}")
         t += 1
