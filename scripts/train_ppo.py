@@ -105,38 +105,36 @@ if args.resume and args.hyperparams:
     ap.error("--hyperparams applies to new runs; a resumed run keeps the hyperparameters saved in its model.zip")
 if args.anchor_coef and not args.bc_warmstart and not args.resume:
     ap.error("--anchor-coef anchors PPO to the clone of --bc-warmstart; give --bc-warmstart")
-std_schedule = None
 if args.std_schedule:
+    text = args.std_schedule
     try:
-        std_schedule = tuple(float(v) for v in args.std_schedule.split(":"))
-        assert len(std_schedule) == 2 and min(std_schedule) > 0
+        args.std_schedule = [float(v) for v in text.split(":")]
+        assert len(args.std_schedule) == 2 and min(args.std_schedule) > 0
     except (ValueError, AssertionError):
-        ap.error(f"--std-schedule takes START:END with two positive numbers, e.g. 0.3:0.05; got {args.std_schedule!r}")
+        ap.error(f"--std-schedule takes START:END with two positive numbers, e.g. 0.3:0.05; got {text!r}")
 if args.anchor_coef < 0:
     ap.error(f"--anchor-coef must be >= 0, got {args.anchor_coef}")
 run_dir = os.path.join(args.out, args.env.split(":")[-1], args.tag, f"seed{args.seed}")
 os.makedirs(run_dir, exist_ok=True)
 save_agent_spec(run_dir, args.env, hp["env_wrapper"],          # how evaluate.py rebuilds the agent's env
                 max_episode_steps=args.max_episode_steps or episode_limit(args.env))
-if args.resume:     # a resumed run keeps its warm start and anchor
+# the options a run is started with and --resume restores from its hyperparams.json
+RUN_OPTIONS = ("bc_warmstart", "warmstart_std", "anchor_coef", "no_curriculum", "std_schedule")
+if args.resume:
     saved = os.path.join(run_dir, "hyperparams.json")
     if os.path.exists(saved):
         with open(saved) as fh:
             saved = json.load(fh)
-        args.bc_warmstart = args.bc_warmstart or saved.get("bc_warmstart")
-        args.warmstart_std = args.warmstart_std or saved.get("warmstart_std", 0.0)
-        args.anchor_coef = args.anchor_coef or saved.get("anchor_coef", 0.0)
-        args.no_curriculum = args.no_curriculum or saved.get("no_curriculum", False)
-        std_schedule = std_schedule or saved.get("std_schedule")
+        for key in RUN_OPTIONS:
+            if not getattr(args, key) and saved.get(key) is not None:
+                setattr(args, key, saved[key])
     if args.anchor_coef and not args.bc_warmstart:
         ap.error(f"--resume --anchor-coef: {run_dir} has no saved bc_warmstart to anchor to")
 if not args.resume:
     with open(os.path.join(run_dir, "hyperparams.json"), "w") as fh:   # what this run trained with
         json.dump({"ppo": hp["ppo"], "n_envs": n_envs, "conf_file": args.conf_file, "overrides": args.hyperparams,
-                   "bc_warmstart": args.bc_warmstart, "warmstart_std": args.warmstart_std,
-                   "critic_warmup": args.critic_warmup if args.bc_warmstart else 0,
-                   "anchor_coef": args.anchor_coef, "no_curriculum": args.no_curriculum,
-                   "std_schedule": std_schedule}, fh, indent=1, default=str)
+                   **{key: getattr(args, key) for key in RUN_OPTIONS},
+                   "critic_warmup": args.critic_warmup if args.bc_warmstart else 0}, fh, indent=1, default=str)
 print(f"run {run_dir}: {timesteps:,} steps, {n_envs} envs, hyperparameters {hp['ppo']}")
 
 # ----------------------------------------------------------------------- envs
@@ -281,9 +279,9 @@ if args.no_curriculum:
 callbacks += extra
 if args.bc_warmstart and args.critic_warmup > 0:
     callbacks.append(CriticWarmup(args.critic_warmup))
-if std_schedule:                                  # after CriticWarmup: it keeps log_std out of the updates
+if args.std_schedule:                             # after CriticWarmup: it keeps log_std out of the updates
     from agents.callbacks import ActionStdSchedule
-    callbacks.append(ActionStdSchedule(*std_schedule))
+    callbacks.append(ActionStdSchedule(*args.std_schedule))
 
 
 def save() -> None:
