@@ -29,6 +29,15 @@ episodes, rewards and metrics are the env's own.
     Both read theta1 and the current mode from the last flat observation, so the
     agent stays a function of the observation (no hidden state).
 
+:class:`MirrorSymmetry` (observation and action)
+    The robots are symmetric under the reflection x -> -x of the plane: sliders,
+    goals, errors and velocities change sign, theta1 -> pi - theta1, theta2 -> -theta2,
+    and every command (a leaf speed, a joint rate) changes sign. The wrapper shows the
+    agent each state in the half where the summed slider error is >= 0 (mirroring the
+    others) and mirrors the agent's command back, so one policy serves both travel
+    directions. Without it, scratch PPO on R2 learned one direction only (0 % of the
+    tasks with a negative error, 13 % of the positive ones; 2M steps, seed 0).
+
 :class:`RelativeObservation` (observation)
     Drops the absolute slider positions and goals and keeps the errors
     (goal - position): the dynamics do not depend on where along the ground or the
@@ -162,6 +171,81 @@ class ContactCommand(gym.Wrapper):
         return out
 
 
+class MirrorSymmetry(gym.Wrapper):
+    """Show every state with summed slider error >= 0; mirror the others (x -> -x).
+
+    List it after (outside) :class:`ContactCommand` and before (inside) observation
+    wrappers such as :class:`RelativeObservation`: it reads the env's flat
+    observation. The reflection is exact for the model and the controller (the leaf
+    rate 2 l sin(theta1) + r, the fold band and the edge guards are all symmetric
+    about theta1 = pi/2; test ``test_mirror_is_a_symmetry_of_the_physics``).
+    Mode scores pass through; the command(s) change sign.
+    """
+
+    def __init__(self, env: gym.Env):
+        super().__init__(env)
+        base = _lm_env(env, "MirrorSymmetry")
+        if env.observation_space.shape != base.observation_space.shape:
+            raise ValueError("MirrorSymmetry reads the env's flat observation: list it before (inside) "
+                             "any observation wrapper such as RelativeObservation")
+        names = obs_fields(base.model.name)
+        k = len(base.modes)
+        n_act = int(np.prod(env.action_space.shape))
+        if n_act not in (k + 1, k + 2):
+            raise ValueError(f"MirrorSymmetry expects a contact-mode action (mode scores, then commands), "
+                             f"got action shape {env.action_space.shape}")
+        self._cmd = np.arange(k, n_act)                      # the command entries: they change sign
+        sliders = base.sliders
+        neg = [s for s in sliders] + [s + "_dot" for s in sliders] + ["theta2", "theta1_dot", "theta2_dot"]
+        neg += [s + "_goal" for s in sliders] + [s + "_error" for s in sliders]
+        self._sign = np.ones(len(names), dtype=np.float32)
+        self._sign[[names.index(n) for n in neg]] = -1.0
+        self._i_theta1 = names.index("theta1")
+        self._i_theta2 = names.index("theta2")
+        self._errors = np.array([names.index(s + "_error") for s in sliders])
+        self._obs: np.ndarray | None = None
+
+    def mirrored(self, obs: Any) -> bool:
+        """Whether flat observation ``obs`` is shown mirrored (summed slider error < 0)."""
+        return float(np.sum(np.asarray(obs, dtype=np.float64)[self._errors])) < 0.0
+
+    def observation(self, obs: Any) -> np.ndarray:
+        o = np.asarray(obs, dtype=np.float32)
+        if not self.mirrored(o):
+            return o.copy()
+        out = o * self._sign
+        out[self._i_theta1] = np.float32(math.pi) - o[self._i_theta1]
+        if out[self._i_theta2] <= -math.pi:                  # keep theta2 in (-pi, pi]
+            out[self._i_theta2] = np.float32(math.pi)
+        return out
+
+    def _flip(self, obs: Any, action: Any) -> np.ndarray:
+        a = np.array(action, dtype=np.float32).reshape(-1)
+        if self.mirrored(obs):
+            a[self._cmd] = -a[self._cmd]
+        return a
+
+    def env_action(self, obs: Any, action: Any) -> np.ndarray:
+        """The inner env's action for agent ``action`` at inner (flat) observation ``obs``."""
+        return self._flip(obs, action)
+
+    def agent_action(self, obs: Any, inner_action: Any) -> np.ndarray:
+        """Inverse of :meth:`env_action` (the reflection is its own inverse)."""
+        return self._flip(obs, inner_action)
+
+    def reset(self, **kwargs: Any):
+        obs, info = self.env.reset(**kwargs)
+        self._obs = obs
+        return self.observation(obs), info
+
+    def step(self, action: Any):
+        if self._obs is None:
+            raise RuntimeError("call reset() before step()")
+        obs, reward, term, trunc, info = self.env.step(self.env_action(self._obs, action))
+        self._obs = obs
+        return self.observation(obs), reward, term, trunc, info
+
+
 class RelativeObservation(gym.ObservationWrapper):
     """Flat observation without the absolute slider positions and goals (errors kept).
 
@@ -206,7 +290,8 @@ class AgentInterface:
     observations. ``observation`` maps a raw observation to what the agent sees,
     ``env_action`` an agent action to the env action the wrappers would send, and
     ``agent_action`` an env action (with one-hot mode scores) back into the agent's
-    space. Supports :class:`ContactCommand` and any ``gym.ObservationWrapper``.
+    space. Supports :class:`ContactCommand`, :class:`MirrorSymmetry` and any
+    ``gym.ObservationWrapper``.
     """
 
     def __init__(self, env_id: str, env_wrapper: list | None):
@@ -219,8 +304,9 @@ class AgentInterface:
         layers = []
         e = env
         while e is not raw:
-            if not isinstance(e, (ContactCommand, gym.ObservationWrapper)):
-                raise ValueError(f"AgentInterface supports ContactCommand and observation wrappers, not "
+            if not isinstance(e, (ContactCommand, MirrorSymmetry, gym.ObservationWrapper)):
+                raise ValueError(f"AgentInterface supports ContactCommand, MirrorSymmetry and observation "
+                                 f"wrappers, not "
                                  f"{type(e).__name__} (in env_wrapper {self.spec})")
             layers.append(e)
             e = e.env
@@ -231,7 +317,7 @@ class AgentInterface:
         out = [np.asarray(raw_obs, dtype=np.float32)]
         for layer in self.layers:
             o = out[-1]
-            out.append(layer.observation(o) if isinstance(layer, gym.ObservationWrapper) else o)
+            out.append(layer.observation(o) if isinstance(layer, (gym.ObservationWrapper, MirrorSymmetry)) else o)
         return out
 
     def observation(self, raw_obs: Any) -> np.ndarray:
@@ -241,7 +327,7 @@ class AgentInterface:
         obs = self._obs_per_layer(raw_obs)
         a = np.asarray(agent_action, dtype=np.float32)
         for i in reversed(range(len(self.layers))):
-            if isinstance(self.layers[i], ContactCommand):
+            if isinstance(self.layers[i], (ContactCommand, MirrorSymmetry)):
                 a = self.layers[i].env_action(obs[i], a)
         return a
 
@@ -249,7 +335,7 @@ class AgentInterface:
         obs = self._obs_per_layer(raw_obs)
         a = np.asarray(env_action, dtype=np.float32)
         for i, layer in enumerate(self.layers):
-            if isinstance(layer, ContactCommand):
+            if isinstance(layer, (ContactCommand, MirrorSymmetry)):
                 a = layer.agent_action(obs[i], a)
         return a
 

@@ -160,7 +160,8 @@ def test_agent_interface_matches_the_wrapped_env():
     assert raw_iface.action_space == gym.make("LMRobot-R1-v0").action_space
     for env_id in ENV_IDS:                 # the zoo config gives every agent this interface
         names = [next(iter(w)) if isinstance(w, dict) else w for w in load_hyperparams(env_id)["env_wrapper"]]
-        assert names == ["agents.wrappers.ContactCommand", "agents.wrappers.RelativeObservation"]
+        assert names == ["agents.wrappers.ContactCommand", "agents.wrappers.MirrorSymmetry",
+                         "agents.wrappers.RelativeObservation"]
     with pytest.raises(ValueError, match="supports"):
         AgentInterface("LMRobot-R1-v0", ["gymnasium.wrappers.ClipAction"])
 
@@ -213,3 +214,87 @@ def test_theta2_rate_holds_the_foot_height():
         h0 = model.foot_height(th1, th2)
         h1 = model.foot_height(th1 + dt, th2 + w2 * dt)
         assert abs(h1 - h0) / dt < 1e-4
+
+
+def _mirror_task(model_sliders, rng):
+    th = float(rng.uniform(0.7, 1.4))
+    start = {s: float(rng.uniform(-0.5, 0.5)) for s in model_sliders}
+    goal = {s: float(rng.uniform(-1.0, 1.0)) for s in model_sliders}
+    mirrored = ({"start": {**{s: -v for s, v in start.items()}, "theta1": np.pi - th},
+                 "goal": {s: -v for s, v in goal.items()}})
+    return {"start": {**start, "theta1": th}, "goal": goal}, mirrored
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_mirror_is_a_symmetry_of_the_physics(env_id):
+    """x -> -x maps trajectories to trajectories: a task and its reflection, driven by
+    reflected commands (mode scores kept, u negated) through 12 s of free, contact and
+    mode switches, stay reflections of each other in Pymunk to float32 rounding, so the
+    canonical observations MirrorSymmetry shows the agent are the same."""
+    from agents.wrappers import MirrorSymmetry
+
+    env_a, env_b = ContactCommand(gym.make(env_id)), ContactCommand(gym.make(env_id))
+    mirror = MirrorSymmetry(ContactCommand(gym.make(env_id)))
+    k = len(env_a.modes)
+    rng = np.random.default_rng(0)
+    for _ in range(2):
+        task, reflected = _mirror_task(env_a.unwrapped.sliders, rng)
+        obs_a, _ = env_a.reset(options=task)
+        obs_b, _ = env_b.reset(options=reflected)
+        assert mirror.mirrored(obs_a) != mirror.mirrored(obs_b)
+        for t in range(120):
+            if t % 30 == 0:
+                u = rng.choice([-1.0, 1.0]) * rng.uniform(0.3, 0.8)
+            a = rng.uniform(-1, 1, k + 1).astype(np.float32)
+            if t % 30 < 20:                                  # 2 s pushing in a contact mode, 1 s of random scores
+                a[:k] = -1.0
+                a[1 + (t // 30) % (k - 1)] = 1.0
+                a[k] = u + 0.1 * a[k]
+            b = a.copy()
+            b[k] = -b[k]
+            obs_a, *_ = env_a.step(a)
+            obs_b, *_ = env_b.step(b)
+            np.testing.assert_allclose(mirror.observation(obs_a), mirror.observation(obs_b), atol=1e-4)
+        d = decode_observation(env_id, obs_a)
+        moved = max(abs(float(d[s]) - task["start"][s]) for s in env_a.unwrapped.sliders)
+        assert moved > 0.05, "the check needs motion of the sliders"
+
+
+@pytest.mark.parametrize("env_id", ["LMRobot-R1-v0", "LMRobot-R3-v0"])
+def test_mirror_symmetry_wrapper(env_id):
+    """The agent sees only states with summed error >= 0, the reflection of a state is
+    its own, its command is negated on the way to the env, and AgentInterface (BC) agrees."""
+    from agents.wrappers import AgentInterface, MirrorSymmetry
+
+    names = obs_fields(env_id.split("-")[1])
+    errors = [i for i, n in enumerate(names) if n.endswith("_error")]
+    spec = [{"agents.wrappers.ContactCommand": {"contact_speed": 0.5, "hysteresis": 0.5}},
+            "agents.wrappers.MirrorSymmetry", {"agents.wrappers.RelativeObservation": {"fine_scale": 0.05}}]
+    iface = AgentInterface(env_id, spec)
+    cc = ContactCommand(gym.make(env_id))
+    mirror = MirrorSymmetry(cc)
+    env = RelativeObservation(mirror, fine_scale=0.05)
+    k = len(cc.modes)
+    rng = np.random.default_rng(1)
+    seen = set()
+    for seed in range(6):
+        obs, _ = env.reset(seed=seed)
+        for _ in range(15):
+            raw = cc._obs
+            shown = mirror.observation(raw)
+            assert shown[errors].sum() >= 0.0
+            assert abs(shown[names.index("theta1")] + raw[names.index("theta1")] - (np.pi if mirror.mirrored(raw)
+                                                                                    else 2 * raw[names.index("theta1")])) < 1e-5
+            seen.add(mirror.mirrored(raw))
+            np.testing.assert_array_equal(iface.observation(raw), obs)
+            a = rng.uniform(-1, 1, k + 1).astype(np.float32)
+            inner = mirror.env_action(raw, a)
+            assert np.array_equal(inner[:k], a[:k]) and inner[k] == (-a[k] if mirror.mirrored(raw) else a[k])
+            np.testing.assert_allclose(iface.env_action(raw, a), cc.env_action(raw, inner), atol=1e-6)
+            np.testing.assert_allclose(mirror.agent_action(raw, inner), a)
+            obs, *_ = env.step(a)
+    assert seen == {True, False}
+    with pytest.raises(ValueError, match="before"):
+        MirrorSymmetry(RelativeObservation(ContactCommand(gym.make(env_id))))
+    with pytest.raises(ValueError, match="control='mode'"):
+        MirrorSymmetry(gym.make(env_id, control="torque"))

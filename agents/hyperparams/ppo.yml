@@ -10,9 +10,12 @@
 # would never see those episodes end (and EvalCallback would wait for them forever).
 LMRobot-R1-v0: &defaults
   # the agent's action/observation parametrisation (agents/wrappers.py; evaluate.py
-  # re-applies it from each run's agent.json); the env itself is unchanged
+  # re-applies it from each run's agent.json); the env itself is unchanged.
+  # MirrorSymmetry shows every task as the same travel direction (x -> -x is an exact
+  # symmetry of the robots); without it scratch PPO learned one direction only
   env_wrapper:
     - agents.wrappers.ContactCommand: {contact_speed: 0.5, hysteresis: 0.5}
+    - agents.wrappers.MirrorSymmetry
     - agents.wrappers.RelativeObservation
   # training goals widen from 0.5 m to the default 2.0 m as the agent succeeds
   callback:
@@ -42,4 +45,5 @@ LMRobot-R3-v0:
   # the fine error channel tanh(error / 5 cm) resolves that scale (agents/wrappers.py)
   env_wrapper:
     - agents.wrappers.ContactCommand: {contact_speed: 0.5, hysteresis: 0.5}
+    - agents.wrappers.MirrorSymmetry
     - agents.wrappers.RelativeObservation: {fine_scale: 0.05}
