@@ -282,6 +282,18 @@ class RelativeObservation(gym.ObservationWrapper):
         return np.concatenate([out, fine], axis=-1)
 
 
+def _is_action_layer(layer: Any) -> bool:
+    """A wrapper that maps the agent's action at its inner observation (``env_action``,
+    ``agent_action(obs, inner_action)``): ContactCommand, MirrorSymmetry."""
+    return callable(getattr(layer, "env_action", None)) and callable(getattr(layer, "agent_action", None))
+
+
+def _is_observation_layer(layer: Any) -> bool:
+    """A wrapper whose ``observation(obs)`` is what it shows outward: any
+    gym.ObservationWrapper, and MirrorSymmetry."""
+    return isinstance(layer, gym.ObservationWrapper) or isinstance(layer, MirrorSymmetry)
+
+
 class AgentInterface:
     """An ``env_wrapper`` stack as functions of the raw flat observation.
 
@@ -290,8 +302,9 @@ class AgentInterface:
     observations. ``observation`` maps a raw observation to what the agent sees,
     ``env_action`` an agent action to the env action the wrappers would send, and
     ``agent_action`` an env action (with one-hot mode scores) back into the agent's
-    space. Supports :class:`ContactCommand`, :class:`MirrorSymmetry` and any
-    ``gym.ObservationWrapper``.
+    space. Each wrapper must be an action layer (``env_action``/``agent_action`` of
+    its inner observation: :class:`ContactCommand`, :class:`MirrorSymmetry`), an
+    observation layer (any ``gym.ObservationWrapper``, :class:`MirrorSymmetry`), or both.
     """
 
     def __init__(self, env_id: str, env_wrapper: list | None):
@@ -304,10 +317,9 @@ class AgentInterface:
         layers = []
         e = env
         while e is not raw:
-            if not isinstance(e, (ContactCommand, MirrorSymmetry, gym.ObservationWrapper)):
+            if not (_is_action_layer(e) or _is_observation_layer(e)):
                 raise ValueError(f"AgentInterface supports ContactCommand, MirrorSymmetry and observation "
-                                 f"wrappers, not "
-                                 f"{type(e).__name__} (in env_wrapper {self.spec})")
+                                 f"wrappers, not {type(e).__name__} (in env_wrapper {self.spec})")
             layers.append(e)
             e = e.env
         self.layers = layers[::-1]           # innermost first
@@ -317,7 +329,7 @@ class AgentInterface:
         out = [np.asarray(raw_obs, dtype=np.float32)]
         for layer in self.layers:
             o = out[-1]
-            out.append(layer.observation(o) if isinstance(layer, (gym.ObservationWrapper, MirrorSymmetry)) else o)
+            out.append(layer.observation(o) if _is_observation_layer(layer) else o)
         return out
 
     def observation(self, raw_obs: Any) -> np.ndarray:
@@ -327,7 +339,7 @@ class AgentInterface:
         obs = self._obs_per_layer(raw_obs)
         a = np.asarray(agent_action, dtype=np.float32)
         for i in reversed(range(len(self.layers))):
-            if isinstance(self.layers[i], (ContactCommand, MirrorSymmetry)):
+            if _is_action_layer(self.layers[i]):
                 a = self.layers[i].env_action(obs[i], a)
         return a
 
@@ -335,7 +347,7 @@ class AgentInterface:
         obs = self._obs_per_layer(raw_obs)
         a = np.asarray(env_action, dtype=np.float32)
         for i, layer in enumerate(self.layers):
-            if isinstance(layer, (ContactCommand, MirrorSymmetry)):
+            if _is_action_layer(layer):
                 a = layer.agent_action(obs[i], a)
         return a
 

@@ -283,8 +283,8 @@ def test_mirror_symmetry_wrapper(env_id):
             raw = cc._obs
             shown = mirror.observation(raw)
             assert shown[errors].sum() >= 0.0
-            assert abs(shown[names.index("theta1")] + raw[names.index("theta1")] - (np.pi if mirror.mirrored(raw)
-                                                                                    else 2 * raw[names.index("theta1")])) < 1e-5
+            th1 = raw[names.index("theta1")]
+            assert shown[names.index("theta1")] == pytest.approx(np.pi - th1 if mirror.mirrored(raw) else th1, abs=1e-5)
             seen.add(mirror.mirrored(raw))
             np.testing.assert_array_equal(iface.observation(raw), obs)
             a = rng.uniform(-1, 1, k + 1).astype(np.float32)
