@@ -6,10 +6,12 @@ final distance, time-to-goal (simulated s), mode switches, slip events (steps wi
 slip > 1 mm), effort (mean normalised squared torque). Across training seeds:
 the interquartile mean with a 95 % stratified bootstrap confidence interval
 (Agarwal et al. 2021, as `rliable`; `tests/test_agents.py` checks that this numpy
-version agrees with rliable).
+version agrees with rliable), and the oracle-normalised score
+(success - random) / (oracle - random) of :func:`oracle_normalised`.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass
 from typing import Any, Callable, Iterable
 
@@ -122,6 +124,17 @@ def stratified_bootstrap_ci(scores: np.ndarray, statistic: Callable[[np.ndarray]
         stats[b] = statistic(np.take_along_axis(s, idx, axis=0))
     lo, hi = np.percentile(stats, [100 * alpha / 2, 100 * (1 - alpha / 2)])
     return statistic(s), float(lo), float(hi)
+
+
+def oracle_normalised(rates: np.ndarray, oracle: float, random: float = 0.0) -> np.ndarray:
+    """Oracle-normalised scores (rate - random) / (oracle - random), as Atari's
+    human-normalised score: 0 is the random policy, 1 the oracle, on the same tasks.
+    ``rates``: success rates (any shape), ``oracle``/``random``: the reference rates."""
+    oracle, random = float(oracle), float(random)
+    if not (math.isfinite(oracle) and math.isfinite(random)) or oracle <= random:
+        raise ValueError(f"oracle-normalised scores need an oracle rate above the random rate, "
+                         f"got oracle={oracle}, random={random}")
+    return (np.asarray(rates, dtype=np.float64) - random) / (oracle - random)
 
 
 def summarise(episodes: Iterable[Episode]) -> dict[str, float]:

@@ -10,7 +10,10 @@ used, and the env wrappers listed in its agent.json; each policy.zip a bc glob m
 is one training seed of a clone, with its own agent.json). Every policy runs tasks
 reset(seed=task_set * 100000 + k), k < --tasks.
 Learned policies act deterministically (the mean action); --sampled adds rows with
-sampled actions. Writes <out>/results.md (table), <out>/episodes.csv, plots (success vs goal
+sampled actions. The table gives per policy the success IQM over training seeds with a 95 %
+stratified-bootstrap CI, the same for the oracle-normalised score (success - random) /
+(oracle - random) (the first oracle listed; random = 0 unless `random` is evaluated), and
+the episode metrics. Writes <out>/results.md (table), <out>/episodes.csv, plots (success vs goal
 distance, time-to-goal relative to the first oracle, learning curves of PPO runs)
 and, with --video, a side-by-side GIF of task 0.
 """
@@ -28,7 +31,7 @@ import numpy as np
 
 import lm_envs  # noqa: F401
 from agents.config import episode_limit, make_agent_env
-from agents.evaluation import RandomPolicy, run_episodes, stratified_bootstrap_ci, summarise
+from agents.evaluation import RandomPolicy, oracle_normalised, run_episodes, stratified_bootstrap_ci, summarise
 
 
 def build(spec: str, env_id: str, seed: int = 0) -> list[tuple[str, object, str | None]]:
@@ -118,20 +121,30 @@ def main() -> None:
     # ------------------------------------------------------------- table + csv
     oracle_name = next((g for g in groups if g.startswith("oracle")), None)
     oracle_eps = groups[oracle_name][0] if oracle_name else None
-    lines = ["| policy | seeds | success IQM [95 % CI] | final distance [m] | time-to-goal [s] | "
-             "time / oracle | mode switches | slip events | effort |", "|---|---|---|---|---|---|---|---|---|"]
+    oracle_rate = float(np.mean([e.success for e in oracle_eps])) if oracle_eps is not None else float("nan")
+    random_rate = float(np.mean([e.success for e in groups["random"][0]])) if "random" in groups else 0.0
+    lines = ["| policy | seeds | success IQM [95 % CI] | oracle-normalised IQM [95 % CI] | final distance [m] | "
+             "time-to-goal [s] | time / oracle | mode switches | slip events | effort |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     for g, per_seed in groups.items():
         rates = np.array([[np.mean([e.success for e in eps])] for eps in per_seed])
         point, lo, hi = stratified_bootstrap_ci(rates)
         s = summarise([e for eps in per_seed for e in eps])
-        ratio = "–"
+        ratio, norm = "–", "–"
         if oracle_eps is not None:
             r = [a.time / o.time for eps in per_seed for a, o in zip(eps, oracle_eps) if a.success and o.success]
             ratio = f"{np.mean(r):.2f}" if r else "–"
-        lines.append(f"| {g} | {len(per_seed)} | {100 * point:.1f} % [{100 * lo:.1f}, {100 * hi:.1f}] | "
+            if oracle_rate > random_rate:
+                n_point, n_lo, n_hi = stratified_bootstrap_ci(oracle_normalised(rates, oracle_rate, random_rate))
+                norm = f"{n_point:.2f} [{n_lo:.2f}, {n_hi:.2f}]"
+        lines.append(f"| {g} | {len(per_seed)} | {100 * point:.1f} % [{100 * lo:.1f}, {100 * hi:.1f}] | {norm} | "
                      f"{s['final_distance']:.3f} | {s['time_to_goal']:.1f} | {ratio} | {s['switches']:.1f} | "
                      f"{s['slip_events']:.2f} | {s['effort']:.3f} |")
     table = "\n".join(lines)
+    if oracle_eps is not None:
+        table += (f"\n\noracle-normalised: (success - random) / (oracle - random), per training seed, with "
+                  f"{oracle_name} = {100 * oracle_rate:.0f} % and random = {100 * random_rate:.0f} %"
+                  + ("" if "random" in groups else " (not evaluated here: taken as 0)") + ".")
     print(table)
     with open(os.path.join(args.out, "results.md"), "w") as fh:
         fh.write(f"{args.env}, {args.tasks} tasks (task set {args.task_set}), episode limit {limit}\n\n{table}\n")

@@ -24,6 +24,16 @@ def test_iqm_known_values():
     assert iqm(x) == pytest.approx(trim_mean(x, 0.25))
 
 
+def test_oracle_normalised_score():
+    """(rate - random) / (oracle - random): 0 at random, 1 at the oracle, linear between."""
+    from agents.evaluation import oracle_normalised
+
+    np.testing.assert_allclose(oracle_normalised([0.2, 0.6, 1.0], oracle=1.0, random=0.2), [0.0, 0.5, 1.0])
+    np.testing.assert_allclose(oracle_normalised(np.array([[0.45], [0.9]]), oracle=0.9), [[0.5], [1.0]])
+    with pytest.raises(ValueError, match="above the random"):
+        oracle_normalised([0.5], oracle=0.3, random=0.3)
+
+
 def test_bootstrap_matches_rliable():
     from rliable import library as rly
     from rliable import metrics
@@ -69,7 +79,8 @@ def test_smoke_training_loads_and_evaluates(tmp_path):
                           "--policies", "oracle:stroke", f"ppo:{run}"], capture_output=True, text=True,
                          timeout=600, env=dict(os.environ, PYTHONPATH=ROOT))
     assert res.returncode == 0, res.stderr[-2000:]
-    assert "| ppo | 1 |" in (tmp_path / "eval" / "results.md").read_text()
+    table = (tmp_path / "eval" / "results.md").read_text()
+    assert "| ppo | 1 |" in table and "oracle-normalised IQM [95 % CI]" in table
     # --resume continues the run: more steps, and the learning curve is extended, not restarted
     before = np.load(run / "eval" / "evaluations.npz")["timesteps"]
     res = subprocess.run(cmd[:4] + ["--timesteps", "1024"] + cmd[6:] + ["--resume"], capture_output=True,
