@@ -285,7 +285,8 @@ class RelativeObservation(gym.ObservationWrapper):
 def _is_action_layer(layer: Any) -> bool:
     """A wrapper that maps the agent's action at its inner observation (``env_action``,
     ``agent_action(obs, inner_action)``): ContactCommand, MirrorSymmetry."""
-    return callable(getattr(layer, "env_action", None)) and callable(getattr(layer, "agent_action", None))
+    cls = type(layer)                    # the class, not the instance: no wrapper attribute forwarding
+    return callable(getattr(cls, "env_action", None)) and callable(getattr(cls, "agent_action", None))
 
 
 def _is_observation_layer(layer: Any) -> bool:
