@@ -4,8 +4,8 @@
     python scripts/demo.py [--env LMRobot-R3-v0] [--policy agents/pretrained/LMRobot-R3-v0/policy.zip]
                            [--tasks 5] [--gif docs/r3_demo.gif]
 
-Runs the stroke oracle, the shipped agent (the DAgger clone of the oracle, the best
-R3 learner we have; how it was made and how it scores: agents/pretrained/README.md)
+Runs the stroke oracle, the shipped agent (PPO trained from scratch, 97 % of the 100
+default tasks; how it was made and how it scores: agents/pretrained/README.md)
 and a random policy on the same seeded tasks (task set 0), prints the comparison
 and writes a side-by-side GIF (oracle | agent) of task 0. Nothing is trained.
 """

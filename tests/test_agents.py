@@ -390,7 +390,7 @@ def test_demo_runs_the_shipped_agent():
     obs, _ = env.reset(seed=0)
     action, _ = policy.predict(obs)
     assert env.action_space.contains(np.asarray(action, dtype=np.float32))
-    # it is a real R3 agent: the shipped clone solves 89 of the 100 default tasks, all of tasks 0-4
+    # it is a real R3 agent: the shipped PPO agent solves 97 of the 100 default tasks, all of tasks 0-4
     from agents.evaluation import run_episodes
     eps = run_episodes(lambda: make_agent_env("LMRobot-R3-v0", path, max_episode_steps=800), policy, "shipped", 5)
     assert sum(e.success for e in eps) >= 4
