@@ -60,7 +60,9 @@ from lm_envs.robot import Mode, wrap_angle
 CLEARANCE_SERVO = 8.0    # [1/s] gain of the FREE theta2 servo onto the clearance height (the oracles' FREE_GAIN)
 
 
-def _lm_env(env: gym.Env, who: str):
+def _lm_env(env: gym.Env, who: str, reads_flat_obs: bool = False):
+    """The LMRobot env under ``env`` (mode control, flat observation); with
+    ``reads_flat_obs`` also check that no observation wrapper sits in between."""
     base = env.unwrapped
     model = getattr(base, "model", None)
     if model is None or not hasattr(base, "modes"):
@@ -68,6 +70,9 @@ def _lm_env(env: gym.Env, who: str):
     if getattr(base, "control", None) != "mode" or getattr(base, "obs_format", None) != "flat":
         raise ValueError(f"{who} needs control='mode' and obs_format='flat', got control="
                          f"{getattr(base, 'control', None)!r}, obs_format={getattr(base, 'obs_format', None)!r}")
+    if reads_flat_obs and env.observation_space.shape != base.observation_space.shape:
+        raise ValueError(f"{who} reads the env's flat observation: list it before (inside) "
+                         "any observation wrapper such as RelativeObservation")
     return base
 
 
@@ -86,14 +91,11 @@ class ContactCommand(gym.Wrapper):
 
     def __init__(self, env: gym.Env, contact_speed: float = 0.5, hysteresis: float = 0.5):
         super().__init__(env)
-        base = _lm_env(env, "ContactCommand")
+        base = _lm_env(env, "ContactCommand", reads_flat_obs=True)
         if not (isinstance(contact_speed, (int, float)) and math.isfinite(contact_speed) and contact_speed > 0):
             raise ValueError(f"contact_speed must be a finite speed > 0 [m/s], got {contact_speed!r}")
         if not (isinstance(hysteresis, (int, float)) and 0.0 <= hysteresis < 2.0):
             raise ValueError(f"hysteresis must be a score margin in [0, 2), got {hysteresis!r}")
-        if env.observation_space.shape != base.observation_space.shape:
-            raise ValueError("ContactCommand reads the env's flat observation: list it before (inside) "
-                             "any observation wrapper such as RelativeObservation")
         self.model = base.model
         self.modes = tuple(base.modes)
         self.contact_speed = float(contact_speed)
@@ -184,10 +186,7 @@ class MirrorSymmetry(gym.Wrapper):
 
     def __init__(self, env: gym.Env):
         super().__init__(env)
-        base = _lm_env(env, "MirrorSymmetry")
-        if env.observation_space.shape != base.observation_space.shape:
-            raise ValueError("MirrorSymmetry reads the env's flat observation: list it before (inside) "
-                             "any observation wrapper such as RelativeObservation")
+        base = _lm_env(env, "MirrorSymmetry", reads_flat_obs=True)
         names = obs_fields(base.model.name)
         k = len(base.modes)
         n_act = int(np.prod(env.action_space.shape))

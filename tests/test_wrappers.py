@@ -229,8 +229,9 @@ def _mirror_task(model_sliders, rng):
 def test_mirror_is_a_symmetry_of_the_physics(env_id):
     """x -> -x maps trajectories to trajectories: a task and its reflection, driven by
     reflected commands (mode scores kept, u negated) through 12 s of free, contact and
-    mode switches, stay reflections of each other in Pymunk to float32 rounding, so the
-    canonical observations MirrorSymmetry shows the agent are the same."""
+    mode switches, stay reflections of each other in Pymunk to float32 rounding (2.5e-6
+    measured; bound 2e-5), so the canonical observations MirrorSymmetry shows the agent
+    are the same."""
     from agents.wrappers import MirrorSymmetry
 
     env_a, env_b = ContactCommand(gym.make(env_id)), ContactCommand(gym.make(env_id))
@@ -254,7 +255,7 @@ def test_mirror_is_a_symmetry_of_the_physics(env_id):
             b[k] = -b[k]
             obs_a, *_ = env_a.step(a)
             obs_b, *_ = env_b.step(b)
-            np.testing.assert_allclose(mirror.observation(obs_a), mirror.observation(obs_b), atol=1e-4)
+            np.testing.assert_allclose(mirror.observation(obs_a), mirror.observation(obs_b), atol=2e-5)
         d = decode_observation(env_id, obs_a)
         moved = max(abs(float(d[s]) - task["start"][s]) for s in env_a.unwrapped.sliders)
         assert moved > 0.05, "the check needs motion of the sliders"
