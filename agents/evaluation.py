@@ -3,7 +3,8 @@
 Every policy (oracle, random, PPO, BC) runs the same tasks: episode k of task seed
 s is ``env.reset(seed=s * 100_000 + k)``. Metrics per episode: success,
 final distance, time-to-goal (simulated s), mode switches, slip events (steps with
-slip > 1 mm), effort (mean normalised squared torque). Across training seeds:
+slip > 1 mm), effort (mean normalised squared torque), and the task's initial goal
+distance and direction (sign of the summed slider error). Across training seeds:
 the interquartile mean with a 95 % stratified bootstrap confidence interval
 (Agarwal et al. 2021, as `rliable`; `tests/test_agents.py` checks that this numpy
 version agrees with rliable), and the oracle-normalised score
@@ -34,6 +35,7 @@ class Episode:
     slip_events: int
     effort: float
     goal_distance: float
+    goal_direction: int  # sign of the summed initial slider error (goal - start): +1 or -1
 
     def row(self) -> dict[str, Any]:
         return asdict(self)
@@ -63,6 +65,8 @@ def run_episodes(make_env: Callable[[], gym.Env], policy: Any, name: str, n_task
         if hasattr(policy, "reset"):
             policy.reset()
         d0 = info["distance"]
+        state = env.unwrapped.get_state()
+        direction = 1 if sum(g - state[s] for s, g in state["goal"].items()) >= 0.0 else -1
         mode, switches, slips, effort, steps = info["mode"], 0, 0, 0.0, 0
         start = True
         if frames is not None and k == 0:
@@ -81,7 +85,7 @@ def run_episodes(make_env: Callable[[], gym.Env], policy: Any, name: str, n_task
             if term or trunc:
                 break
         ep = Episode(name, seed, bool(term), float(info["distance"]), steps * env.unwrapped.params.control_dt,
-                     steps, switches, slips, effort / steps, float(d0))
+                     steps, switches, slips, effort / steps, float(d0), direction)
         out.append(ep)
         if on_episode:
             on_episode(ep)

@@ -13,7 +13,7 @@ Learned policies act deterministically (the mean action); --sampled adds rows wi
 sampled actions. The table gives per policy the success IQM over training seeds with a 95 %
 stratified-bootstrap CI, the same for the oracle-normalised score (success - random) /
 (oracle - random) (the first oracle listed; random = 0 unless `random` is evaluated), and
-the episode metrics. Writes <out>/results.md (table), <out>/episodes.csv, plots (success vs goal
+the episode metrics; a second table splits success by goal direction. Writes <out>/results.md (table), <out>/episodes.csv, plots (success vs goal
 distance, time-to-goal relative to the first oracle, learning curves of PPO runs)
 and, with --video, a side-by-side GIF of task 0.
 """
@@ -145,6 +145,16 @@ def main() -> None:
         table += (f"\n\noracle-normalised: (success - random) / (oracle - random), per training seed, with "
                   f"{oracle_name} = {100 * oracle_rate:.0f} % and random = {100 * random_rate:.0f} %"
                   + ("" if "random" in groups else " (not evaluated here: taken as 0)") + ".")
+    # success by travel direction: a learner that only learned one way shows here
+    dirs = ["| policy | success, goal direction + | success, goal direction − |", "|---|---|---|"]
+    for g, per_seed in groups.items():
+        eps = [e for s_ in per_seed for e in s_]
+        cell = []
+        for sign in (1, -1):
+            ok = [e.success for e in eps if e.goal_direction == sign]
+            cell.append(f"{100 * np.mean(ok):.1f} % ({len(ok)} episodes)" if ok else "–")
+        dirs.append(f"| {g} | {cell[0]} | {cell[1]} |")
+    table += "\n\nBy goal direction (sign of the summed initial slider error):\n\n" + "\n".join(dirs)
     print(table)
     with open(os.path.join(args.out, "results.md"), "w") as fh:
         fh.write(f"{args.env}, {args.tasks} tasks (task set {args.task_set}), episode limit {limit}\n\n{table}\n")

@@ -34,6 +34,22 @@ def test_oracle_normalised_score():
         oracle_normalised([0.5], oracle=0.3, random=0.3)
 
 
+def test_episodes_record_the_goal_direction():
+    """Episode.goal_direction is the sign of the task's initial slider error (both signs occur)."""
+    import gymnasium as gym
+
+    from agents.evaluation import RandomPolicy, run_episodes, task_seed
+    from lm_envs.observation import decode_observation
+
+    eps = run_episodes(lambda: gym.make("LMRobot-R1-v0", max_episode_steps=2),
+                       RandomPolicy(gym.make("LMRobot-R1-v0").action_space), "random", 8)
+    env = gym.make("LMRobot-R1-v0")
+    for k, e in enumerate(eps):
+        obs, _ = env.reset(seed=task_seed(0, k))
+        assert e.goal_direction == (1 if decode_observation("R1", obs)["xi_error"] >= 0 else -1)
+    assert {e.goal_direction for e in eps} == {1, -1}
+
+
 def test_bootstrap_matches_rliable():
     from rliable import library as rly
     from rliable import metrics
@@ -80,7 +96,7 @@ def test_smoke_training_loads_and_evaluates(tmp_path):
                          timeout=600, env=dict(os.environ, PYTHONPATH=ROOT))
     assert res.returncode == 0, res.stderr[-2000:]
     table = (tmp_path / "eval" / "results.md").read_text()
-    assert "| ppo | 1 |" in table and "oracle-normalised IQM [95 % CI]" in table
+    assert "| ppo | 1 |" in table and "oracle-normalised IQM [95 % CI]" in table and "goal direction −" in table
     # --resume continues the run: more steps, and the learning curve is extended, not restarted
     before = np.load(run / "eval" / "evaluations.npz")["timesteps"]
     res = subprocess.run(cmd[:4] + ["--timesteps", "1024"] + cmd[6:] + ["--resume"], capture_output=True,
