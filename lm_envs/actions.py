@@ -17,11 +17,6 @@ def encode_mode_action(model: RobotModel, mode: Mode | int | str, u: Sequence[fl
                        out: np.ndarray | None = None) -> np.ndarray:
     """(mode, u [rad/s]) -> action: chosen mode scores +1, the others -1; u / u_max
     clipped to [-1, 1]."""
-    if isinstance(mode, str):
-        try:
-            mode = Mode[mode.upper()]
-        except KeyError:
-            raise ValueError(f"unknown mode {mode!r}; valid: {[m.name for m in model.modes]}") from None
     mode = model.check_mode(mode)
     u = np.asarray(u, dtype=np.float64).reshape(-1)
     if u.shape != (2,) or not np.all(np.isfinite(u)):

@@ -14,6 +14,7 @@ from lm_envs.observation import obs_fields, state_fields
 from lm_envs.params import RobotParams
 from lm_envs.physics import Scene
 from lm_envs.robot import Mode, RobotModel
+from lm_envs.state import check_start, check_state
 
 CONTROLS = ("mode", "torque")
 OBS_FORMATS = ("flat", "goal")
@@ -74,17 +75,23 @@ class LMRobotEnv(gym.Env):
         self.control = control
         self.obs_format = obs_format
         self.render_mode = render_mode
-        self.set_goal_range(goal_range)
         self.theta1_range = _finite_pair(theta1_range, "theta1_range")
-        if not (0.0 < self.theta1_range[0] and self.theta1_range[1] < math.pi):
-            raise ValueError(f"theta1_range must lie inside (0, pi), got {theta1_range!r}")
+        if not self._theta1_parts():
+            (a, b), (c, d) = self.model.contact_theta1_intervals()
+            raise ValueError(f"theta1_range={theta1_range!r} leaves no start angle: starts lie in [{a:.4f}, {b:.4f}] "
+                             f"or [{c:.4f}, {d:.4f}] rad (edge guard and fold band of the params)")
         for name, v in (("start_range", start_range), ("tolerance", tolerance),
                         ("velocity_tolerance", velocity_tolerance)):
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+            if isinstance(v, bool) or not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
                 raise ValueError(f"{name} must be a finite number >= 0, got {v!r}")
         if tolerance <= 0 or velocity_tolerance <= 0:
             raise ValueError("tolerance and velocity_tolerance must be > 0")
         self.start_range = float(start_range)
+        self.set_goal_range(goal_range)
+        self._init_kwargs = dict(control=control, obs_format=obs_format, params=self.params, render_mode=render_mode,
+                                 goal_range=self.goal_range, start_range=self.start_range,
+                                 theta1_range=self.theta1_range, tolerance=float(tolerance),
+                                 velocity_tolerance=float(velocity_tolerance))
         self.tolerance = float(tolerance)
         self.velocity_tolerance = float(velocity_tolerance)
         self.metadata = dict(self.metadata, render_fps=self.params.control_hz)
@@ -123,7 +130,20 @@ class LMRobotEnv(gym.Env):
         lo, hi = _finite_pair(goal_range, "goal_range")
         if lo < 0:
             raise ValueError(f"goal_range must be non-negative magnitudes, got {goal_range!r}")
+        self._check_reach(self.start_range, hi)
         self.goal_range = (lo, hi)
+
+    def _check_reach(self, start_range: float, goal_max: float) -> None:
+        """Every sampled start and goal keeps the sliders on their rails and the foot on
+        the platform (R2, R3); otherwise the ranges raise, naming the largest valid ones."""
+        m = self.model
+        k = 2.0 if (m.has_base and m.has_platform) else 1.0   # R3: delta = xi - alpha spans both ranges
+        room = m.slider_limit() if m.has_platform else m.position_limit()
+        if k * (start_range + goal_max) > room or start_range + goal_max > m.position_limit():
+            raise ValueError(
+                f"start_range={start_range} m with goal distances up to {goal_max} m can put the foot beside the "
+                f"platform or a slider off its rail: {self.robot} needs "
+                f"{'2 * ' if k == 2.0 else ''}(start_range + goal_range[1]) <= {room:.6g} m")
 
     # ================================================================ actions
     def encode_action(self, mode: Mode | int | str, u: Sequence[float] = (0.0, 0.0)) -> np.ndarray:
@@ -175,6 +195,8 @@ class LMRobotEnv(gym.Env):
         self._build(state)
         self._ctl.settle()
         self._contact = self._scene.contact()
+        if not self._contact[0]:
+            raise RuntimeError(f"reset left the foot off its surface (start {start}); please report the seed")
         self._prev_distance = self._distance()
         self._elapsed = 0
         obs = self._obs()
@@ -199,18 +221,17 @@ class LMRobotEnv(gym.Env):
         # sliders without a user goal keep the sampled displacement from the start
         goal = {s: start[s] + disp[s] for s in self.sliders}
         goal.update(user_goal)
-        th1 = start["theta1"]
-        if not (0.05 < th1 < math.pi - 0.05):
-            raise ValueError(f"start theta1 = {th1} must lie in (0.05, pi - 0.05) (inside C_free with the foot down)")
+        check_start(self.model, start, goal)
         return start, goal
 
-    def _sample_theta1(self, rng: np.random.Generator) -> float:
-        """Uniform on theta1_range minus the fold band (where contact cannot be held)."""
+    def _theta1_parts(self) -> list[tuple[float, float]]:
+        """theta1_range cut to where a contact stroke may rest (RobotModel.contact_theta1_intervals)."""
         lo, hi = self.theta1_range
-        flo, fhi = self.model.fold_limits()
-        parts = [(a, b) for a, b in ((lo, min(hi, flo)), (max(lo, fhi), hi)) if b > a]
-        if not parts:
-            return float(rng.uniform(lo, hi))
+        return [(max(lo, a), min(hi, b)) for a, b in self.model.contact_theta1_intervals() if min(hi, b) > max(lo, a)]
+
+    def _sample_theta1(self, rng: np.random.Generator) -> float:
+        """Uniform on theta1_range inside the edge guard and outside the fold band."""
+        parts = self._theta1_parts()
         total = sum(b - a for a, b in parts)
         x = float(rng.uniform(0.0, total))
         for a, b in parts:
@@ -247,6 +268,9 @@ class LMRobotEnv(gym.Env):
             self._scene.dispose()
         self._scene = Scene(self.model, build_state)
         self._ctl = LowLevelController(self._scene, mode, phase, state.get("touchdown_x"))
+        if "physics" in state:
+            self._scene.restore(state["physics"])
+            self._ctl.fx_filtered = float(state["physics"]["fx_filtered"])
         self._goal = np.array([float(state["goal"][s]) for s in self.sliders])
         self._goal_list = [float(v) for v in self._goal]
 
@@ -300,7 +324,11 @@ class LMRobotEnv(gym.Env):
     # ======================================================== obs and info
     def _distance(self) -> float:
         self._state_now = s = self._scene.read()
-        return math.sqrt(sum((g - s[k]) ** 2 for k, g in zip(self.sliders, self._goal_list)))
+        return math.sqrt(sum(e * e for e in self._errors(s)))
+
+    def _errors(self, s: Mapping[str, float]) -> list[float]:
+        """Goal minus position per slider [m]."""
+        return [g - s[k] for k, g in zip(self.sliders, self._goal_list)]
 
     def _obs(self):
         s = self._scene.read()
@@ -327,7 +355,7 @@ class LMRobotEnv(gym.Env):
     def _info(self, stats: StepStats) -> dict[str, Any]:
         s = self._state_now
         tol, vtol = self.tolerance, self.velocity_tolerance
-        err = [g - s[k] for k, g in zip(self.sliders, self._goal_list)]
+        err = self._errors(s)
         success = (all(abs(e) <= tol for e in err)
                    and all(abs(s[k + "_dot"]) <= vtol for k in self.sliders))
         touching, ft, fn = self._contact
@@ -365,23 +393,46 @@ class LMRobotEnv(gym.Env):
         s.update(mode=self._ctl.mode, phase=int(self._ctl.phase), touchdown_x=self._ctl.touchdown_x,
                  goal={k: float(v) for k, v in zip(self.sliders, self._goal)},
                  brake_anchors=self._scene.brake_anchors(), elapsed_steps=self._elapsed)
+        s["physics"] = dict(self._scene.snapshot(), fx_filtered=self._ctl.fx_filtered)
         return s
 
     def set_state(self, state: Mapping[str, Any]) -> None:
-        """Rebuild the physics from a state of :meth:`get_state` (same state, same rollout)."""
-        if not isinstance(state, Mapping):
-            raise ValueError("state must be a dict from get_state()")
-        required = {"theta1", "theta2", "mode", "goal"} | set(self.sliders)
-        missing = sorted(required - set(state))
-        if missing:
-            raise ValueError(f"state lacks {missing}")
-        goal = state["goal"]
-        if not isinstance(goal, Mapping) or set(goal) != set(self.sliders):
-            raise ValueError(f"state['goal'] must have exactly the keys {list(self.sliders)}")
-        self._build(dict(state))
-        self._elapsed = int(state.get("elapsed_steps", 0))
+        """Set the env to a state of :meth:`get_state`: the next steps are those the
+        original env took from there, bit for bit (the ``physics`` entry carries the
+        exact bodies and Chipmunk's solver caches). A state without ``physics`` is
+        rebuilt from its named fields with cold solver caches (see :mod:`lm_envs.state`).
+
+        The whole state is validated first: a bad field raises ``ValueError`` naming it,
+        and the env is left as it was.
+        """
+        checked = check_state(self.model, state, {p.name: int(p) for p in Phase})
+        self._build(checked)
+        self._elapsed = checked["elapsed_steps"]
         self._contact = self._scene.contact()
         self._prev_distance = self._distance()
+
+    # ============================================================== pickling
+    def __getstate__(self) -> dict[str, Any]:
+        """Pickle / deepcopy support (Ray, vector-env back-ends and tree search ship
+        envs): the constructor arguments, the current goal range, the RNG and
+        :meth:`get_state`; the copy continues the original bit for bit."""
+        return {"init": dict(self._init_kwargs), "goal_range": self.goal_range,
+                "np_random": self.np_random.bit_generator.state if self._np_random is not None else None,
+                "np_random_seed": self._np_random_seed,
+                "state": self.get_state() if self._scene is not None else None,
+                "last_info": self._last_info, "spec": self.spec}
+
+    def __setstate__(self, saved: dict[str, Any]) -> None:
+        self.__init__(**saved["init"])
+        self.spec = saved["spec"]
+        self.set_goal_range(saved["goal_range"])
+        if saved["np_random"] is not None:
+            rng = np.random.Generator(np.random.PCG64())
+            rng.bit_generator.state = saved["np_random"]
+            self._np_random, self._np_random_seed = rng, saved["np_random_seed"]
+        if saved["state"] is not None:
+            self.set_state(saved["state"])
+            self._last_info = saved["last_info"]
 
     # ================================================================ render
     def render(self):

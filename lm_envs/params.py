@@ -92,26 +92,53 @@ class RobotParams:
     edge_guard: float = 0.3
 
     def __post_init__(self) -> None:
+        def number(name: str) -> float:
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+                raise ValueError(f"RobotParams.{name} must be a finite number, got {value!r}")
+            return float(value)
+
         positive = ["l", "m0", "m_xi", "m_alpha", "tau_max", "mu", "link_mass",
                     "foot_radius", "brake_force", "platform_length", "u_max",
                     "clearance", "k_vel", "lift_speed", "fold_guard", "edge_guard"]
         for name in positive:
-            value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-                raise ValueError(f"RobotParams.{name} must be a finite number > 0, got {value!r}")
-        if not (0.0 <= self.cone_margin < 1.0):
+            if not number(name) > 0:
+                raise ValueError(f"RobotParams.{name} must be > 0, got {getattr(self, name)!r}")
+        if not (0.0 <= number("cone_margin") < 1.0):
             raise ValueError(f"RobotParams.cone_margin must be in [0, 1), got {self.cone_margin!r}")
-        if not (math.isfinite(self.preload) and self.preload >= 0):
+        if not number("preload") >= 0:
             raise ValueError(f"RobotParams.preload must be >= 0, got {self.preload!r}")
-        if not math.isfinite(self.gravity):
-            raise ValueError(f"RobotParams.gravity must be finite, got {self.gravity!r}")
+        number("gravity")
         for name in ("physics_hz", "control_hz", "iterations"):
             value = getattr(self, name)
-            if not (isinstance(value, int) and value > 0):
+            if isinstance(value, bool) or not isinstance(value, int) or value <= 0:
                 raise ValueError(f"RobotParams.{name} must be a positive int, got {value!r}")
+        if not isinstance(self.stabiliser, bool):
+            raise ValueError(f"RobotParams.stabiliser must be True or False, got {self.stabiliser!r}")
         if self.physics_hz % self.control_hz:
             raise ValueError(
                 f"physics_hz ({self.physics_hz}) must be a multiple of control_hz ({self.control_hz})")
+        self._check_geometry()
+
+    def _check_geometry(self) -> None:
+        """Cross-field consistency: the guards, radii and lengths must leave the arm
+        somewhere to make a contact stroke, reach its clearance and stay on the platform."""
+        l = self.l
+        if self.edge_guard >= 0.5 * math.pi:
+            raise ValueError(f"RobotParams.edge_guard must be < pi/2 (theta1 stays in [edge_guard, "
+                             f"pi - edge_guard]), got {self.edge_guard!r}")
+        reach = 2.0 * l * math.cos(self.edge_guard)
+        if self.fold_guard >= reach:
+            raise ValueError(
+                f"RobotParams.fold_guard ({self.fold_guard} m) must be < 2 l cos(edge_guard) = {reach:.4g} m "
+                f"(l = {l} m): contact strokes live where the foot is between fold_guard and that far from "
+                f"the shoulder; scale fold_guard with l (the default 0.3 m is 0.15 l)")
+        for name in ("clearance", "foot_radius"):
+            if getattr(self, name) >= 0.5 * l:
+                raise ValueError(f"RobotParams.{name} ({getattr(self, name)} m) must be < l / 2 = {0.5 * l:.4g} m")
+        if self.platform_length <= 4.0 * l:
+            raise ValueError(f"RobotParams.platform_length ({self.platform_length} m) must exceed the arm's "
+                             f"span 4 l = {4.0 * l:.4g} m")
 
     @property
     def dt(self) -> float:

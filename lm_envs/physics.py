@@ -18,7 +18,12 @@ Bodies (all dynamic bodies have infinite moment where they may not rotate):
   (max_force 0) in contact, where the controller applies explicit torques.
 
 A scene is always built fresh from a state dict; the same state gives a
-bit-identical rollout (Pymunk copies are not used).
+bit-identical rollout (Pymunk copies are not used). :meth:`Scene.snapshot` and
+:meth:`Scene.restore` carry everything the next substep depends on beyond that
+dict: the bodies' exact floats, the brakes, and Chipmunk's solver caches
+(constraint and contact impulses, the previous time step, contact pairs that are
+still cached after a separation; see :mod:`lm_envs._chipmunk`). A restored scene
+continues the snapshotted one bit for bit.
 """
 from __future__ import annotations
 
@@ -29,12 +34,14 @@ import pymunk
 from pymunk._chipmunk import ffi as _ffi
 from pymunk._chipmunk import lib as _cp
 
-from lm_envs.robot import RobotModel, wrap_angle
+from lm_envs import _chipmunk
+from lm_envs.robot import RAIL_HALF_LENGTH, RobotModel, wrap_angle
 
 FOOT_CATEGORY = 0b01
 SURFACE_CATEGORY = 0b10
-GROOVE_HALF_LENGTH = 1.0e4
+GROOVE_HALF_LENGTH = RAIL_HALF_LENGTH
 PLATFORM_THICKNESS = 0.1
+ARBITER_NORMAL = 1            # Chipmunk's CP_ARBITER_STATE_NORMAL (FIRST_COLLISION is 0)
 
 
 class Fast:
@@ -54,6 +61,54 @@ class Fast:
     set_torque = _cp.cpBodySetTorque
     set_rate = _cp.cpSimpleMotorSetRate
     impulse = _cp.cpConstraintGetImpulse
+
+
+def _pair_key(names: dict, a: Any, b: Any) -> tuple[str, str] | None:
+    """Order-independent name of a contact pair of named shapes (None otherwise)."""
+    if a not in names or b not in names:
+        return None
+    return tuple(sorted((names[a], names[b])))
+
+
+def _track_separation(store: dict, names: dict) -> Any:
+    """A separate callback that keeps the last separated arbiter of each named pair:
+    Chipmunk caches it for collisionPersistence substeps, and a touch within them
+    reuses its impulses (so a snapshot must carry it)."""
+    def separate(arbiter: pymunk.Arbiter, space: pymunk.Space, data: Any) -> None:
+        key = _pair_key(names, *arbiter.shapes)
+        if key is not None:
+            store[key] = arbiter._arbiter
+    return separate
+
+
+def _replay_cache(cached: dict, names: dict, stamp0: int, persistence: int, space: pymunk.Space) -> Any:
+    """The pre-solve callback that makes a restored scene's new arbiters what the
+    snapshotted scene's cache would have given them (cpArbiterUpdate and
+    cpSpaceArbiterSetFilter): substep j after the snapshot finds a pair's arbiter
+    still cached iff age + j - 1 < persistence; then matching contacts (same hash)
+    take its impulses, and it counts as a continuing contact (NORMAL) iff it was
+    used in the last substep (age 0) and j = 1. Removes itself once every pair
+    is done or expired."""
+    def pre_solve(arbiter: pymunk.Arbiter, sp: pymunk.Space, data: Any) -> None:
+        arb = arbiter._arbiter
+        j = int(_chipmunk.space_head(sp).stamp) - stamp0
+        entry = cached.pop(_pair_key(names, *arbiter.shapes), None)
+        if entry is not None:
+            age, state, contacts = entry
+            if age + j - 1 < persistence:
+                for i in range(arb.count):
+                    con = arb.contacts[i]
+                    for h, jn, jt in contacts:
+                        if int(con.hash) == h:
+                            con.jnAcc, con.jtAcc = jn, jt
+                if age == 0 and j == 1:
+                    arb.state = ARBITER_NORMAL
+        expired = [k for k, (age, _, _) in cached.items() if age + j >= persistence]
+        for k in expired:
+            cached.pop(k)
+        if not cached:
+            sp.on_collision(None, None, pre_solve=pymunk.empty_callback)
+    return pre_solve
 
 
 class Scene:
@@ -88,9 +143,11 @@ class Scene:
                                         (GROOVE_HALF_LENGTH, 0.0), (0.0, 0.0))
             space.add(base, groove)
             shoulder_anchor = (0.0, 0.0)
+            self.constraints = {"base_groove": groove}
         else:
             base = static
             shoulder_anchor = (0.0, 0.0)
+            self.constraints = {}
         self.base = base
 
         # --- links
@@ -118,6 +175,7 @@ class Scene:
         foot.filter = pymunk.ShapeFilter(categories=FOOT_CATEGORY, mask=SURFACE_CATEGORY)
         space.add(link1, link2, shoulder, elbow, foot)
         self.link1, self.link2, self.foot = link1, link2, foot
+        self.constraints.update(shoulder=shoulder, elbow=elbow)
 
         # --- motors (velocity servos of the free phases)
         self.motor1 = pymunk.SimpleMotor(base, link1, 0.0)
@@ -125,6 +183,7 @@ class Scene:
         for mot in (self.motor1, self.motor2):
             mot.max_force = 0.0
             space.add(mot)
+        self.constraints.update(motor1=self.motor1, motor2=self.motor2)
 
         # --- surface
         if model.has_platform:
@@ -137,6 +196,7 @@ class Scene:
                                         (GROOVE_HALF_LENGTH, yc), (0.0, 0.0))
             space.add(plat, shape, groove)
             self.platform = plat
+            self.constraints["platform_groove"] = groove
         else:
             shape = pymunk.Segment(static, (-GROOVE_HALF_LENGTH, -r), (GROOVE_HALF_LENGTH, -r), 0.0)
             space.add(shape)
@@ -149,6 +209,16 @@ class Scene:
         # --- brakes
         self.base_brake = self._make_brake(base) if model.has_base else None
         self.platform_brake = self._make_brake(self.platform) if model.has_platform else None
+        for name, brake in (("base_brake", self.base_brake), ("platform_brake", self.platform_brake)):
+            if brake is not None:
+                self.constraints[name] = brake
+        self.bodies = {name: body for name, body in (("base", base if model.has_base else None), ("link1", link1),
+                                                     ("link2", link2), ("platform", self.platform))
+                       if body is not None}
+        self.shape_names = {foot: "foot", shape: "surface"}
+        # contact pairs that separated but that Chipmunk still caches (see snapshot)
+        self._separated: dict[tuple[str, str], Any] = {}
+        space.on_collision(None, None, separate=_track_separation(self._separated, self.shape_names))
         anchors = state.get("brake_anchors") or {}
         self.set_brakes(bool(state.get("base_braked", False)),
                         bool(state.get("platform_braked", False)), anchors)
@@ -174,12 +244,76 @@ class Scene:
         Python code runs inside it. Called by the env before it drops a scene.
         """
         space = self.space
+        space.on_collision(None, None, pre_solve=pymunk.empty_callback, separate=pymunk.empty_callback)
         space.remove(*space.constraints)
         space.remove(*space.shapes)
         space.remove(*space.bodies)
         static = space.static_body._body
         if _cp.cpBodyGetSpace(static) != _ffi.NULL:
             _cp.cpSpaceRemoveBody(space._space, static)
+
+    # --------------------------------------------------------------- snapshots
+    def _pair(self, arb) -> tuple[str, str] | None:
+        return _pair_key(self.shape_names, pymunk.Shape._from_cp_shape(arb.a), pymunk.Shape._from_cp_shape(arb.b))
+
+    def snapshot(self) -> dict[str, Any]:
+        """Everything the next substep depends on beyond the named state, as plain
+        floats and ints: bodies (x, y, angle, vx, vy, w and the contact solver's
+        pseudo-velocities v_bias, w_bias), constraint impulses,
+        motor rates, brakes (engaged, anchor), Chipmunk's previous time step and
+        the contact pairs it caches (age in substeps, state, per-contact impulses)."""
+        _chipmunk.check_layout()
+        head = _chipmunk.space_head(self.space)
+        arbiters = {}
+        live = []
+        self.link2.each_arbiter(lambda arb: live.append(arb._arbiter))
+        candidates = live + [a for a in self._separated.values()]
+        for arb in candidates:
+            age = head.stamp - arb.stamp
+            pair = self._pair(arb)
+            if pair is None or age >= head.collisionPersistence or pair in arbiters:
+                continue
+            contacts = [(int(arb.contacts[i].hash), arb.contacts[i].jnAcc, arb.contacts[i].jtAcc)
+                        for i in range(arb.count)]
+            arbiters[pair] = {"age": int(age), "state": int(arb.state), "contacts": contacts}
+        return {
+            "bodies": {k: (b.position.x, b.position.y, b.angle, b.velocity.x, b.velocity.y, b.angular_velocity)
+                       + _chipmunk.get_bias(b) for k, b in self.bodies.items()},
+            "impulses": {k: _chipmunk.get_jacc(c) for k, c in self.constraints.items()},
+            "motor_rates": (self.motor1.rate, self.motor2.rate),
+            "brakes": {k: (bool(getattr(self, k + "d")), tuple(getattr(self, k).anchor_a))
+                       for k in ("base_brake", "platform_brake") if getattr(self, k) is not None},
+            "dt": head.curr_dt,
+            "arbiters": [(a, b, v["age"], v["state"], v["contacts"]) for (a, b), v in arbiters.items()],
+        }
+
+    def restore(self, snap: dict[str, Any]) -> None:
+        """Overwrite this (fresh) scene with a :meth:`snapshot` of a scene of the same
+        robot and parameters, so that it continues that scene bit for bit."""
+        _chipmunk.check_layout()
+        for k, (x, y, a, vx, vy, w, bx, by, bw) in snap["bodies"].items():
+            body = self.bodies[k]
+            body.angle = a
+            body.position = (x, y)
+            body.velocity = (vx, vy)
+            body.angular_velocity = w
+            _chipmunk.set_bias(body, (bx, by, bw))
+        for k, j in snap["impulses"].items():
+            _chipmunk.set_jacc(self.constraints[k], j)
+        self.motor1.rate, self.motor2.rate = snap["motor_rates"]
+        for k, (engaged, anchor) in snap["brakes"].items():
+            brake = getattr(self, k)
+            brake.anchor_a = anchor
+            brake.max_force = self.model.params.brake_force if engaged else 0.0
+            setattr(self, k + "d", bool(engaged))
+        head = _chipmunk.space_head(self.space)
+        head.curr_dt = snap["dt"]
+        cached = {tuple(sorted((a, b))): (age, state, contacts) for a, b, age, state, contacts in snap["arbiters"]}
+        if cached:
+            # a fresh space has no arbiters: the first collision of each pair recreates
+            # one, and this one-shot pre-solve gives it what Chipmunk's cache would have
+            self.space.on_collision(None, None, pre_solve=_replay_cache(
+                cached, self.shape_names, head.stamp, int(head.collisionPersistence), self.space))
 
     # ------------------------------------------------------------------ brakes
     def _make_brake(self, body: pymunk.Body) -> pymunk.PivotJoint:

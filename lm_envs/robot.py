@@ -25,6 +25,7 @@ from enum import IntEnum
 from lm_envs.params import RobotParams
 
 TWO_PI = 2.0 * math.pi
+RAIL_HALF_LENGTH = 1.0e4      # [m] half length of the grooves the base and the platform slide on
 
 
 class Mode(IntEnum):
@@ -124,14 +125,21 @@ class RobotModel:
         p = self.params
         return {"R1": math.inf, "R2": p.m0, "R3": p.m_alpha}[self.name]
 
-    def check_mode(self, mode: Mode | int) -> Mode:
-        try:
-            m = Mode(int(mode))
-        except ValueError:
-            m = None
+    def check_mode(self, mode: Mode | int | str) -> Mode:
+        """The :class:`Mode` of a Mode, its int value or its name (any case); a mode
+        this robot lacks or anything else raises ValueError listing the valid ones."""
+        m = None
+        if isinstance(mode, str):
+            m = Mode.__members__.get(mode.upper())
+        elif not isinstance(mode, bool):
+            try:
+                m = Mode(int(mode))
+            except (TypeError, ValueError):
+                m = None
         if m is None or m not in self.modes:
             raise ValueError(
-                f"mode {mode!r} is not allowed for {self.name}; valid: {[x.name for x in self.modes]}")
+                f"mode {mode!r} is not allowed for {self.name}; valid: {[x.name for x in self.modes]} "
+                f"(a lm_envs.Mode, its int value or its name)")
         return m
 
     # ------------------------------------------------------------- mode semantics
@@ -207,6 +215,31 @@ class RobotModel:
         |2 l cos th1| < fold_guard (the foot nearly under the shoulder)."""
         c = min(1.0, self.params.fold_guard / (2.0 * self.params.l))
         return math.acos(c), math.pi - math.acos(c)
+
+    def contact_theta1_ok(self, th1: float) -> bool:
+        """Whether a contact stroke may rest at theta1: inside the edge guard
+        [edge_guard, pi - edge_guard] and outside the fold band (fold_limits)."""
+        g = self.params.edge_guard
+        lo, hi = self.fold_limits()
+        return g <= th1 <= math.pi - g and not lo < th1 < hi
+
+    def contact_theta1_intervals(self) -> tuple[tuple[float, float], tuple[float, float]]:
+        """The two theta1 intervals of :meth:`contact_theta1_ok` (foot ahead, foot behind)."""
+        g = self.params.edge_guard
+        lo, hi = self.fold_limits()
+        return (g, lo), (hi, math.pi - g)
+
+    def slider_limit(self) -> float:
+        """Largest |delta| = |xi - alpha| [m] with the foot on its surface for every arm
+        configuration: the platform's half length less the arm's reach 2 l (R2, R3);
+        the rail's for R1."""
+        p = self.params
+        half = RAIL_HALF_LENGTH if not self.has_platform else 0.5 * p.platform_length
+        return half - 2.0 * p.l
+
+    def position_limit(self) -> float:
+        """Largest |xi|, |alpha| [m] that keeps a slider on its rail."""
+        return RAIL_HALF_LENGTH - 2.0 * self.params.l
 
     def theta2_at_height(self, th1: float, height: float) -> float:
         """theta2 that puts the foot centre ``height`` above the contact line at

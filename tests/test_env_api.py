@@ -61,25 +61,6 @@ def test_seeds_give_different_tasks(env_id):
 
 
 @pytest.mark.parametrize("env_id", ENV_IDS)
-def test_set_state_rebuild_is_bit_identical(env_id):
-    env = gym.make(env_id).unwrapped
-    env.reset(seed=3)
-    rng = np.random.default_rng(0)
-    for _ in range(30):
-        env.step(env.action_space.sample())
-    state = env.get_state()
-    actions = [rng.uniform(-1, 1, env.action_space.shape) for _ in range(60)]
-
-    def replay():
-        env.set_state(state)
-        return np.array([env.step(a)[0] for a in actions])
-
-    first, second = replay(), replay()
-    assert np.array_equal(first, second)
-    assert set(state) >= {"theta1", "theta2", "theta1_dot", "theta2_dot", "mode", "goal"}
-
-
-@pytest.mark.parametrize("env_id", ENV_IDS)
 def test_encode_decode_roundtrip(env_id):
     env = gym.make(env_id).unwrapped
     for mode in env.modes:

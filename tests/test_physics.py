@@ -212,6 +212,7 @@ def test_touchdown_lands_outside_the_fold():
     env.reset(seed=0)
     model = env.unwrapped.model
     state = env.unwrapped.get_state()                  # foot at clearance, 0.14 m from the shoulder
+    state.pop("physics")                               # set by named fields (cold solver caches)
     state.update(theta1=1.50, theta2=model.theta2_at_height(1.50, model.params.clearance),
                  mode=Mode.FREE, phase=int(Phase.FREE))
     env.unwrapped.set_state(state)
