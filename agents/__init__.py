@@ -1,3 +1,23 @@
-"""RL agents for lm_envs: PPO configuration (:mod:`agents.config`), behaviour
-cloning (:mod:`agents.bc`), PPO anchored to a clone (:mod:`agents.anchored_ppo`) and evaluation with sound statistics
-(:mod:`agents.evaluation`). The runnable entry points are in ``scripts/``."""
+"""Learned agents for lm_envs (the ``train`` extra: ``pip install "lm_envs[train]"``).
+
+* :mod:`agents.wrappers`: the agent's action/observation interface (ContactCommand,
+  MirrorSymmetry, RelativeObservation) and AgentInterface for behaviour cloning.
+* :mod:`agents.config`: rl-zoo hyperparameters (``agents/hyperparams/ppo.yml``).
+* :mod:`agents.train`: PPO training as a function (``TrainConfig``, ``train``).
+* :mod:`agents.callbacks`: the goal curriculum and the critic warm-up.
+* :mod:`agents.bc`: behaviour cloning and DAgger of the oracles.
+* :mod:`agents.demos`: oracle demonstrations as Minari datasets (``demos`` extra).
+* :mod:`agents.policies`: the saved-agent format, :func:`load_policy`, policy specs.
+* :mod:`agents.evaluation`, :mod:`agents.report`: seeded evaluation, IQM and
+  bootstrap statistics, the result tables and plots.
+
+The command lines are in ``scripts/``.
+"""
+from lm_envs.extras import require
+
+require("stable_baselines3", "train", "lm_envs' agents package")
+require("torch", "train", "lm_envs' agents package")
+
+from agents.policies import load_policy, make_agent_env, save_policy  # noqa: E402
+
+__all__ = ["load_policy", "make_agent_env", "save_policy"]

@@ -13,12 +13,11 @@ closed-loop planners, so they label any state the learner reaches.
 
 Precision matters here: the contact-mode command that brakes a slider from 5 cm
 out is 0.02-0.06 of the action range (friction bounds the deceleration;
-scripts/bc_diagnostics.py), so the fit needs many more gradient steps than the
+docs/experiments.md), so the fit needs many more gradient steps than the
 mode choice does.
 """
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass
 from typing import Any, Callable
 
@@ -28,7 +27,7 @@ import torch
 from stable_baselines3.common.policies import ActorCriticPolicy
 from stable_baselines3.common.running_mean_std import RunningMeanStd
 
-from agents.config import save_agent_spec
+from agents.policies import NormalisedPolicy, save_policy
 
 
 class FrozenRunningMeanStd(RunningMeanStd):
@@ -38,14 +37,6 @@ class FrozenRunningMeanStd(RunningMeanStd):
 
     def update(self, arr: np.ndarray) -> None:
         pass
-
-
-def load_obs_rms(path: str, frozen: bool = False) -> RunningMeanStd:
-    """The observation statistics saved beside a policy by :func:`save_bc`."""
-    data = np.load(path + ".obs_rms.npz")
-    rms = (FrozenRunningMeanStd if frozen else RunningMeanStd)(shape=data["mean"].shape)
-    rms.mean, rms.var, rms.count = data["mean"], data["var"], float(data["count"])
-    return rms
 
 
 @dataclass
@@ -198,33 +189,8 @@ def dagger(make_env: Callable[[], gym.Env], expert: Any, observations: np.ndarra
     return DaggerResult(res, obs_all, act_all, history)
 
 
-class NormalisedPolicy:
-    """A policy that normalises raw observations first (what evaluation needs)."""
-
-    def __init__(self, policy: ActorCriticPolicy, obs_rms: RunningMeanStd | None, clip: float = 10.0):
-        self.policy, self.obs_rms, self.clip = policy, obs_rms, clip
-
-    def predict(self, observation, state=None, episode_start=None, deterministic=True):
-        obs = np.asarray(observation, dtype=np.float64)
-        if self.obs_rms is not None:
-            obs = np.clip((obs - self.obs_rms.mean) / np.sqrt(self.obs_rms.var + 1e-8), -self.clip, self.clip)
-        action, _ = self.policy.predict(obs.astype(np.float32), deterministic=deterministic)
-        return action, state
-
-    def reset(self) -> None:
-        pass
-
-
-def save_bc(result: BCResult, path: str, env_id: str | None = None, env_wrapper: list | None = None) -> None:
-    """Save the policy (SB3 format), its observation statistics beside it and, with
-    ``env_id``, ``<path>.agent.json``: the env and env_wrapper list it acts through."""
-    os.makedirs(os.path.dirname(path) or ".", exist_ok=True)
-    result.policy.save(path)
-    np.savez(path + ".obs_rms.npz", mean=result.obs_rms.mean, var=result.obs_rms.var,
-             count=result.obs_rms.count)
-    if env_id is not None:
-        save_agent_spec(path, env_id, env_wrapper)
-
-
-def load_bc(path: str) -> NormalisedPolicy:
-    return NormalisedPolicy(ActorCriticPolicy.load(path, device="cpu"), load_obs_rms(path))
+def save_bc(result: BCResult, directory: str, env_id: str, env_wrapper: list | None,
+            max_episode_steps: int | None = None, **extra: Any) -> dict:
+    """Save a clone as a saved agent (:func:`agents.policies.save_policy`, algo "bc")."""
+    return save_policy(directory, result.policy, result.obs_rms, "bc", env_id, env_wrapper, max_episode_steps,
+                       **extra)

@@ -1,5 +1,7 @@
-"""Training callbacks listed under ``callback`` in agents/hyperparams/ppo.yml (the
-rl-zoo format: ``- module.Class: {kwargs}``), used by scripts/train_ppo.py and rl_zoo3."""
+"""Training callbacks: :class:`GoalCurriculum` is listed under ``callback`` in
+agents/hyperparams/ppo.yml (the rl-zoo format: ``- module.Class: {kwargs}``, so
+rl_zoo3 and :func:`agents.train.train` use it); :class:`CriticWarmup` is added by
+``train`` for runs warm-started from a clone."""
 from __future__ import annotations
 
 from stable_baselines3.common.callbacks import BaseCallback
@@ -57,52 +59,38 @@ class GoalCurriculum(BaseCallback):
                       f"at {self.num_timesteps:,} steps")
 
 
-class ActionStdSchedule(BaseCallback):
-    """Set the Gaussian policy's action std by a schedule instead of learning it.
+class CriticWarmup(BaseCallback):
+    """Freeze the actor (policy net, action net, log_std) for the first ``steps`` env
+    steps of a run warm-started from a clone, so that PPO's first updates follow a
+    fitted value function instead of a random one (which would undo the clone).
 
-    The std goes geometrically from ``start`` to ``end`` over the run (by SB3's
-    progress, so ``--resume`` continues it) and is set before each rollout, so each
-    rollout and the update after it use one std. PPO optimises the *sampled*
-    policy; with a fixed std of 0.3 the fine-tuned clones solve 94-99 % of the tasks
-    sampled but 81-89 % with the mean action. Shrinking the noise makes the policy PPO
-    optimises converge on the one a deterministic agent executes (and PPO's ratio
-    clip bounds each update's change of the mean to a fraction of the std). Logged as
-    ``train/std_schedule``. Needs a state-independent ``log_std`` (SB3's default
-    Gaussian policy, not gSDE).
+    Args:
+        steps: env steps during which only the value function learns.
     """
 
-    def __init__(self, start: float, end: float, verbose: int = 0):
-        super().__init__(verbose)
-        if not (start > 0 and end > 0):
-            raise ValueError(f"ActionStdSchedule needs start > 0 and end > 0, got start={start}, end={end}")
-        self.start, self.end = float(start), float(end)
+    def __init__(self, steps: int):
+        super().__init__()
+        if not (isinstance(steps, int) and steps >= 0):
+            raise ValueError(f"CriticWarmup needs steps >= 0 (an int), got {steps!r}")
+        self.steps, self.frozen = steps, False
 
-    def std(self, progress_remaining: float) -> float:
-        done = min(max(1.0 - progress_remaining, 0.0), 1.0)
-        return self.start * (self.end / self.start) ** done
+    def _actor_params(self):
+        p = self.model.policy
+        return [*p.mlp_extractor.policy_net.parameters(), *p.action_net.parameters(), p.log_std]
 
-    def _set(self) -> None:
-        import numpy as np
-        import torch
-
-        log_std = getattr(self.model.policy, "log_std", None)
-        if not isinstance(log_std, torch.nn.Parameter) or getattr(self.model, "use_sde", False):
-            raise ValueError("ActionStdSchedule needs a Gaussian policy with a log_std parameter (not gSDE)")
-        std = self.std(self.model._current_progress_remaining)
-        with torch.no_grad():
-            log_std.fill_(float(np.log(std)))
-        log_std.requires_grad_(False)
-        self.logger.record("train/std_schedule", std)
+    def _set(self, frozen: bool) -> None:
+        for param in self._actor_params():
+            param.requires_grad_(not frozen)
+        if frozen != self.frozen:
+            print(f"critic warm-up: actor {'frozen' if frozen else 'released'} at {self.num_timesteps:,} steps")
+        self.frozen = frozen
 
     def _on_training_start(self) -> None:
-        self._set()
-
-    def _on_rollout_start(self) -> None:
-        self._set()
+        self._set(self.num_timesteps < self.steps)
 
     def _on_rollout_end(self) -> None:
-        # another callback (CriticWarmup's release) may have re-enabled its gradient
-        self.model.policy.log_std.requires_grad_(False)
+        if self.frozen and self.num_timesteps >= self.steps:
+            self._set(False)
 
     def _on_step(self) -> bool:
         return True

@@ -1,4 +1,5 @@
-"""Hyperparameters (rl-zoo format) and env construction shared by the scripts."""
+"""Hyperparameters (rl-zoo format, ``agents/hyperparams/ppo.yml``, shipped as package
+data) and the env_wrapper / callback lists they name."""
 from __future__ import annotations
 
 import importlib
@@ -7,7 +8,6 @@ import os
 from typing import Any, Callable
 
 import gymnasium as gym
-import torch
 
 # RL episode limits (a few times the stroke oracle's time-to-goal); passed to gym.make
 RL_EPISODE_STEPS = {"R1": 400, "R2": 400, "R3": 800}
@@ -28,6 +28,7 @@ def load_hyperparams(env_id: str, path: str = DEFAULT_HYPERPARAMS) -> dict[str, 
     entry = dict(table[key])
     ppo = {k: v for k, v in entry.items() if k not in ZOO_ONLY_KEYS}
     if isinstance(ppo.get("policy_kwargs"), str):
+        import torch
         ppo["policy_kwargs"] = eval(ppo["policy_kwargs"], {"dict": dict, "nn": torch.nn})  # zoo syntax
     return {"n_envs": int(entry.get("n_envs", 1)), "n_timesteps": int(float(entry.get("n_timesteps", 1e6))),
             "policy": entry.get("policy", "MlpPolicy"), "normalize": bool(entry.get("normalize", False)),
@@ -64,32 +65,3 @@ def episode_limit(env_id: str) -> int:
     """The RL episode limit of an env id (RL_EPISODE_STEPS)."""
     from lm_envs.observation import robot_name
     return RL_EPISODE_STEPS[robot_name(env_id)]
-
-
-# ------------------------------------------------------------ agent specs
-def _spec_file(path: str) -> str:
-    return os.path.join(path, "agent.json") if os.path.isdir(path) else path + ".agent.json"
-
-
-def save_agent_spec(path: str, env_id: str, env_wrapper: list | None, **extra: Any) -> None:
-    """Record how an agent sees its env: ``<run dir>/agent.json`` or ``<policy>.agent.json``."""
-    with open(_spec_file(path), "w") as fh:
-        json.dump({"env": env_id, "env_wrapper": list(env_wrapper or []), **extra}, fh, indent=1)
-
-
-def agent_spec(path: str) -> dict:
-    """The agent.json of a PPO run directory or beside a saved policy ({} if none:
-    an agent of the raw env interface)."""
-    f = _spec_file(path)
-    if not os.path.exists(f):
-        return {}
-    with open(f) as fh:
-        return json.load(fh)
-
-
-def make_agent_env(env_id: str, agent_path: str | None = None, **make_kwargs: Any) -> gym.Env:
-    """gym.make(env_id, **make_kwargs) seen through the env_wrapper of the agent at
-    ``agent_path`` (a run directory or a saved policy; None: the raw env)."""
-    env = gym.make(env_id, **make_kwargs)
-    spec = agent_spec(agent_path).get("env_wrapper") if agent_path else None
-    return wrapper_fn(spec)(env) if spec else env

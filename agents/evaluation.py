@@ -3,7 +3,7 @@
 Every policy (oracle, random, PPO, BC) runs the same tasks: episode k of task seed
 s is ``env.reset(seed=s * 100_000 + k)``. Metrics per episode: success,
 final distance, time-to-goal (simulated s), mode switches, slip events (steps with
-slip > 1 mm), effort (mean normalised squared torque), and the task's initial goal
+``info["slip_event"]``: more than ``lm_envs.SLIP_EVENT`` = 1 mm of foot slip), effort (mean normalised squared torque), and the task's initial goal
 distance and direction (sign of the summed slider error). Across training seeds:
 the interquartile mean with a 95 % stratified bootstrap confidence interval
 (Agarwal et al. 2021, as `rliable`; `tests/test_agents.py` checks that this numpy
@@ -19,7 +19,6 @@ from typing import Any, Callable, Iterable
 import gymnasium as gym
 import numpy as np
 
-SLIP_EVENT = 1e-3      # [m]
 TASK_STRIDE = 100_000
 
 
@@ -78,7 +77,7 @@ def run_episodes(make_env: Callable[[], gym.Env], policy: Any, name: str, n_task
             steps += 1
             switches += info["mode"] != mode
             mode = info["mode"]
-            slips += info["slip"] > SLIP_EVENT
+            slips += bool(info["slip_event"])
             effort += info["effort"]
             if frames is not None and k == 0:
                 frames.append(env.render())

@@ -14,7 +14,7 @@ episodes, rewards and metrics are the env's own.
       the joint rate theta1_dot = d(delta)/dt / leaf_rate(theta1). The env's own
       scale, u1 * u_max [rad/s], is a leaf speed of up to 2 l sin(theta1) u_max = 4 m/s
       while friction brakes the slider at only 0.1-0.6 m/s² (R3 0.025-0.15 m/s²,
-      ``scripts/bc_diagnostics.py``): the braking command of the last 5 cm was 2-6 %
+      ``docs/experiments.md``): the braking command of the last 5 cm was 2-6 %
       of the action range, below PPO's exploration noise. FREE commands (joint rates)
       become one command too: u in [-1, 1] is theta1_dot = u * u_max, and theta2 is
       servoed to keep the foot at the FREE clearance height (as the oracles' FREE
@@ -53,11 +53,10 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from lm_envs.actions import encode_mode_action
+from lm_envs.actions import FREE_SERVO_GAIN, encode_mode_action
 from lm_envs.observation import obs_fields
 from lm_envs.robot import Mode, wrap_angle
 
-CLEARANCE_SERVO = 8.0    # [1/s] gain of the FREE theta2 servo onto the clearance height (the oracles' FREE_GAIN)
 
 
 def _lm_env(env: gym.Env, who: str, reads_flat_obs: bool = False):
@@ -152,7 +151,7 @@ class ContactCommand(gym.Wrapper):
         feed-forward along constant height plus a servo onto it."""
         model = self.model
         th2_star = model.theta2_at_height(th1, model.params.clearance)
-        u2 = model.theta2_rate_at_constant_height(th1, th2, u1) + CLEARANCE_SERVO * wrap_angle(th2_star - th2)
+        u2 = model.theta2_rate_at_constant_height(th1, th2, u1) + FREE_SERVO_GAIN * wrap_angle(th2_star - th2)
         return max(-self._u_max, min(self._u_max, u2))
 
     def agent_action(self, obs: Any, env_action: Any) -> np.ndarray:

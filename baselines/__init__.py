@@ -7,7 +7,7 @@
 * :func:`make_oracle`: an SB3-style policy over the envs' contact-mode actions.
 """
 from baselines.executor import Executor
-from baselines.oracle import OraclePolicy, make_oracle
+from baselines.oracle import ORACLE_METHODS, OraclePolicy, make_oracle
 from baselines.planner import KinematicPlanner, Plan, Primitive
 
-__all__ = ["Executor", "KinematicPlanner", "OraclePolicy", "Plan", "Primitive", "make_oracle"]
+__all__ = ["Executor", "KinematicPlanner", "ORACLE_METHODS", "OraclePolicy", "Plan", "Primitive", "make_oracle"]

@@ -21,10 +21,9 @@ from typing import Mapping
 import numpy as np
 
 from baselines.planner import STROKE_SHARE, KinematicPlanner, Plan, Primitive
-from lm_envs.actions import encode_mode_action
+from lm_envs.actions import FREE_SERVO_GAIN, encode_mode_action
 from lm_envs.robot import Mode, RobotModel, wrap_angle
 
-FREE_GAIN = 8.0          # [1/s] joint-angle gain of FREE legs
 FREE_TOL = 0.01          # [rad] a FREE leg ends within this of its theta1 target
 DELTA_TOL = 0.004        # [m] a contact leg ends within this of its delta target
 SPEED_TOL = 0.008        # [m/s] ... and slower than this
@@ -124,9 +123,9 @@ class Executor:
         if abs(prim.theta1 - th1) < FREE_TOL and abs(float(f["theta1_dot"])) < 0.3:
             return None
         umax = 0.75 * self.model.params.u_max
-        u1 = max(-umax, min(umax, FREE_GAIN * (prim.theta1 - th1)))
+        u1 = max(-umax, min(umax, FREE_SERVO_GAIN * (prim.theta1 - th1)))
         th2_t = self.model.theta2_at_height(prim.theta1, self.model.params.clearance)
-        u2 = max(-umax, min(umax, FREE_GAIN * wrap_angle(th2_t - th2)))
+        u2 = max(-umax, min(umax, FREE_SERVO_GAIN * wrap_angle(th2_t - th2)))
         return encode_mode_action(self.model, Mode.FREE, (u1, u2))
 
     def _contact(self, prim: Primitive, f: Mapping[str, float], mode_now: Mode, contact: bool) -> np.ndarray | None:

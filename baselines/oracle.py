@@ -1,4 +1,14 @@
-"""Oracle policies: the planners acting through the envs' own action interface."""
+"""Oracle policies: the planners acting through the envs' own action interface.
+
+``ORACLE_METHODS`` names them (the one list every script and table uses):
+
+* ``"stroke"``: the kinematic stroke planner (Sec. 4, no bracket needed away from
+  the fold), executed closed loop with re-planning.
+* ``"bracket"``: the paper's Philip Hall / Lie-bracket construction (Sec. 4, corrected).
+* ``"feedback"``: the stroke oracle as a state-feedback law
+  (:class:`baselines.executor.FeedbackExecutor`): every action a function of the
+  observation alone, the expert that behaviour cloning and DAgger imitate.
+"""
 from __future__ import annotations
 
 from typing import Any
@@ -7,34 +17,42 @@ import gymnasium as gym
 import numpy as np
 
 from baselines.executor import HOLD_TOLERANCE, SWITCH_TOL, Executor, FeedbackExecutor
-from baselines.planner import METHODS, SIZINGS, KinematicPlanner
+from baselines.planner import SIZINGS, KinematicPlanner
+from lm_envs.env import DEFAULT_TOLERANCE
 from lm_envs.observation import decode_observation, robot_name
 from lm_envs.params import RobotParams
+from lm_envs.robot import ROBOT_NAMES
 from lm_envs.robot import RobotModel
 
-DEFAULT_TOLERANCE = 0.02   # [m] the envs' default success tolerance (LMRobotEnv tolerance)
+
+
+ORACLE_METHODS = ("stroke", "bracket", "feedback")
 
 
 class OraclePolicy:
     """An SB3-style policy: ``predict(obs, state, episode_start, deterministic)``.
 
     Works from observations alone (via :func:`lm_envs.decode_observation`), for a
-    single observation or a batch from any VecEnv; one executor per batch entry.
+    single observation or a batch from any vector env; one executor per batch entry.
     Plans are re-made when an episode starts (``episode_start``) or the goal moves.
-    ``markov=True`` (stroke method only) runs :class:`FeedbackExecutor` instead: a
-    function of the current observation alone, the expert for behaviour cloning.
+
+    Args:
+        model: the robot model of the env it acts on (its params).
+        method: one of ``ORACLE_METHODS``.
+        sizing: bracket loop sizing, ``"exact"`` or ``"philip_hall"`` (bracket only).
+        tolerance: the env's success tolerance [m]; the executors hold within 0.4 of it.
     """
 
-    def __init__(self, model: RobotModel, method: str = "stroke", sizing: str = "exact", markov: bool = False,
-                 tolerance: float = 0.02):
-        if markov and method != "stroke":
-            raise ValueError(f"markov=True is the stroke oracle as a feedback law; got method={method!r} "
-                             f"(valid with markov: ['stroke'])")
+    def __init__(self, model: RobotModel, method: str = "stroke", sizing: str = "exact",
+                 tolerance: float = DEFAULT_TOLERANCE):
+        if method not in ORACLE_METHODS:
+            raise ValueError(f"method={method!r} is not valid; choose one of {list(ORACLE_METHODS)}")
+        if sizing not in SIZINGS:
+            raise ValueError(f"sizing={sizing!r} is not valid; choose one of {list(SIZINGS)}")
         self.model = model
         self.method = method
         self.sizing = sizing
-        self.markov = bool(markov)
-        self.planner = KinematicPlanner(model, method, sizing)
+        self.planner = KinematicPlanner(model, "stroke" if method == "feedback" else method, sizing)
         # the executors hold (stop correcting) within 0.4 of the task tolerance, at most 8 mm;
         # the feedback law leaves a segment for another within 0.75 of it, at most 15 mm
         self.hold_tolerance = min(HOLD_TOLERANCE, 0.4 * tolerance)
@@ -51,17 +69,18 @@ class OraclePolicy:
     def plan_times(self) -> list[float]:
         return [t for ex in self.executors for t in ex.plan_times]
 
+    def _executor(self) -> Executor:
+        if self.method == "feedback":
+            return FeedbackExecutor(self.model, self.planner, self.hold_tolerance, self.switch_tolerance)
+        return Executor(self.model, self.planner, self.hold_tolerance)
+
     def predict(self, observation: Any, state: Any = None, episode_start: Any = None,
                 deterministic: bool = True) -> tuple[np.ndarray, Any]:
         fields = decode_observation(self.model, observation)
         single = np.ndim(fields["theta1"]) == 0
         n = 1 if single else len(fields["theta1"])
         while len(self.executors) < n:
-            if self.markov:
-                ex = FeedbackExecutor(self.model, self.planner, self.hold_tolerance, self.switch_tolerance)
-            else:
-                ex = Executor(self.model, self.planner, self.hold_tolerance)
-            self.executors.append(ex)
+            self.executors.append(self._executor())
             self._goals.append(None)
         starts = np.zeros(n, bool) if episode_start is None else np.asarray(episode_start, bool).reshape(n)
         actions = []
@@ -76,28 +95,48 @@ class OraclePolicy:
         return (out[0] if single else out), state
 
 
-def make_oracle(env_id_or_env: Any, method: str = "stroke", sizing: str = "exact",
-                markov: bool = False) -> OraclePolicy:
-    """The oracle for an env id ('LMRobot-R3-v0', 'R3') or an env (its params and its
-    success tolerance are used; an env id means the defaults).
+def env_facts(env: Any) -> tuple[RobotModel, float, str, tuple]:
+    """(robot model, success tolerance, control, single-env action shape) of an env
+    id, a Gymnasium env, a Gymnasium vector env (sync, async, or this project's) or an
+    SB3 VecEnv. An env id gives its registered kwargs (defaults where it has none)."""
+    if isinstance(env, str):
+        name = robot_name(env)
+        env_id = env.split(":")[-1] if env not in ROBOT_NAMES else f"LMRobot-{env}-v0"
+        kwargs = dict(gym.spec(env_id).kwargs or {})
+        model = RobotModel(name, RobotParams.from_any(kwargs.get("params")))
+        control = kwargs.get("control", "mode")
+        shape = (len(model.modes) + 2,) if control == "mode" else None
+        return model, float(kwargs.get("tolerance", DEFAULT_TOLERANCE)), control, shape
+    unwrapped = getattr(env, "unwrapped", None)
+    if isinstance(getattr(unwrapped, "model", None), RobotModel):
+        return unwrapped.model, float(unwrapped.tolerance), unwrapped.control, env.action_space.shape
+    get_attr = getattr(env, "get_attr", None)
+    if get_attr is not None:         # Gymnasium VectorEnv or SB3 VecEnv
+        try:
+            values = [get_attr(k) for k in ("model", "tolerance", "control")]
+        except (AttributeError, ValueError):
+            values = None
+        if values and isinstance(values[0][0], RobotModel):
+            space = getattr(env, "single_action_space", None) or getattr(env, "action_space", None)
+            return values[0][0], float(values[1][0]), values[2][0], getattr(space, "shape", None)
+    raise ValueError(f"cannot tell the LMRobot env of {env!r}: pass an env id, an LMRobot env, a Gymnasium "
+                     f"vector env or an SB3 VecEnv of LMRobot envs")
 
-    ``markov=True``: the stroke oracle as a state-feedback law (no plan memory; see
-    :class:`baselines.executor.FeedbackExecutor`), the expert that behaviour cloning
-    and DAgger imitate."""
-    if method not in METHODS:
-        raise ValueError(f"method={method!r} is not valid; choose one of {list(METHODS)}")
-    if sizing not in SIZINGS:
-        raise ValueError(f"sizing={sizing!r} is not valid; choose one of {list(SIZINGS)}")
-    robot = robot_name(env_id_or_env)
-    params = RobotParams()
-    tolerance = DEFAULT_TOLERANCE
-    unwrapped = getattr(env_id_or_env, "unwrapped", None)
-    if unwrapped is not None and hasattr(unwrapped, "params"):
-        params = unwrapped.params
-        tolerance = float(getattr(unwrapped, "tolerance", DEFAULT_TOLERANCE))
-        if getattr(unwrapped, "control", "mode") != "mode":
-            raise ValueError("oracles act through contact-mode actions: make the env with control='mode'")
-    elif isinstance(env_id_or_env, gym.vector.VectorEnv):
-        params = env_id_or_env.get_attr("params")[0]
-        tolerance = float(env_id_or_env.get_attr("tolerance")[0])
-    return OraclePolicy(RobotModel(robot, params), method, sizing, markov, tolerance)
+
+def make_oracle(env: Any, method: str = "stroke", sizing: str = "exact") -> OraclePolicy:
+    """The oracle ``method`` (one of ``ORACLE_METHODS``) for an env id
+    ('LMRobot-R3-v0', 'R3'), an env, a Gymnasium vector env or an SB3 VecEnv: it
+    uses that env's ``RobotParams`` and success tolerance (an id: its registered
+    kwargs). The oracles act through contact-mode actions (``control="mode"``), the
+    raw env's action space (not an agent wrapper's)."""
+    if method not in ORACLE_METHODS:
+        raise ValueError(f"method={method!r} is not valid; choose one of {list(ORACLE_METHODS)}")
+    model, tolerance, control, shape = env_facts(env)
+    if control != "mode":
+        raise ValueError(f"the {method} oracle acts through contact-mode actions: make the env with "
+                         f"control='mode' (got control={control!r})")
+    if shape is not None and tuple(shape) != (len(model.modes) + 2,):
+        raise ValueError(f"the oracle acts through the env's own contact-mode actions of shape "
+                         f"{(len(model.modes) + 2,)}, but this env takes {tuple(shape)} (an agent wrapper?): "
+                         f"give it the unwrapped env or its id")
+    return OraclePolicy(model, method, sizing, tolerance)

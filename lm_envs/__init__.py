@@ -8,15 +8,17 @@ Importing the package registers ``LMRobot-R1-v0``, ``LMRobot-R2-v0`` and
 """
 from __future__ import annotations
 
-from gymnasium.envs.registration import register, registry
+from gymnasium.envs.registration import WrapperSpec, register, registry
 
+from lm_envs.env import DEFAULT_TOLERANCE, DEFAULT_VELOCITY_TOLERANCE, SLIP_EVENT
 from lm_envs.observation import decode_observation, obs_fields
 from lm_envs.params import RobotParams
 from lm_envs.robot import Mode, RobotModel
 from lm_envs.robots import R1Env, R2Env, R3Env
 
 __all__ = ["Mode", "RobotParams", "RobotModel", "decode_observation", "obs_fields",
-           "R1Env", "R2Env", "R3Env", "ENV_IDS", "MAX_EPISODE_STEPS"]
+           "R1Env", "R2Env", "R3Env", "ENV_IDS", "MAX_EPISODE_STEPS", "DEFAULT_TOLERANCE",
+           "DEFAULT_VELOCITY_TOLERANCE", "SLIP_EVENT"]
 __version__ = "0.1.0"
 
 # Long enough for the slowest oracle (bracket) to finish every default task (README).
@@ -27,4 +29,5 @@ for _robot, _cls in (("R1", "R1Env"), ("R2", "R2Env"), ("R3", "R3Env")):
     _id = f"LMRobot-{_robot}-v0"
     if _id not in registry:
         register(id=_id, entry_point=f"lm_envs.robots:{_cls}",
-                 max_episode_steps=MAX_EPISODE_STEPS[_robot])
+                 max_episode_steps=MAX_EPISODE_STEPS[_robot],
+                 additional_wrappers=(WrapperSpec("GoalEnvAPI", "lm_envs.wrappers:GoalEnvAPI", {}),))

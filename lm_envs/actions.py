@@ -7,6 +7,10 @@ import numpy as np
 
 from lm_envs.robot import Mode, RobotModel
 
+# [1/s] joint-angle servo gain of FREE commands toward a configuration (the oracles'
+# FREE legs, and the agent interface's theta2 servo onto the clearance height)
+FREE_SERVO_GAIN = 8.0
+
 
 def action_size(model: RobotModel) -> int:
     """Length of the mode-control action: one score per allowed mode, then (u1, u2)."""

@@ -43,7 +43,6 @@ TOUCH_GAP = 2.0e-4            # touch-down completes when the foot centre reache
 LOST_CONTACT_GAP = 1.0e-3     # foot-centre height [m] at which CONTACT falls back to TOUCHDOWN
 FORCE_FILTER = 0.02           # [s] time constant of the contact-force demand filter
 CLEARANCE_GAIN = 5.0          # [1/s] rate at which FREE approaches the clearance height
-SLIP_SPEED = 5.0e-3           # [m/s] contact-point speed counted as a slip substep
 DLS_DAMPING = 0.05            # [m] damping of the foot-Jacobian inverse
 APPROACH_HEIGHT = 0.05        # [m] touch-down from higher first servos to clearance above its point
 APPROACH_BRANCH_TOL = 0.1     # [rad] ... as it does when theta2 is this far off the S1 elbow branch
@@ -63,7 +62,6 @@ class StepStats:
     """What happened during one env step (all substeps)."""
 
     slip: float = 0.0               # contact-point travel relative to the surface [m]
-    slip_substeps: int = 0          # substeps in contact with slip speed > SLIP_SPEED
     contact_substeps: int = 0
     saturation: float = 1.0         # smallest allocation scale (1 = never saturated)
     fold_guard: bool = False        # the contact command was limited to stop short of the fold
@@ -212,11 +210,8 @@ class LowLevelController:
                 vp = F.velocity(cp).x if cp is not None else 0.0
                 # slip: contact-point velocity relative to the surface
                 v_cp = vb - l * s1 * w1 - l * s12 * w12 + r * w12 - vp
-                slip_speed = abs(v_cp)
-                stats.slip += slip_speed * dt
+                stats.slip += abs(v_cp) * dt
                 stats.contact_substeps += 1
-                if slip_speed > SLIP_SPEED:
-                    stats.slip_substeps += 1
                 want = (2.0 * l * s1 + r) * u1
                 off = l * c1 + l * c12   # foot offset from the shoulder; d(off)/dt = -d(delta)/dt
                 if off * want > 0.0:     # heading for the fold: brake to stop at fold_guard
@@ -396,8 +391,6 @@ class LowLevelController:
                 v_cp = vb - l * s1 * w1 - l * s12 * w12 + r * w12 - vp
                 stats.slip += abs(v_cp) * dt
                 stats.contact_substeps += 1
-                if abs(v_cp) > SLIP_SPEED:
-                    stats.slip_substeps += 1
             F.set_torque(cl1, t1 - t2)
             F.set_torque(cl2, t2)
             F.step(cs, dt)

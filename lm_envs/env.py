@@ -20,13 +20,19 @@ CONTROLS = ("mode", "torque")
 OBS_FORMATS = ("flat", "goal")
 RENDER_MODES = ("rgb_array", "human")
 
+# default reward weights (env kwargs of the same names, lower case)
 PROGRESS_WEIGHT = 10.0   # reward per metre of progress toward the goal
 SUCCESS_BONUS = 10.0     # reward on the success step
 SLIP_WEIGHT = 100.0      # penalty per metre of foot slip
 EFFORT_WEIGHT = 0.005    # penalty per step of mean (tau/tau_max)^2 summed over joints
 
+DEFAULT_TOLERANCE = 0.02            # [m] success: every slider this close to its goal ...
+DEFAULT_VELOCITY_TOLERANCE = 0.01   # [m/s] ... and slower than this
+SLIP_EVENT = 1.0e-3      # [m] a step whose foot slip exceeds this is a slip event (info["slip_event"])
+
+REWARD_KWARGS = ("progress_weight", "success_bonus", "slip_weight", "effort_weight")
 VALID_KWARGS = ("control", "obs_format", "params", "render_mode", "goal_range", "start_range",
-                "theta1_range", "tolerance", "velocity_tolerance")
+                "theta1_range", "tolerance", "velocity_tolerance") + REWARD_KWARGS
 
 
 def _finite_pair(value: Any, name: str) -> tuple[float, float]:
@@ -57,8 +63,12 @@ class LMRobotEnv(gym.Env):
         goal_range: Sequence[float] = (0.05, 2.0),
         start_range: float = 1.0,
         theta1_range: Sequence[float] = (0.6, math.pi - 0.6),
-        tolerance: float = 0.02,
-        velocity_tolerance: float = 0.01,
+        tolerance: float = DEFAULT_TOLERANCE,
+        velocity_tolerance: float = DEFAULT_VELOCITY_TOLERANCE,
+        progress_weight: float = PROGRESS_WEIGHT,
+        success_bonus: float = SUCCESS_BONUS,
+        slip_weight: float = SLIP_WEIGHT,
+        effort_weight: float = EFFORT_WEIGHT,
         **unknown: Any,
     ):
         if unknown:
@@ -88,7 +98,13 @@ class LMRobotEnv(gym.Env):
             raise ValueError("tolerance and velocity_tolerance must be > 0")
         self.start_range = float(start_range)
         self.set_goal_range(goal_range)
-        self._init_kwargs = dict(control=control, obs_format=obs_format, params=self.params, render_mode=render_mode,
+        weights = dict(progress_weight=progress_weight, success_bonus=success_bonus, slip_weight=slip_weight,
+                       effort_weight=effort_weight)
+        for name, v in weights.items():
+            if isinstance(v, bool) or not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+                raise ValueError(f"{name} must be a finite number >= 0, got {v!r}")
+        self.reward_weights = {k: float(v) for k, v in weights.items()}
+        self._init_kwargs = dict(**self.reward_weights, control=control, obs_format=obs_format, params=self.params, render_mode=render_mode,
                                  goal_range=self.goal_range, start_range=self.start_range,
                                  theta1_range=self.theta1_range, tolerance=float(tolerance),
                                  velocity_tolerance=float(velocity_tolerance))
@@ -299,13 +315,16 @@ class LMRobotEnv(gym.Env):
         info = self._info(stats)
         dist = info["distance"]
         success = info["is_success"]
+        w = self.reward_weights
+        terms = {"reward_progress": w["progress_weight"] * (self._prev_distance - dist),
+                 "reward_success": w["success_bonus"] if success else 0.0,
+                 "reward_slip": -w["slip_weight"] * stats.slip,
+                 "reward_effort": -w["effort_weight"] * stats.effort}
+        info.update(terms)
         if self.obs_format == "goal":
             reward = float(self._goal_reward(obs["achieved_goal"], obs["desired_goal"], info))
         else:
-            reward = PROGRESS_WEIGHT * (self._prev_distance - dist)
-            reward -= SLIP_WEIGHT * stats.slip + EFFORT_WEIGHT * stats.effort
-            if success:
-                reward += SUCCESS_BONUS
+            reward = terms["reward_progress"] + terms["reward_slip"] + terms["reward_effort"] + terms["reward_success"]
         self._prev_distance = dist
         self._last_info = info
         if self.render_mode == "human":
@@ -371,7 +390,7 @@ class LMRobotEnv(gym.Env):
             "contact_force": np.array((ft, fn)),
             "friction_margin": margin,
             "slip": stats.slip,
-            "slip_event": stats.slip_substeps > 0,
+            "slip_event": stats.slip > SLIP_EVENT,
             "saturation": stats.saturation,
             "fold_guard": stats.fold_guard,
             "edge_guard": stats.edge_guard,

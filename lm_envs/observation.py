@@ -57,14 +57,32 @@ def robot_name(env_id_or_robot: Any) -> str:
         for name in ROBOT_NAMES:
             if s == name or s == f"LMRobot-{name}-v0":
                 return name
+        robot = _registered_robot(s)
+        if robot is not None:
+            return robot
         raise ValueError(f"unknown robot or env id {env_id_or_robot!r}; valid: "
-                         f"{list(ROBOT_NAMES) + [f'LMRobot-{n}-v0' for n in ROBOT_NAMES]}")
+                         f"{list(ROBOT_NAMES) + [f'LMRobot-{n}-v0' for n in ROBOT_NAMES]} or another registered "
+                         f"id of an LMRobot env")
     unwrapped = getattr(env_id_or_robot, "unwrapped", None)
     model = getattr(unwrapped, "model", None)
     if isinstance(model, RobotModel):
         return model.name
     raise ValueError(f"cannot tell the robot of {env_id_or_robot!r}: pass 'R1'/'R2'/'R3', "
                      f"an env id, an LMRobot env or a RobotModel")
+
+
+def _registered_robot(env_id: str) -> str | None:
+    """The robot of a registered env id whose entry point is an LMRobot env class."""
+    from gymnasium.envs.registration import load_env_creator, registry
+
+    spec = registry.get(env_id)
+    if spec is None or not isinstance(spec.entry_point, str):
+        return None
+    try:
+        robot = getattr(load_env_creator(spec.entry_point), "robot", None)
+    except (ImportError, AttributeError):
+        return None
+    return robot if robot in ROBOT_NAMES else None
 
 
 def decode_observation(env_id_or_robot: Any, obs: Any) -> dict[str, Any]:

@@ -10,7 +10,8 @@ _COMMON_ARGS = """
     ```python
     gym.make("LMRobot-{r}-v0", control="mode", obs_format="flat", params=None,
              render_mode=None, goal_range=(0.05, 2.0), start_range=1.0,
-             theta1_range=(0.6, pi - 0.6), tolerance=0.02, velocity_tolerance=0.01)
+             theta1_range=(0.6, pi - 0.6), tolerance=0.02, velocity_tolerance=0.01,
+             progress_weight=10.0, success_bonus=10.0, slip_weight=100.0, effort_weight=0.005)
     ```
 
     * `control`: `"mode"` (contact-mode actions, default) or `"torque"` (raw joint
@@ -21,18 +22,26 @@ _COMMON_ARGS = """
       rates, link masses, brake force, controller gains; see `RobotParams`).
     * `goal_range`: range of the goal displacement magnitude per slider [m]; its
       sign is random. `start_range`: start positions uniform in +-start_range [m].
-    * `theta1_range`: start theta1, uniform [rad], with the foot on the surface.
+      Starts and goals must keep the sliders on their rails and (R2, R3) the foot
+      on the 60 m platform: R2 needs start_range + goal_range[1] <= 28 m, R3
+      2 (start_range + goal_range[1]) <= 28 m; larger ranges raise.
+    * `theta1_range`: start theta1, uniform [rad] on its part inside the edge
+      guard and outside the fold band, with the foot on the surface.
     * `tolerance` [m], `velocity_tolerance` [m/s]: success thresholds.
+    * `progress_weight`, `success_bonus`, `slip_weight`, `effort_weight`: the
+      reward's weights (see Rewards).
     Unknown arguments or values raise `ValueError` naming the valid choices.
 
     ## Version History
 
     * v0: initial version (Pymunk 7, 240 Hz physics, 10 Hz control). Revised
-      before any release (session 3): the controller keeps the arm in C_free under
-      any command (edge guard, touch-down outside the fold band, joint-space
-      approach for high touch-downs, contact demand capped at the unsaturated
-      torque cone). Before, exploring agents could fold the links through the
-      surface and slid 2-8 cm per episode; oracle results are unchanged (100 %).
+      before any release: the controller keeps the arm in C_free under any
+      command (edge guard, touch-down outside the fold band, joint-space approach
+      for high touch-downs, contact demand capped at the unsaturated torque cone);
+      `get_state`/`set_state` restore exactly (solver caches included), envs
+      pickle; reward weights are arguments and the reward terms are in `info`;
+      `info["slip_event"]` is a step with more than 1 mm of slip (before: any
+      substep faster than 5 mm/s).
 """
 
 _COMMON_MODE = """
@@ -67,10 +76,17 @@ _COMMON_OBS_REWARD = """
 
     ## Rewards
 
-    Dense and potential-based: `10 * (d_prev - d)` for progress of the Euclidean
-    goal distance d [m], `+10` on success, `-100` per metre of foot slip, and
-    `-0.005 * mean((tau1^2 + tau2^2) / tau_max^2)` for effort. With
-    `obs_format="goal"` the reward is `compute_reward(achieved, desired, info) = -d`.
+    Dense and potential-based: `progress_weight * (d_prev - d)` (10 per metre of
+    progress of the Euclidean goal distance d [m]), `+success_bonus` (10) on success,
+    `-slip_weight` (100) per metre of foot slip, and `-effort_weight` (0.005) times
+    `mean((tau1^2 + tau2^2) / tau_max^2)` over the substeps. Each term is in `info`
+    (`reward_progress`, `reward_success`, `reward_slip`, `reward_effort`; they sum to
+    the reward). With `obs_format="goal"` the reward is
+    `compute_reward(achieved, desired, info) = -d` (the terms are still reported).
+    For HER (SB3's `HerReplayBuffer`), pass `max_episode_steps` (e.g. 400 for R1/R2,
+    800 for R3, `agents.config.RL_EPISODE_STEPS`) and a `learning_starts` above it:
+    HER cannot sample before the first episode ends, and the registered limits
+    (1500 / 4000 steps) fit the slowest oracle, not RL.
 
     ## Episode End
 
@@ -84,10 +100,19 @@ _COMMON_OBS_REWARD = """
     `stratum` ("S0" foot off the surface, "S1" on it), `contact`, `contact_force`
     (tangential, normal force of the surface on the foot [N]), `friction_margin`
     (1 - |f_t| / (mu f_n); 1 without contact, 0 at the cone's edge), `slip` (foot
-    contact-point travel relative to the surface in this step [m]), `slip_event`,
+    contact-point travel relative to the surface in this step [m]), `slip_event`
+    (`slip > lm_envs.SLIP_EVENT` = 1 mm, the slip events of the evaluation tables),
     `saturation` (smallest torque-cone scale this step, 1 = none), `torque` (last
     substep's joint torques [N*m]), `torque_peak` (max |tau_i| over the substeps),
-    `effort`.
+    `effort`, and the reward terms.
+
+    ## State
+
+    `env.unwrapped.get_state()` returns plain data (named fields plus a `physics`
+    entry with the exact bodies and Pymunk's solver caches); `set_state` continues
+    the rollout from there bit for bit (tree search, shooting, resets to recorded
+    states). States are validated first; see `lm_envs.state`. Envs pickle and
+    deep-copy (the copy continues bit for bit).
 """
 
 

@@ -7,7 +7,8 @@
 
 Episode k uses reset(seed=seed0 + k). Prints one line per episode and a Markdown
 summary: success rate, time-to-goal (simulated s; mean and p95 over successes),
-mode switches, slip events (steps whose foot slip exceeds 1 mm) and the median
+mode switches, slip events (info["slip_event"]: steps whose foot slip exceeds
+lm_envs.SLIP_EVENT = 1 mm) and the median
 planning time per (re)plan.
 """
 from __future__ import annotations
@@ -19,6 +20,8 @@ import sys
 import time
 
 import numpy as np
+
+from baselines import ORACLE_METHODS
 
 def run_episode(env_id: str, method: str, seed: int, max_steps: int | None = None,
                 frames: list | None = None) -> dict:
@@ -70,7 +73,7 @@ def save_video(frames: list, path: str, fps: int) -> None:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--env", default="LMRobot-R3-v0")
-    ap.add_argument("--method", default="stroke", choices=["stroke", "bracket"])
+    ap.add_argument("--method", default="stroke", choices=list(ORACLE_METHODS))
     ap.add_argument("--episodes", type=int, default=10)
     ap.add_argument("--seed0", type=int, default=0, help="episode k uses seed seed0 + k")
     ap.add_argument("--workers", type=int, default=1)

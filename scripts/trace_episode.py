@@ -1,56 +1,54 @@
 #!/usr/bin/env python
 """Trace one episode of an agent, step by step, next to the feedback oracle's label.
 
-    python scripts/trace_episode.py --env LMRobot-R1-v0 --policy "ppo:runs/LMRobot-R1-v0/ppo_anchor/seed0" --task 45
+    python scripts/trace_episode.py --env LMRobot-R3-v0 --policy agent:agents/pretrained/LMRobot-R3-v0 --task 3
 
 Prints, every ``--every`` steps and at the end: the agent's action (mode scores, then
 u, in the agent's interface), the env's mode, the slider errors, and the action the
-feedback oracle (make_oracle(markov=True), the BC expert) would take in the same state,
+feedback oracle (make_oracle(env, "feedback"), the BC expert) would take in the same state,
 mapped into the agent's interface. This is how the README's mean-action deadlocks
-were read (tasks 45, 71, 53 of R1 seed 0). ``--policy`` takes one spec of
-scripts/evaluate.py (ppo:<run dir> or bc:<policy.zip>); ``--sampled`` draws actions.
+were read (docs/experiments.md). ``--policy`` takes one spec of
+scripts/evaluate.py (agent:<directory>); ``--sampled`` draws actions.
 """
 from __future__ import annotations
 
 import argparse
-import os
-import sys
 
+import gymnasium as gym
 import numpy as np
 
 import lm_envs  # noqa: F401
-import gymnasium as gym
-
-from agents.config import agent_spec, episode_limit
+from agents.config import episode_limit
 from agents.evaluation import task_seed
+from agents.policies import parse_policy_specs
 from agents.wrappers import AgentInterface, obs_fields
 from baselines import make_oracle
-
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from evaluate import build  # noqa: E402
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--env", default="LMRobot-R1-v0")
-    ap.add_argument("--policy", required=True, help="ppo:<run dir> or bc:<policy.zip> (one agent)")
+    ap.add_argument("--policy", required=True, help="agent:<saved agent or run directory> (one agent)")
     ap.add_argument("--task", type=int, default=0, help="task k of --task-set (reset seed as evaluate.py)")
     ap.add_argument("--task-set", type=int, default=0)
     ap.add_argument("--every", type=int, default=25, help="print every N steps")
     ap.add_argument("--sampled", action="store_true", help="sample the agent's actions (torch seeded by the task)")
     args = ap.parse_args()
 
-    agents = build(args.policy, args.env)
-    if len(agents) != 1 or agents[0][2] is None:
-        raise SystemExit(f"--policy must name one trained agent (ppo:<run dir> or bc:<policy.zip>), got {args.policy!r}")
-    name, policy, path = agents[0]
+    try:
+        entries = parse_policy_specs([args.policy], args.env)
+    except ValueError as err:
+        ap.error(str(err))
+    if len(entries) != 1 or entries[0].agent is None:
+        ap.error(f"--policy must name one learned agent (agent:<directory>), got {args.policy!r}")
+    name, policy = entries[0].name, entries[0].policy
     # the raw env seen through the agent's wrappers as functions (as DAgger labels states)
-    iface = AgentInterface(args.env, agent_spec(path).get("env_wrapper"))
+    iface = AgentInterface(args.env, entries[0].agent.env_wrapper)
     env = gym.make(args.env, max_episode_steps=episode_limit(args.env))
     base = env.unwrapped
     names = obs_fields(base.model.name)
     errors = [i for i, n in enumerate(names) if n.endswith("_error")]
-    oracle = make_oracle(args.env, "stroke", markov=True)
+    oracle = make_oracle(args.env, "feedback")
     seed = task_seed(args.task_set, args.task)
     raw, info = env.reset(seed=seed)
     if args.sampled:

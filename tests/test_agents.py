@@ -84,8 +84,11 @@ def test_smoke_training_loads_and_evaluates(tmp_path):
     model = PPO.load(run / "model.zip", device="cpu")
     assert model.num_timesteps >= 2048
     # the agent acts through its recorded env wrappers (agent.json), e.g. on R1 3 action numbers
-    from agents.config import agent_spec, load_hyperparams, make_agent_env
-    assert agent_spec(str(run))["env_wrapper"] == load_hyperparams("LMRobot-R1-v0")["env_wrapper"]
+    from agents.config import load_hyperparams
+    from agents.policies import make_agent_env, read_agent_json
+    meta = read_agent_json(str(run))
+    assert meta["env_wrapper"] == load_hyperparams("LMRobot-R1-v0")["env_wrapper"]
+    assert meta["algo"] == "ppo" and meta["format_version"] == 1 and meta["lm_envs_version"] == lm_envs.__version__
     env = make_agent_env("LMRobot-R1-v0", str(run), max_episode_steps=50)
     assert model.action_space == env.action_space and model.observation_space == env.observation_space
     mean, _ = evaluate_policy(model, env, n_eval_episodes=2)
@@ -138,8 +141,7 @@ def test_interrupted_training_saves_a_usable_model(tmp_path):
 def demos(tmp_path, monkeypatch):
     pytest.importorskip("minari")
     monkeypatch.setenv("MINARI_DATASETS_PATH", str(tmp_path / "minari"))
-    sys.path.insert(0, os.path.join(ROOT, "scripts"))
-    from collect_demos import collect
+    from agents.demos import collect
     return collect("LMRobot-R1-v0", "stroke", 12, seed0=0)
 
 
@@ -147,7 +149,7 @@ def test_demos_roundtrip_through_minari(demos):
     import minari
     from baselines import make_oracle
 
-    ds = minari.load_dataset("lm_envs/R1/oracle-v0")
+    ds = minari.load_dataset("lm_envs/R1/oracle-stroke-v0")
     assert ds.total_episodes == 12
     ep = next(ds.iterate_episodes(episode_indices=[0]))
     # the stored episode is the oracle's episode on reset(seed=0), step for step
@@ -162,21 +164,22 @@ def test_demos_roundtrip_through_minari(demos):
     assert bool(ep.terminations[-1])
 
 
-def test_markov_demos_roundtrip_under_their_own_id(tmp_path, monkeypatch):
-    """collect_demos --markov records the feedback oracle under lm_envs/<robot>/oracle-markov-v0."""
+def test_feedback_demos_roundtrip_under_their_own_id(tmp_path, monkeypatch):
+    """The feedback oracle (the BC expert) is recorded under lm_envs/<robot>/oracle-feedback-v0."""
     import minari
+
+    from agents.demos import collect, default_dataset_id
     from baselines import make_oracle
 
     monkeypatch.setenv("MINARI_DATASETS_PATH", str(tmp_path / "minari"))
-    sys.path.insert(0, os.path.join(ROOT, "scripts"))
-    from collect_demos import collect, default_dataset_id
-
-    assert default_dataset_id("LMRobot-R3-v0", markov=True) == "lm_envs/R3/oracle-markov-v0"
-    collect("LMRobot-R3-v0", "stroke", 2, seed0=4, markov=True)
-    ds = minari.load_dataset("lm_envs/R3/oracle-markov-v0")
-    assert ds.total_episodes == 2 and "markov" in ds.storage.metadata["algorithm_name"]
+    assert default_dataset_id("LMRobot-R3-v0") == "lm_envs/R3/oracle-feedback-v0"
+    with pytest.raises(ValueError, match="method='plan' is not valid"):
+        default_dataset_id("LMRobot-R3-v0", "plan")
+    collect("LMRobot-R3-v0", "feedback", 2, seed0=4, log=None)
+    ds = minari.load_dataset("lm_envs/R3/oracle-feedback-v0")
+    assert ds.total_episodes == 2 and "feedback" in ds.storage.metadata["algorithm_name"]
     ep = next(ds.iterate_episodes(episode_indices=[1]))
-    env, oracle = gym.make("LMRobot-R3-v0"), make_oracle("R3", markov=True)
+    env, oracle = gym.make("LMRobot-R3-v0"), make_oracle("R3", "feedback")
     obs, _ = env.reset(seed=5)
     for t in range(len(ep.actions)):
         a, _ = oracle.predict(obs)
@@ -186,13 +189,12 @@ def test_markov_demos_roundtrip_under_their_own_id(tmp_path, monkeypatch):
 
 
 def test_bc_imitates_the_oracle(demos):
-    sys.path.insert(0, os.path.join(ROOT, "scripts"))
-    from train_bc import load_pairs
-
-    from agents.bc import NormalisedPolicy, behaviour_clone
+    from agents.bc import behaviour_clone
+    from agents.demos import load_pairs
     from agents.evaluation import RandomPolicy
+    from agents.policies import NormalisedPolicy
 
-    obs, act = load_pairs("lm_envs/R1/oracle-v0")
+    obs, act = load_pairs("lm_envs/R1/oracle-stroke-v0")
     env = gym.make("LMRobot-R1-v0")
     res = behaviour_clone(obs, act, env.observation_space, env.action_space, epochs=60, seed=0, log_every=0)
     assert res.losses[-1] < res.losses[0]
@@ -210,13 +212,11 @@ def test_bc_imitates_the_oracle(demos):
 def test_dagger_labels_every_visited_state_with_the_oracle(demos):
     """beta = 1: the DAgger rollouts are the oracle's own episodes on the DAgger task
     seeds, labelled with its actions; the aggregate grows by exactly those pairs."""
-    sys.path.insert(0, os.path.join(ROOT, "scripts"))
-    from train_bc import load_pairs
-
     from agents.bc import dagger
+    from agents.demos import load_pairs
     from baselines import make_oracle
 
-    obs, act = load_pairs("lm_envs/R1/oracle-v0")
+    obs, act = load_pairs("lm_envs/R1/oracle-stroke-v0")
 
     def make_env():
         return gym.make("LMRobot-R1-v0", max_episode_steps=150)
@@ -249,25 +249,23 @@ def test_dagger_policy_beats_random_in_closed_loop(tmp_path, monkeypatch):
     PPO's agent interface) on R1 solves nearly every task of a task set it was not
     trained on (the README's clone: 100/100); random solves none."""
     monkeypatch.setenv("MINARI_DATASETS_PATH", str(tmp_path / "minari"))
-    sys.path.insert(0, os.path.join(ROOT, "scripts"))
-    from collect_demos import collect
-    from train_bc import load_pairs
-
-    from agents.bc import NormalisedPolicy, dagger
+    from agents.bc import dagger
     from agents.config import load_hyperparams, wrapper_fn
+    from agents.demos import collect, load_pairs
     from agents.evaluation import RandomPolicy, run_episodes
+    from agents.policies import NormalisedPolicy
     from agents.wrappers import AgentInterface
     from baselines import make_oracle
 
-    collect("LMRobot-R1-v0", "stroke", 200, markov=True)
-    obs, act = load_pairs("lm_envs/R1/oracle-markov-v0")
+    collect("LMRobot-R1-v0", "feedback", 200)
+    obs, act = load_pairs("lm_envs/R1/oracle-feedback-v0")
 
     def make_env():
         return gym.make("LMRobot-R1-v0", max_episode_steps=400)
 
     hp = load_hyperparams("LMRobot-R1-v0")
     iface = AgentInterface("LMRobot-R1-v0", hp["env_wrapper"])
-    res = dagger(make_env, make_oracle("R1", markov=True), obs, act, epochs=150, refit_epochs=50, log=None,
+    res = dagger(make_env, make_oracle("R1", "feedback"), obs, act, epochs=150, refit_epochs=50, log=None,
                  policy_kwargs=hp["ppo"]["policy_kwargs"], interface=iface)
     learner = NormalisedPolicy(res.result.policy, res.result.obs_rms)
 
@@ -282,43 +280,42 @@ def test_dagger_policy_beats_random_in_closed_loop(tmp_path, monkeypatch):
 
 def test_warm_start_keeps_the_cloned_actor_during_critic_warmup(demos, tmp_path):
     """--bc-warmstart: PPO starts from the cloned actor, keeps its input statistics
-    fixed, and trains only the value function during the critic warm-up."""
+    fixed, and trains only the value function during the critic warm-up; --resume
+    keeps the run's options and continues its CSV log."""
     import torch
     from stable_baselines3 import PPO
     from stable_baselines3.common.policies import ActorCriticPolicy
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
-    sys.path.insert(0, os.path.join(ROOT, "scripts"))
-    from train_bc import load_pairs
-
     from agents.bc import behaviour_clone, save_bc
-    from agents.config import load_hyperparams, make_agent_env
+    from agents.config import load_hyperparams
+    from agents.demos import load_pairs
+    from agents.policies import make_agent_env
     from agents.wrappers import AgentInterface
 
-    obs, act = load_pairs("lm_envs/R1/oracle-v0")
+    obs, act = load_pairs("lm_envs/R1/oracle-stroke-v0")
     hp = load_hyperparams("LMRobot-R1-v0")
     iface = AgentInterface("LMRobot-R1-v0", hp["env_wrapper"])      # clone in PPO's parametrisation
     res = behaviour_clone(*iface.pairs(obs, act), iface.observation_space, iface.action_space,
                           hp["ppo"]["policy_kwargs"], epochs=5, log_every=0)
-    bc_path = str(tmp_path / "bc" / "policy.zip")
-    save_bc(res, bc_path, "LMRobot-R1-v0", hp["env_wrapper"])
+    bc_dir = str(tmp_path / "bc")
+    save_bc(res, bc_dir, "LMRobot-R1-v0", hp["env_wrapper"])
     cmd = [sys.executable, os.path.join(ROOT, "scripts", "train_ppo.py"), "--env", "LMRobot-R1-v0",
            "--timesteps", "4096", "--n-envs", "2", "--out", str(tmp_path), "--eval-freq", "100000",
-           "--max-episode-steps", "100", "--bc-warmstart", bc_path, "--critic-warmup", "100000",
-           "--anchor-coef", "1.0", "--no-curriculum", "--tag", "ppo_bc"]
+           "--max-episode-steps", "100", "--bc-warmstart", bc_dir, "--critic-warmup", "100000",
+           "--no-curriculum", "--tag", "ppo_bc"]
     out = subprocess.run(cmd, capture_output=True, text=True, timeout=600, env=dict(os.environ, PYTHONPATH=ROOT))
     assert out.returncode == 0, out.stderr[-2000:]
-    assert "anchored to the warm start" in out.stdout
     # a clone of another interface (here: the raw env) is refused with the reason
-    raw_path = str(tmp_path / "raw" / "policy.zip")
-    save_bc(res, raw_path, "LMRobot-R1-v0", [])
-    bad_cmd = [c if c != bc_path else raw_path for c in cmd[:-2]] + ["--tag", "bad"]
+    raw_dir = str(tmp_path / "raw")
+    save_bc(res, raw_dir, "LMRobot-R1-v0", [])
+    bad_cmd = [c if c != bc_dir else raw_dir for c in cmd[:-2]] + ["--tag", "bad"]
     bad = subprocess.run(bad_cmd, capture_output=True, text=True, timeout=600, env=dict(os.environ, PYTHONPATH=ROOT))
     assert bad.returncode != 0 and "env_wrapper" in bad.stderr
     run = tmp_path / "LMRobot-R1-v0" / "ppo_bc" / "seed0"
     assert "curriculum/goal_max" not in (run / "progress.csv").read_text().splitlines()[0]
     ppo = PPO.load(run / "model.zip", device="cpu").policy.state_dict()
-    bc = ActorCriticPolicy.load(bc_path, device="cpu").state_dict()
+    bc = ActorCriticPolicy.load(os.path.join(bc_dir, "policy.zip"), device="cpu").state_dict()
     actor = [k for k in bc if k.startswith(("mlp_extractor.policy_net", "action_net", "log_std"))]
     critic = [k for k in bc if k.startswith(("mlp_extractor.value_net", "value_net"))]
     assert actor and critic
@@ -326,148 +323,78 @@ def test_warm_start_keeps_the_cloned_actor_during_critic_warmup(demos, tmp_path)
     assert any(not torch.equal(ppo[k], bc[k]) for k in critic)
     norm = VecNormalize.load(str(run / "vecnormalize.pkl"), DummyVecEnv([lambda: make_agent_env("LMRobot-R1-v0", str(run))]))
     assert np.array_equal(norm.obs_rms.mean, res.obs_rms.mean)
-    assert json.loads((run / "hyperparams.json").read_text())["anchor_coef"] == 1.0
-    # --resume rebuilds the anchor from the saved warm start (it is not in model.zip)
+    assert json.loads((run / "hyperparams.json").read_text())["bc_warmstart"] == bc_dir
     resumed = subprocess.run([*cmd[:4], "--timesteps", "2048", "--n-envs", "2", "--out", str(tmp_path),
                               "--eval-freq", "100000", "--max-episode-steps", "100", "--tag", "ppo_bc", "--resume"],
                              capture_output=True, text=True, timeout=600, env=dict(os.environ, PYTHONPATH=ROOT))
     assert resumed.returncode == 0, resumed.stderr[-2000:]
-    assert "rebuilt from" in resumed.stdout and bc_path in resumed.stdout
-    # ... and keeps the run's --no-curriculum and its CSV log (continued, not truncated)
     rows = list(csv.DictReader((run / "progress.csv").open()))
     steps = [int(float(r["time/total_timesteps"])) for r in rows]
     assert "curriculum/goal_max" not in rows[0]
     assert steps == sorted(steps) and steps[0] <= 4096 < steps[-1], steps
-    # an anchor needs a clone to anchor to
-    lone = subprocess.run([*cmd[:4], "--timesteps", "512", "--anchor-coef", "1.0", "--out", str(tmp_path), "--tag", "x"],
-                          capture_output=True, text=True, timeout=600, env=dict(os.environ, PYTHONPATH=ROOT))
-    assert lone.returncode != 0 and "--bc-warmstart" in lone.stderr
-
-
-def test_anchored_ppo_kl_is_the_gaussian_closed_form():
-    """AnchoredPPO.anchor_kl = sum over action dims of
-    log(s/s_a) + (s_a^2 + (m_a - m)^2) / (2 s^2) - 1/2, zero at the anchor."""
-    import torch
-
-    from agents.anchored_ppo import AnchoredPPO
-
-    model = AnchoredPPO("MlpPolicy", "Pendulum-v1", n_steps=64, batch_size=64, seed=0, device="cpu", anchor_coef=1.0)
-    model.set_anchor()
-    obs = torch.as_tensor(np.random.default_rng(0).normal(size=(32, 3)), dtype=torch.float32)
-    assert model.anchor_kl(obs).item() == pytest.approx(0.0, abs=1e-7)
-    with torch.no_grad():
-        model.policy.action_net.bias.add_(0.3)
-        model.policy.log_std.add_(0.2)
-    m_a = model.anchor_policy.get_distribution(obs).distribution
-    m = model.policy.get_distribution(obs).distribution
-    s_a, s, d = m_a.stddev, m.stddev, m_a.mean - m.mean
-    expected = (torch.log(s / s_a) + (s_a ** 2 + d ** 2) / (2 * s ** 2) - 0.5).sum(-1).mean()
-    assert model.anchor_kl(obs).item() == pytest.approx(expected.item(), rel=1e-5)
-    assert expected.item() > 0.01
-
-
-def test_anchored_ppo_keeps_the_mean_action_near_its_anchor(tmp_path):
-    """The same PPO updates move the mean action far less with a strong anchor, and
-    the model saves and loads as a plain PPO without the anchor."""
-    import torch
-    from stable_baselines3 import PPO
-
-    from agents.anchored_ppo import AnchoredPPO
-
-    probe = torch.as_tensor(np.random.default_rng(1).uniform(-1, 1, size=(256, 3)), dtype=torch.float32)
-    drift = {}
-    for coef in (0.0, 10.0):
-        model = AnchoredPPO("MlpPolicy", "Pendulum-v1", n_steps=256, batch_size=128, n_epochs=5,
-                            learning_rate=1e-3, seed=0, device="cpu", anchor_coef=coef)
-        model.set_anchor()
-        start = model.policy.get_distribution(probe).distribution.mean.detach()
-        model.learn(1024)
-        end = model.policy.get_distribution(probe).distribution.mean.detach()
-        drift[coef] = (end - start).abs().mean().item()
-    assert drift[10.0] < drift[0.0] / 3, drift
-    model.save(tmp_path / "anchored.zip")
-    plain = PPO.load(tmp_path / "anchored.zip", device="cpu")
-    assert getattr(plain, "anchor_policy", None) is None
-    with pytest.raises(ValueError, match="anchor_coef"):
-        AnchoredPPO("MlpPolicy", "Pendulum-v1", anchor_coef=-1.0)
-    with pytest.raises(ValueError, match="Box"):
-        AnchoredPPO("MlpPolicy", "CartPole-v1", anchor_coef=1.0)
 
 
 def test_demo_runs_the_shipped_agent():
-    """`make demo`'s script: the shipped R3 agent loads, acts through its recorded
-    interface, and the comparison table is printed (one task, no GIF)."""
-    from agents.bc import load_bc
-    from agents.config import make_agent_env
-
-    path = os.path.join(ROOT, "agents", "pretrained", "LMRobot-R3-v0", "policy.zip")
-    policy = load_bc(path)
-    env = make_agent_env("LMRobot-R3-v0", path)       # through the agent's recorded interface
-    obs, _ = env.reset(seed=0)
-    action, _ = policy.predict(obs)
-    assert env.action_space.contains(np.asarray(action, dtype=np.float32))
-    # it is a real R3 agent: the shipped PPO agent solves 97 of the 100 default tasks, all of tasks 0-4
+    """`make demo`'s script: the shipped R3 agent loads as what it is (PPO, with its
+    provenance), acts through its recorded interface, and the comparison is printed."""
     from agents.evaluation import run_episodes
-    eps = run_episodes(lambda: make_agent_env("LMRobot-R3-v0", path, max_episode_steps=800), policy, "shipped", 5)
+    from agents.policies import load_policy, make_agent_env
+
+    path = os.path.join(ROOT, "agents", "pretrained", "LMRobot-R3-v0")
+    agent = load_policy(path)
+    assert agent.algo == "ppo" and agent.env_id == "LMRobot-R3-v0" and agent.meta["timesteps"] > 10 ** 6
+    assert len(agent.meta["commit"]) == 40
+    env = make_agent_env("LMRobot-R3-v0", agent)       # through the agent's recorded interface
+    obs, _ = env.reset(seed=0)
+    action, _ = agent.predict(obs)
+    assert env.action_space.contains(np.asarray(action, dtype=np.float32))
+    # it is a real R3 agent: it solves 97 of the 100 default tasks, all of tasks 0-4
+    eps = run_episodes(lambda: make_agent_env("LMRobot-R3-v0", agent, max_episode_steps=800), agent, "shipped", 5)
     assert sum(e.success for e in eps) >= 4
     res = subprocess.run([sys.executable, os.path.join(ROOT, "scripts", "demo.py"), "--tasks", "1", "--gif", ""],
                          capture_output=True, text=True, timeout=600, env=dict(os.environ, PYTHONPATH=ROOT))
     assert res.returncode == 0, res.stderr[-2000:]
-    for name in ("oracle:stroke", "agent (shipped)", "random"):
+    for name in ("oracle:stroke", "agent (ppo)", "random"):
         assert f"| {name} |" in res.stdout
 
 
 def test_evaluate_pools_clone_seeds_from_a_glob(demos, tmp_path):
-    """evaluate.py bc:<glob>: each matching clone is one training seed of one row."""
-    sys.path.insert(0, os.path.join(ROOT, "scripts"))
-    from train_bc import load_pairs
-
+    """evaluate.py bc:<glob>: each matching saved clone is one training seed of one
+    row, labelled by its algo; a bad spec fails before any episode runs."""
     from agents.bc import behaviour_clone, save_bc
     from agents.config import load_hyperparams
+    from agents.demos import load_pairs
     from agents.wrappers import AgentInterface
 
-    obs, act = load_pairs("lm_envs/R1/oracle-v0")
+    obs, act = load_pairs("lm_envs/R1/oracle-stroke-v0")
     hp = load_hyperparams("LMRobot-R1-v0")
     iface = AgentInterface("LMRobot-R1-v0", hp["env_wrapper"])
     for seed in (0, 1):
         res = behaviour_clone(*iface.pairs(obs, act), iface.observation_space, iface.action_space,
                               hp["ppo"]["policy_kwargs"], epochs=1, seed=seed, log_every=0)
-        save_bc(res, str(tmp_path / "clones" / f"s{seed}" / "policy.zip"), "LMRobot-R1-v0", hp["env_wrapper"])
+        save_bc(res, str(tmp_path / "clones" / f"s{seed}"), "LMRobot-R1-v0", hp["env_wrapper"])
     out = tmp_path / "eval"
-    res = subprocess.run([sys.executable, os.path.join(ROOT, "scripts", "evaluate.py"), "--env", "LMRobot-R1-v0",
-                          "--tasks", "2", "--max-steps", "20", "--out", str(out),
-                          "--policies", f"bc:{tmp_path}/clones/*/policy.zip"], capture_output=True, text=True,
+    script = os.path.join(ROOT, "scripts", "evaluate.py")
+    res = subprocess.run([sys.executable, script, "--env", "LMRobot-R1-v0", "--tasks", "2", "--max-steps", "20",
+                          "--out", str(out), "--policies", f"bc:{tmp_path}/clones/*"], capture_output=True, text=True,
                          timeout=600, env=dict(os.environ, PYTHONPATH=ROOT))
     assert res.returncode == 0, res.stderr[-2000:]
-    assert "| bc | 2 |" in (out / "results.md").read_text()
+    assert f"| bc:{tmp_path}/clones | 2 |" in (out / "results.md").read_text()
     names = {line.split(",")[0] for line in (out / "episodes.csv").read_text().splitlines()[1:]}
     assert names == {f"bc:{tmp_path}/clones/s0", f"bc:{tmp_path}/clones/s1"}
-
-
-def test_action_std_schedule_sets_the_std_and_keeps_it_out_of_the_updates():
-    """ActionStdSchedule: before each rollout the std is start * (end/start)**done
-    (done = 1 - SB3's progress remaining), the same in every action dimension, and
-    PPO's updates do not change it."""
-    from stable_baselines3 import PPO
-
-    from agents.callbacks import ActionStdSchedule
-
-    model = PPO("MlpPolicy", "Pendulum-v1", n_steps=128, batch_size=64, n_epochs=2, seed=0, device="cpu")
-    schedule = ActionStdSchedule(0.5, 0.1)
-    assert schedule.std(1.0) == pytest.approx(0.5) and schedule.std(0.0) == pytest.approx(0.1)
-    model.learn(512, callback=schedule)          # 4 rollouts; the last starts at progress remaining 0.25
-    std = model.policy.log_std.detach().exp().numpy()
-    assert np.allclose(std, 0.5 * 0.2 ** 0.75, rtol=1e-5), std
-    assert not model.policy.log_std.requires_grad
-    with pytest.raises(ValueError, match="start > 0"):
-        ActionStdSchedule(0.3, 0.0)
+    for spec, message in ((f"ppo:{tmp_path}/clones/s0", "holds a bc agent"), ("oracle:plan", "unknown oracle"),
+                          ("agent:/nonexistent/*", "matches")):
+        bad = subprocess.run([sys.executable, script, "--env", "LMRobot-R1-v0", "--tasks", "1",
+                              "--out", str(tmp_path / "bad"), "--policies", "oracle:stroke", spec],
+                             capture_output=True, text=True, timeout=600, env=dict(os.environ, PYTHONPATH=ROOT))
+        assert bad.returncode != 0 and message in bad.stderr and "oracle:stroke: 1 tasks" not in bad.stderr
 
 
 def test_trace_episode_prints_the_agent_next_to_the_oracle_label():
     """scripts/trace_episode.py runs one agent episode with the feedback oracle's label
     in the agent's interface; a spec that is not one trained agent is refused."""
     script = os.path.join(ROOT, "scripts", "trace_episode.py")
-    agent = "bc:" + os.path.join(ROOT, "agents", "pretrained", "LMRobot-R3-v0", "policy.zip")
+    agent = "agent:" + os.path.join(ROOT, "agents", "pretrained", "LMRobot-R3-v0")
     out = subprocess.run([sys.executable, script, "--env", "LMRobot-R3-v0", "--policy", agent, "--task", "0",
                           "--every", "100"], capture_output=True, text=True, timeout=600,
                          env=dict(os.environ, PYTHONPATH=ROOT))
@@ -477,4 +404,4 @@ def test_trace_episode_prints_the_agent_next_to_the_oracle_label():
     assert "end after" in out.stdout and "success=True" in out.stdout     # the shipped agent solves task 0
     bad = subprocess.run([sys.executable, script, "--env", "LMRobot-R3-v0", "--policy", "random"],
                          capture_output=True, text=True, timeout=600, env=dict(os.environ, PYTHONPATH=ROOT))
-    assert bad.returncode != 0 and "one trained agent" in bad.stderr
+    assert bad.returncode != 0 and "one learned agent" in bad.stderr

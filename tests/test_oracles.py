@@ -80,9 +80,9 @@ def test_batched_predict_and_sb3_evaluate_policy():
 
 
 @pytest.mark.parametrize("env_id", list(lm_envs.ENV_IDS))
-def test_markov_oracle_success_small_seeded_set(env_id):
+def test_feedback_oracle_success_small_seeded_set(env_id):
     env = gym.make(env_id)
-    policy = make_oracle(env, markov=True)
+    policy = make_oracle(env, "feedback")
     wins, modes = 0, set()
     for seed in range(1000, 1000 + SMALL["stroke"]):
         term, info, phases, m, slip = run(env, policy, seed)
@@ -94,38 +94,38 @@ def test_markov_oracle_success_small_seeded_set(env_id):
 
 
 @pytest.mark.parametrize("env_id", ["LMRobot-R1-v0", "LMRobot-R3-v0"])
-def test_markov_oracle_is_a_function_of_the_observation(env_id):
+def test_feedback_oracle_is_a_function_of_the_observation(env_id):
     """Along an episode, the running feedback oracle and a fresh one (no history) give
     the same action at every step; the plan-following oracle does not (its plan is
     hidden state), which shows the comparison can tell them apart."""
     env = gym.make(env_id)
-    for markov in (True, False):
-        policy = make_oracle(env, markov=markov)
+    for method in ("feedback", "stroke"):
+        policy = make_oracle(env, method)
         obs, _ = env.reset(seed=5)
         policy.reset()
         differs = 0
         for _ in range(2000):
             action, _ = policy.predict(obs)
-            fresh, _ = make_oracle(env, markov=markov).predict(obs)
+            fresh, _ = make_oracle(env, method).predict(obs)
             differs += not np.array_equal(action, fresh)
             obs, _, term, trunc, _ = env.step(action)
             if term or trunc:
                 break
         assert term
-        if markov:
+        if method == "feedback":
             assert differs == 0
         else:
             assert differs > 0
 
 
-@pytest.mark.parametrize("markov", [False, True])
-def test_oracles_meet_a_tighter_env_tolerance(markov):
+@pytest.mark.parametrize("method", ["stroke", "feedback"])
+def test_oracles_meet_a_tighter_env_tolerance(method):
     """make_oracle(env) holds within 0.4 of the env's tolerance (8 mm at the default
     2 cm): with tolerance=5 mm a fixed 8 mm hold would stop short of success."""
     env = gym.make("LMRobot-R3-v0", tolerance=0.005, max_episode_steps=1500)
-    policy = make_oracle(env, markov=markov)
+    policy = make_oracle(env, method)
     assert policy.hold_tolerance == pytest.approx(0.002)
-    assert make_oracle("LMRobot-R3-v0", markov=markov).hold_tolerance == pytest.approx(0.008)
+    assert make_oracle("LMRobot-R3-v0", method).hold_tolerance == pytest.approx(0.008)
     for seed in (1, 2, 3):
         term, info, *_ = run(env, policy, seed)
         assert term, info
@@ -144,8 +144,40 @@ def test_make_oracle_rejects_bad_input():
         make_oracle(gym.make("LMRobot-R1-v0", control="torque"))
     with pytest.raises(ValueError, match="unknown robot"):
         make_oracle("LMRobot-R9-v0")
-    with pytest.raises(ValueError, match="markov=True .* method='bracket'"):
-        make_oracle("LMRobot-R1-v0", method="bracket", markov=True)
+    with pytest.raises(ValueError, match="acts through the env's own contact-mode actions"):
+        from agents.config import load_hyperparams, wrapper_fn
+        make_oracle(wrapper_fn(load_hyperparams("LMRobot-R1-v0")["env_wrapper"])(gym.make("LMRobot-R1-v0")))
+
+
+@pytest.mark.parametrize("kind", ["sync", "async", "sb3"])
+def test_make_oracle_from_vector_envs_uses_their_params(kind):
+    """Oracles built from Gymnasium Sync/Async vector envs and SB3 VecEnvs act on
+    their batches with the envs' own RobotParams and tolerance."""
+    params = {"tau_max": 1.5, "mu": 0.6}
+    make = lambda: gym.make("LMRobot-R1-v0", params=params, tolerance=0.015, max_episode_steps=400)  # noqa: E731
+    if kind == "sb3":
+        from stable_baselines3.common.vec_env import DummyVecEnv
+        venv = DummyVecEnv([make, make])
+    else:
+        cls = gym.vector.SyncVectorEnv if kind == "sync" else gym.vector.AsyncVectorEnv
+        venv = cls([make, make])
+    oracle = make_oracle(venv, "stroke")
+    assert oracle.model.params.tau_max == 1.5 and oracle.model.params.mu == 0.6
+    assert oracle.hold_tolerance == pytest.approx(0.4 * 0.015)
+    obs = venv.reset(seed=3)[0] if kind != "sb3" else venv.reset()
+    actions, _ = oracle.predict(obs, episode_start=np.ones(2, bool))
+    assert actions.shape == (2, 4)
+    venv.close()
+
+
+def test_make_oracle_from_an_id_uses_its_registered_kwargs():
+    gym.register("LMRobot-R1-Test-v0", entry_point="lm_envs.robots:R1Env",
+                 kwargs={"params": {"mu": 0.7}, "tolerance": 0.01})
+    try:
+        oracle = make_oracle("LMRobot-R1-Test-v0")
+        assert oracle.model.params.mu == 0.7 and oracle.hold_tolerance == pytest.approx(0.004)
+    finally:
+        del gym.registry["LMRobot-R1-Test-v0"]
 
 
 @pytest.mark.slow
@@ -160,8 +192,8 @@ def test_oracle_success_500_tasks(env_id, method):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("env_id", list(lm_envs.ENV_IDS))
-def test_markov_oracle_success_500_tasks(env_id):
+def test_feedback_oracle_success_500_tasks(env_id):
     env = gym.make(env_id)
-    policy = make_oracle(env, markov=True)
+    policy = make_oracle(env, "feedback")
     wins = sum(run(env, policy, seed)[0] for seed in range(500))
     assert wins >= 495

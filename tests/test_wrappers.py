@@ -12,14 +12,14 @@ from lm_envs.robot import Mode
 ENV_IDS = ["LMRobot-R1-v0", "LMRobot-R2-v0", "LMRobot-R3-v0"]
 
 
-@pytest.mark.parametrize("markov", [False, True])
+@pytest.mark.parametrize("method", ["stroke", "feedback"])
 @pytest.mark.parametrize("env_id", ENV_IDS)
-def test_oracle_through_the_agent_parametrisation_still_succeeds(env_id, markov):
+def test_oracle_through_the_agent_parametrisation_still_succeeds(env_id, method):
     """agent_action inverts env_action: the oracle's actions, mapped into the agent's
     space and back, keep its modes and theta1 commands (FREE theta2 is the wrapper's
     clearance servo) and solve the same tasks."""
     env = ContactCommand(gym.make(env_id, max_episode_steps=1500))
-    oracle = make_oracle(env_id, "stroke", markov=markov)
+    oracle = make_oracle(env_id, method)
     k = len(env.modes)
     assert env.action_space.shape == (k + 1,)
     for seed in range(3):

@@ -1,0 +1,311 @@
+"""PPO training as a function: :class:`TrainConfig` in, a run directory out.
+
+Run layout (one directory per run)::
+
+    <out>/<env>/<tag>/seed<k>/
+        model.zip  vecnormalize.pkl      final (or interrupted) model and its normalisation
+        agent.json                       the agent format of agents.policies (algo, env,
+                                         env_wrapper, episode limit, provenance)
+        hyperparams.json                 the PPO arguments and run options it trained with
+        best/best_model.zip              best by the eval callback's mean reward
+        checkpoints/                     model_<steps>_steps.zip (+ vecnormalize)
+        eval/evaluations.npz             EvalCallback log: timesteps, results, successes
+        progress.csv  events.*           CSV and TensorBoard logs
+
+Hyperparameters come from the rl-zoo file (``agents/hyperparams/ppo.yml``), so
+``rl_zoo3.train`` trains the same agent. Evaluation during training runs on a
+separate env seeded 10_000 + seed and reports the success rate. ``resume``
+continues a run in its directory with its saved options. An interrupt
+(KeyboardInterrupt; :func:`train` turns SIGTERM into one) saves a usable model first.
+"""
+from __future__ import annotations
+
+import csv
+import inspect
+import json
+import os
+import signal
+import time
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+
+from lm_envs.extras import require
+
+require("stable_baselines3", "train", "agents.train")
+
+from stable_baselines3 import PPO  # noqa: E402
+from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback, EvalCallback  # noqa: E402
+from stable_baselines3.common.env_util import make_vec_env  # noqa: E402
+from stable_baselines3.common.logger import CSVOutputFormat, configure  # noqa: E402
+from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize  # noqa: E402
+
+from agents.callbacks import CriticWarmup, GoalCurriculum  # noqa: E402
+from agents.config import DEFAULT_HYPERPARAMS, callbacks_from, episode_limit, load_hyperparams, wrapper_fn  # noqa: E402
+from agents.policies import load_obs_rms, read_agent_json, write_agent_json  # noqa: E402
+
+# the run options that hyperparams.json records and resume restores
+RUN_OPTIONS = ("bc_warmstart", "warmstart_std", "no_curriculum", "critic_warmup")
+_NOT_OVERRIDABLE = {"self", "policy", "env", "device", "seed", "verbose", "_init_setup_model"}
+
+
+@dataclass
+class TrainConfig:
+    """One PPO training run.
+
+    Args:
+        env_id: the task, e.g. ``"LMRobot-R3-v0"``.
+        seed: training seed (also names the run directory ``seed<k>``).
+        timesteps: env steps to train (None: ``n_timesteps`` of the conf file);
+            with ``resume``, the steps to add.
+        n_envs: parallel envs (None: ``n_envs`` of the conf file).
+        out: root of the run layout.
+        tag: algo directory name, e.g. ``ppo`` or ``ppo_bc``.
+        conf_file: the rl-zoo hyperparameter file.
+        overrides: PPO keyword arguments replacing the conf file's (rl_zoo3's
+            ``--hyperparams``); unknown names raise ValueError listing the valid ones.
+        resume: continue the run in its directory (its saved options are restored).
+        bc_warmstart: a saved BC agent (directory) whose weights start the policy.
+        warmstart_std: raise a clone's action std to at least this (0: keep it). BC
+            fits a narrow Gaussian (an R3 clone: 0.12) whose log-probabilities PPO's
+            first updates move by nats.
+        critic_warmup: with ``bc_warmstart``: env steps during which only the value
+            function learns (:class:`agents.callbacks.CriticWarmup`).
+        no_curriculum: drop GoalCurriculum from the conf file's callbacks.
+        max_episode_steps: RL episode limit (None: ``agents.config.RL_EPISODE_STEPS``).
+        eval_freq, eval_episodes: evaluation during training (env steps, episodes).
+        checkpoint_freq: env steps between checkpoints.
+        progress_bar: show SB3's progress bar.
+    """
+
+    env_id: str = "LMRobot-R1-v0"
+    seed: int = 0
+    timesteps: int | None = None
+    n_envs: int | None = None
+    out: str = "runs"
+    tag: str = "ppo"
+    conf_file: str = DEFAULT_HYPERPARAMS
+    overrides: dict[str, Any] = field(default_factory=dict)
+    resume: bool = False
+    bc_warmstart: str | None = None
+    warmstart_std: float = 0.0
+    critic_warmup: int = 50_000
+    no_curriculum: bool = False
+    max_episode_steps: int | None = None
+    eval_freq: int = 20_000
+    eval_episodes: int = 20
+    checkpoint_freq: int = 100_000
+    progress_bar: bool = True
+
+    @property
+    def run_dir(self) -> str:
+        return os.path.join(self.out, self.env_id.split(":")[-1], self.tag, f"seed{self.seed}")
+
+    def check(self) -> None:
+        """Raise ValueError on bad options, before anything is written."""
+        for name in ("timesteps", "n_envs", "max_episode_steps"):
+            v = getattr(self, name)
+            if v is not None and not (isinstance(v, int) and v > 0):
+                raise ValueError(f"TrainConfig.{name} must be a positive int or None, got {v!r}")
+        for name in ("eval_freq", "eval_episodes", "checkpoint_freq", "critic_warmup"):
+            v = getattr(self, name)
+            if not (isinstance(v, int) and v >= 0):
+                raise ValueError(f"TrainConfig.{name} must be an int >= 0, got {v!r}")
+        if self.warmstart_std < 0:
+            raise ValueError(f"TrainConfig.warmstart_std must be >= 0, got {self.warmstart_std}")
+        if self.resume and self.overrides:
+            raise ValueError("overrides apply to new runs; a resumed run keeps the hyperparameters saved in its "
+                             "model.zip")
+        valid = set(inspect.signature(PPO.__init__).parameters) - _NOT_OVERRIDABLE
+        unknown = sorted(set(self.overrides) - valid)
+        if unknown:
+            raise ValueError(f"overrides {unknown} are not PPO arguments; valid: {sorted(valid)}")
+        if self.resume and not os.path.isfile(os.path.join(self.run_dir, "model.zip")):
+            raise ValueError(f"resume: no {os.path.join(self.run_dir, 'model.zip')}")
+        if self.bc_warmstart and not os.path.isdir(self.bc_warmstart):
+            raise ValueError(f"bc_warmstart={self.bc_warmstart!r} is not a saved agent directory")
+
+
+def parse_overrides(items: list[str]) -> dict[str, Any]:
+    """rl_zoo3-style ``KEY:VALUE`` items (values parsed as YAML) as a dict."""
+    import yaml
+
+    out = {}
+    for item in items:
+        key, sep, value = item.partition(":")
+        if not sep or not key:
+            raise ValueError(f"hyperparameter overrides take KEY:VALUE items, got {item!r}")
+        parsed = yaml.safe_load(value)
+        if isinstance(parsed, str):      # YAML 1.1 reads 3e-5 (no dot) as a string
+            try:
+                parsed = float(parsed)
+            except ValueError:
+                pass
+        out[key] = parsed
+    return out
+
+
+@dataclass
+class TrainResult:
+    run_dir: str
+    model: Any
+    timesteps: int          # steps trained in this call
+    wall_time: float        # [s]
+    interrupted: bool
+
+
+class ContinuedCSV(CSVOutputFormat):
+    """SB3's CSV log, continuing an existing progress.csv (on resume) instead of
+    truncating it (SB3 opens it with ``w+``)."""
+
+    def __init__(self, filename: str):
+        old = ""
+        if os.path.exists(filename):
+            with open(filename) as fh:
+                old = fh.read()
+        super().__init__(filename)
+        if old.strip():
+            self.file.write(old if old.endswith("\n") else old + "\n")
+            self.file.flush()
+            self.keys = next(csv.reader([old.splitlines()[0]]))
+
+
+def warm_start(policy: Any, clone_dir: str, env_wrapper: list, std: float) -> None:
+    """Load a saved clone's weights into ``policy``, its action std raised to >= ``std``."""
+    import torch
+    from stable_baselines3.common.policies import ActorCriticPolicy
+
+    clone_wrapper = read_agent_json(clone_dir).get("env_wrapper") or []
+    if clone_wrapper != (env_wrapper or []):
+        raise ValueError(f"bc_warmstart: {clone_dir} acts through env_wrapper {clone_wrapper}, this run through "
+                         f"{env_wrapper}; clone with the same conf file")
+    weights = ActorCriticPolicy.load(os.path.join(clone_dir, "policy.zip"), device="cpu").state_dict()
+    policy.load_state_dict(weights, strict=False)
+    if std > 0:
+        with torch.no_grad():
+            policy.log_std.clamp_(min=float(np.log(std)))
+
+
+def _restore_options(cfg: TrainConfig) -> TrainConfig:
+    saved = os.path.join(cfg.run_dir, "hyperparams.json")
+    if not os.path.exists(saved):
+        return cfg
+    with open(saved) as fh:
+        saved = json.load(fh)
+    values = {k: saved[k] for k in RUN_OPTIONS if k in saved and saved[k] is not None}
+    return TrainConfig(**{**asdict(cfg), **values})
+
+
+def _make_envs(cfg: TrainConfig, hp: dict, limit: int) -> tuple[Any, Any]:
+    # DummyVecEnv: these envs step in ~0.3 ms, so subprocesses cost more than they save.
+    # The episode limit goes to gym.make, inside Monitor (see agents/hyperparams/ppo.yml).
+    env_kwargs = {"max_episode_steps": limit}
+    wrap = wrapper_fn(hp["env_wrapper"]) if hp["env_wrapper"] else None
+    n_envs = cfg.n_envs or hp["n_envs"]
+    env = make_vec_env(cfg.env_id, n_envs=n_envs, seed=cfg.seed, vec_env_cls=DummyVecEnv,
+                       env_kwargs=env_kwargs, wrapper_class=wrap)
+    eval_env = make_vec_env(cfg.env_id, n_envs=1, seed=10_000 + cfg.seed, vec_env_cls=DummyVecEnv,
+                            env_kwargs=env_kwargs, wrapper_class=wrap)
+    if hp["normalize"]:
+        vecnorm = os.path.join(cfg.run_dir, "vecnormalize.pkl")
+        if cfg.resume and os.path.exists(vecnorm):
+            env = VecNormalize.load(vecnorm, env)
+        else:
+            env = VecNormalize(env, gamma=hp["ppo"].get("gamma", 0.99))
+            if cfg.bc_warmstart:
+                env.obs_rms = load_obs_rms(cfg.bc_warmstart, frozen=True)  # the clone's inputs, kept fixed
+        eval_env = VecNormalize(eval_env, training=False, norm_reward=False)   # synced by EvalCallback
+    return env, eval_env
+
+
+def _callbacks(cfg: TrainConfig, hp: dict, eval_env: Any, n_envs: int, extra: list) -> list:
+    run_dir = cfg.run_dir
+    evaluator = EvalCallback(eval_env, n_eval_episodes=cfg.eval_episodes, eval_freq=max(1, cfg.eval_freq // n_envs),
+                             log_path=os.path.join(run_dir, "eval"), best_model_save_path=os.path.join(run_dir, "best"),
+                             deterministic=True, verbose=0)
+    log = os.path.join(run_dir, "eval", "evaluations.npz")
+    if cfg.resume and os.path.exists(log):      # continue the learning curve
+        old = np.load(log)
+        evaluator.evaluations_timesteps = list(old["timesteps"])
+        evaluator.evaluations_results = [list(r) for r in old["results"]]
+        evaluator.evaluations_length = [list(r) for r in old["ep_lengths"]]
+        if "successes" in old:
+            evaluator.evaluations_successes = [list(r) for r in old["successes"]]
+        evaluator.best_mean_reward = float(np.max(np.mean(old["results"], axis=1)))
+    out = [evaluator, CheckpointCallback(save_freq=max(1, cfg.checkpoint_freq // n_envs),
+                                         save_path=os.path.join(run_dir, "checkpoints"), name_prefix="model",
+                                         save_vecnormalize=True)]
+    zoo = callbacks_from(hp["callback"])
+    if cfg.no_curriculum:
+        zoo = [cb for cb in zoo if not isinstance(cb, GoalCurriculum)]
+    out += zoo
+    if cfg.bc_warmstart and cfg.critic_warmup > 0:
+        out.append(CriticWarmup(cfg.critic_warmup))
+    return out + list(extra)
+
+
+def train(cfg: TrainConfig, callbacks: list[BaseCallback] | None = None) -> TrainResult:
+    """Train (or, with ``cfg.resume``, continue) one PPO run; see the module docstring.
+
+    ``callbacks`` are added to the run's own (evaluation, checkpoints, the conf
+    file's callbacks): e.g. a sweep's reporting callback."""
+    import torch
+
+    cfg.check()
+    if cfg.resume:
+        cfg = _restore_options(cfg)
+    torch.set_num_threads(1)   # PPO with small MLPs: one thread per process is fastest
+    hp = load_hyperparams(cfg.env_id, cfg.conf_file)
+    hp["ppo"].update(cfg.overrides)
+    n_envs = cfg.n_envs or hp["n_envs"]
+    timesteps = cfg.timesteps or hp["n_timesteps"]
+    limit = cfg.max_episode_steps or episode_limit(cfg.env_id)
+    run_dir = cfg.run_dir
+    os.makedirs(run_dir, exist_ok=True)
+    write_agent_json(run_dir, "ppo", cfg.env_id, hp["env_wrapper"], limit)
+    if not cfg.resume:
+        with open(os.path.join(run_dir, "hyperparams.json"), "w") as fh:
+            json.dump({"ppo": hp["ppo"], "n_envs": n_envs, "conf_file": cfg.conf_file, "overrides": cfg.overrides,
+                       **{k: getattr(cfg, k) for k in RUN_OPTIONS}}, fh, indent=1, default=str)
+    env, eval_env = _make_envs(cfg, hp, limit)
+    model_path = os.path.join(run_dir, "model.zip")
+    if cfg.resume:
+        model = PPO.load(model_path, env=env, device="cpu")
+    else:
+        model = PPO(hp["policy"], env, seed=cfg.seed, device="cpu", verbose=0, **hp["ppo"])
+        if cfg.bc_warmstart:
+            warm_start(model.policy, cfg.bc_warmstart, hp["env_wrapper"], cfg.warmstart_std)
+    logger = configure(run_dir, ["tensorboard"])
+    csv_path = os.path.join(run_dir, "progress.csv")
+    logger.output_formats.append(ContinuedCSV(csv_path) if cfg.resume else CSVOutputFormat(csv_path))
+    model.set_logger(logger)
+    print(f"run {run_dir}: {timesteps:,} steps, {n_envs} envs, hyperparameters {hp['ppo']}", flush=True)
+    start_steps, t0, interrupted = model.num_timesteps, time.time(), False
+    previous = signal.signal(signal.SIGTERM, _interrupt) if _main_thread() else None
+    try:
+        model.learn(total_timesteps=timesteps, callback=_callbacks(cfg, hp, eval_env, n_envs, callbacks or []),
+                    progress_bar=cfg.progress_bar, reset_num_timesteps=not cfg.resume)
+    except KeyboardInterrupt:
+        interrupted = True
+        print("interrupted: saving a usable checkpoint", flush=True)
+    finally:
+        model.save(model_path)
+        if isinstance(env, VecNormalize):
+            env.save(os.path.join(run_dir, "vecnormalize.pkl"))
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+    wall = time.time() - t0
+    done = model.num_timesteps - start_steps
+    print(f"saved {model_path} at {model.num_timesteps:,} steps; wall time {wall:.0f} s "
+          f"({done / max(wall, 1e-9):,.0f} steps/s)", flush=True)
+    return TrainResult(run_dir, model, done, wall, interrupted)
+
+
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
+def _main_thread() -> bool:
+    import threading
+    return threading.current_thread() is threading.main_thread()
