@@ -81,6 +81,52 @@ def brakes_for(model: RobotModel, mode: Mode, phase: Phase) -> tuple[bool, bool]
     return model.has_base and hold, model.has_platform and hold
 
 
+def contact_point_speed(l: float, r: float, s1: float, s12: float, w1: float, w12: float,
+                        vb: float, vp: float) -> float:
+    """Horizontal speed of the foot's contact point relative to the surface [m/s]
+    (the slip speed; 0 when the foot rolls without slipping): shoulder velocity vb,
+    the arm's foot-centre velocity -l sin(th1) w1 - l sin(th1 + th2) w12, the disc's
+    rolling r w12, minus the surface velocity vp."""
+    return vb - l * s1 * w1 - l * s12 * w12 + r * w12 - vp
+
+
+class _TorqueAccount:
+    """Joint torques over the substeps of one env step: last, peaks, summed effort."""
+
+    __slots__ = ("t1", "t2", "peak1", "peak2", "effort")
+
+    def __init__(self) -> None:
+        self.t1 = self.t2 = self.peak1 = self.peak2 = self.effort = 0.0
+
+
+class _ModeStep:
+    """What a mode-control env step reads once (attribute and property look-ups in
+    the substep loop cost more than its arithmetic): parameters and, in a contact
+    mode, the braking accelerations and force limits at the step's theta1."""
+
+    def __init__(self, model: RobotModel, mode: Mode, c_link1) -> None:
+        p = model.params
+        self.l, self.r, self.dt, self.hz = p.l, p.foot_radius, p.dt, p.physics_hz
+        self.tau_max, self.inv_tau2 = p.tau_max, 1.0 / (p.tau_max * p.tau_max)
+        self.mu_eff, self.preload, self.k_vel = (1.0 - p.cone_margin) * p.mu, p.preload, p.k_vel
+        self.f_alpha = min(1.0, p.dt / FORCE_FILTER)
+        self.grav = p.gravity
+        self.fold_guard, self.edge_guard = p.fold_guard, p.edge_guard
+        self.substeps, self.u_max = p.substeps, p.u_max
+        self.clearance, self.lift_speed = p.clearance, p.lift_speed
+        self.lam2 = DLS_DAMPING * DLS_DAMPING
+        self.m_red = model.reduced_mass(mode) if mode != Mode.FREE else 0.0
+        self.a_brake = self.a_edge = self.fx_pos = self.fx_neg = 0.0
+        if mode != Mode.FREE:
+            # braking toward the fold or the stretched-arm edge uses at most half of
+            # what the torque cone allows
+            th1 = Fast.angle(c_link1)
+            self.a_brake = 0.5 * model.max_contact_fx(th1, -math.cos(th1)) / self.m_red
+            self.a_edge = 0.5 * model.max_contact_fx(th1, math.cos(th1)) / self.m_red
+            self.fx_pos = model.max_contact_fx(th1, 1.0)
+            self.fx_neg = model.max_contact_fx(th1, -1.0)
+
+
 class LowLevelController:
     """Runs the substeps of one env step on a :class:`Scene`."""
 
@@ -154,175 +200,192 @@ class LowLevelController:
 
     # ---------------------------------------------------------- mode control
     def step_mode(self, mode: Mode, u1: float, u2: float) -> StepStats:
+        """One env step in mode control: the substeps run phase by phase (a phase loop
+        runs until its phase changes or the step ends)."""
         self.set_mode(mode)
-        sc, model = self.scene, self.model
-        p = model.params
-        l, r, dt, hz = p.l, p.foot_radius, p.dt, p.physics_hz
-        tau_max = p.tau_max
-        mu_eff = (1.0 - p.cone_margin) * p.mu
-        preload = p.preload
-        F = Fast
-        cs, cl1, cl2 = sc.c_space, sc.c_link1, sc.c_link2
-        cb, cp = sc.c_base, sc.c_platform
-        cm1, cm2 = sc.c_motor1, sc.c_motor2
+        k = _ModeStep(self.model, mode, self.scene.c_link1)
         stats = StepStats()
-        peak1 = peak2 = 0.0
-        effort = 0.0
-        t1 = t2 = 0.0
-        m_red = model.reduced_mass(mode) if mode != Mode.FREE else 0.0
-        k_vel = p.k_vel
-        f_alpha = min(1.0, dt / FORCE_FILTER)
-        grav = p.gravity
-        fold_guard = p.fold_guard
-        a_brake = a_edge = fx_pos = fx_neg = 0.0
-        edge_guard = p.edge_guard
-        if mode != Mode.FREE:
-            # braking toward the fold or the stretched-arm edge uses at most half of
-            # what the torque cone allows
-            th1_now = F.angle(cl1)
-            a_brake = 0.5 * model.max_contact_fx(th1_now, -math.cos(th1_now)) / m_red
-            a_edge = 0.5 * model.max_contact_fx(th1_now, math.cos(th1_now)) / m_red
-            fx_pos = model.max_contact_fx(th1_now, 1.0)
-            fx_neg = model.max_contact_fx(th1_now, -1.0)
-        inv_tau2 = 1.0 / (tau_max * tau_max)
-        # parameters read once per env step (attribute and property look-ups in the
-        # substep loop cost more than its arithmetic)
-        substeps = p.substeps
-        u_max, clearance, lift_speed = p.u_max, p.clearance, p.lift_speed
-        lam2 = DLS_DAMPING * DLS_DAMPING
+        acc = _TorqueAccount()
         n = 0
-        while n < substeps:
+        while n < k.substeps:
+            if self.phase == Phase.CONTACT:
+                n = self._contact_substeps(k, u1, n, stats, acc)
+            else:
+                n = self._servo_substeps(k, u1, u2, n, stats, acc)
+        stats.torque = (acc.t1, acc.t2)
+        stats.torque_peak = (acc.peak1, acc.peak2)
+        stats.effort = acc.effort / k.substeps
+        return stats
+
+    def _contact_substeps(self, k: "_ModeStep", u1: float, n: int, stats: StepStats,
+                          acc: "_TorqueAccount") -> int:
+        """CONTACT substeps from substep n: the leaf-rate command u1 as a contact force
+        inside the torque cone, braked short of the fold and of the stretched arm.
+        Returns the next substep (the foot leaving the surface hands over to TOUCHDOWN)."""
+        sc = self.scene
+        F = Fast
+        cs, cl1, cl2, cb, cp = sc.c_space, sc.c_link1, sc.c_link2, sc.c_base, sc.c_platform
+        l, r, dt, tau_max = k.l, k.r, k.dt, k.tau_max
+        fold_guard, edge_guard, k_vel, m_red = k.fold_guard, k.edge_guard, k.k_vel, k.m_red
+        peak1, peak2, effort, inv_tau2 = acc.peak1, acc.peak2, acc.effort, k.inv_tau2
+        t1 = t2 = 0.0
+        while n < k.substeps:
             th1 = F.angle(cl1)
             th12 = F.angle(cl2)
             s1, c1 = math.sin(th1), math.cos(th1)
             s12, c12 = math.sin(th12), math.cos(th12)
-            h = l * s1 + l * s12
-            phase = self.phase
-            if phase == Phase.CONTACT and h > LOST_CONTACT_GAP:
+            if l * s1 + l * s12 > LOST_CONTACT_GAP:
                 # the foot left the surface: torques would spin a free arm; recover
                 self._set_phase(Phase.TOUCHDOWN)
                 stats.extra["lost_contact"] = stats.extra.get("lost_contact", 0) + 1
-                phase = Phase.TOUCHDOWN
-            if phase == Phase.CONTACT:
-                w1 = F.angular_velocity(cl1)
-                w12 = F.angular_velocity(cl2)
-                vb = F.velocity(cb).x if cb is not None else 0.0
-                vp = F.velocity(cp).x if cp is not None else 0.0
-                # slip: contact-point velocity relative to the surface
-                v_cp = vb - l * s1 * w1 - l * s12 * w12 + r * w12 - vp
-                stats.slip += abs(v_cp) * dt
-                stats.contact_substeps += 1
-                want = (2.0 * l * s1 + r) * u1
-                off = l * c1 + l * c12   # foot offset from the shoulder; d(off)/dt = -d(delta)/dt
-                if off * want > 0.0:     # heading for the fold: brake to stop at fold_guard
-                    room = abs(off) - fold_guard - abs(vb - vp) / k_vel  # loop lag
-                    vlim = math.sqrt(2.0 * a_brake * room) if room > 0.0 else 0.0
-                    if abs(want) > vlim:
-                        want = math.copysign(vlim, want)
-                        stats.fold_guard = True
-                elif off * want < 0.0:   # stretching the arm: brake to stop at theta1 = edge_guard from 0 or pi
-                    th_e = edge_guard if c1 > 0.0 else math.pi - edge_guard
-                    room = (abs(2.0 * l * (math.cos(th_e) - c1) + r * (th_e - th1))
-                            - abs(vb - vp) / k_vel)
-                    if (th1 - th_e) * (th1 - 0.5 * math.pi) >= 0.0:
-                        room = 0.0       # already at or past the edge
-                    vlim = math.sqrt(2.0 * a_edge * room) if room > 0.0 else 0.0
-                    if abs(want) > vlim:
-                        want = math.copysign(vlim, want)
-                        stats.edge_guard = True
-                if abs(off) < 0.5 * fold_guard:
-                    fx_w = 0.0           # no normal force to be had at the fold: coast
+                break
+            w1 = F.angular_velocity(cl1)
+            w12 = F.angular_velocity(cl2)
+            vb = F.velocity(cb).x if cb is not None else 0.0
+            vp = F.velocity(cp).x if cp is not None else 0.0
+            stats.slip += abs(contact_point_speed(l, r, s1, s12, w1, w12, vb, vp)) * dt
+            stats.contact_substeps += 1
+            want = (2.0 * l * s1 + r) * u1
+            off = l * c1 + l * c12   # foot offset from the shoulder; d(off)/dt = -d(delta)/dt
+            if off * want > 0.0:     # heading for the fold: brake to stop at fold_guard
+                room = abs(off) - fold_guard - abs(vb - vp) / k_vel  # loop lag
+                vlim = math.sqrt(2.0 * k.a_brake * room) if room > 0.0 else 0.0
+                if abs(want) > vlim:
+                    want = math.copysign(vlim, want)
                     stats.fold_guard = True
-                else:
-                    fx_w = m_red * k_vel * (want - (vb - vp))
-                    # never ask more than the torque cone gives unsaturated at this theta1
-                    if fx_w > fx_pos:
-                        fx_w = fx_pos
-                    elif fx_w < -fx_neg:
-                        fx_w = -fx_neg
-                # smooth the demand: steps in torque on a stiff light chain lift the foot
-                fx_w = self.fx_filtered = self.fx_filtered + f_alpha * (fx_w - self.fx_filtered)
-                fx, fy, t1, t2, scale = allocate(l, mu_eff, preload, tau_max, s1, c1, s12, c12, fx_w)
-                if scale < stats.saturation:
-                    stats.saturation = scale
-                if grav:
-                    g1, g2 = self._gravity_torques(c1, c12)
-                    t1 = max(-tau_max, min(tau_max, t1 + g1))
-                    t2 = max(-tau_max, min(tau_max, t2 + g2))
-                F.set_torque(cl1, t1 - t2)
-                F.set_torque(cl2, t2)
-                F.step(cs, dt)
+            elif off * want < 0.0:   # stretching the arm: brake to stop at theta1 = edge_guard from 0 or pi
+                th_e = edge_guard if c1 > 0.0 else math.pi - edge_guard
+                room = (abs(2.0 * l * (math.cos(th_e) - c1) + r * (th_e - th1))
+                        - abs(vb - vp) / k_vel)
+                if (th1 - th_e) * (th1 - 0.5 * math.pi) >= 0.0:
+                    room = 0.0       # already at or past the edge
+                vlim = math.sqrt(2.0 * k.a_edge * room) if room > 0.0 else 0.0
+                if abs(want) > vlim:
+                    want = math.copysign(vlim, want)
+                    stats.edge_guard = True
+            if abs(off) < 0.5 * fold_guard:
+                fx_w = 0.0           # no normal force to be had at the fold: coast
+                stats.fold_guard = True
             else:
-                jy1 = l * c1 + l * c12
-                jy2 = l * c12
-                approach = phase == Phase.TOUCHDOWN and self._touchdown_needs_approach(c1, c12, h)
-                if phase == Phase.FREE or approach:
-                    umax = u_max
-                    if approach:
-                        # far above, or on the wrong elbow branch: servo in joint space to the
-                        # configuration at clearance above the touch-down point first
-                        th1_t, th2_t = self._approach_target
-                        a = APPROACH_GAIN * (th1_t - th1)
-                        b = APPROACH_GAIN * wrap_angle(th2_t - (th12 - th1))
-                        a = max(-2 * umax, min(2 * umax, a))
-                        b = max(-2 * umax, min(2 * umax, b))
-                    else:
-                        a = max(-umax, min(umax, u1))
-                        b = max(-umax, min(umax, u2))
-                    vy = jy1 * a + jy2 * b
-                    vmin = CLEARANCE_GAIN * (clearance - h)
-                    if vy < vmin:
-                        corr = (vmin - vy) / (jy1 * jy1 + jy2 * jy2 + 1e-9)
-                        a += corr * jy1
-                        b += corr * jy2
-                    lo = edge_guard - th1          # FREE keeps theta1 where contact strokes live
-                    hi = math.pi - edge_guard - th1
-                    a = max(CLEARANCE_GAIN * lo, min(CLEARANCE_GAIN * hi, a))
-                    a = max(-2 * umax, min(2 * umax, a))
-                    b = max(-2 * umax, min(2 * umax, b))
-                else:
-                    jx1 = -l * s1 - l * s12
-                    jx2 = -l * s12
-                    if phase == Phase.LIFTOFF:
-                        vx, vy = 0.0, lift_speed
-                        if h >= clearance:
-                            self._set_phase(Phase.FREE)
-                    else:  # TOUCHDOWN
-                        xr = l * c1 + l * c12
-                        vx = 5.0 * (self.touchdown_x - xr)
-                        vy = -max(0.05, min(lift_speed, 10.0 * h))
-                        if h <= TOUCH_GAP:
-                            self._set_phase(Phase.CONTACT)
-                            F.set_rate(cm1, 0.0)
-                            F.set_rate(cm2, 0.0)
-                            continue  # same substep, now as CONTACT
-                    # damped least squares: qdot = J^T (J J^T + lam^2 I)^-1 v
-                    a11 = jx1 * jx1 + jx2 * jx2 + lam2
-                    a12 = jx1 * jy1 + jx2 * jy2
-                    a22 = jy1 * jy1 + jy2 * jy2 + lam2
-                    det = a11 * a22 - a12 * a12
-                    z1 = (a22 * vx - a12 * vy) / det
-                    z2 = (a11 * vy - a12 * vx) / det
-                    a = jx1 * z1 + jy1 * z2
-                    b = jx2 * z1 + jy2 * z2
-                    umax = 2.0 * u_max
-                    a = max(-umax, min(umax, a))
-                    b = max(-umax, min(umax, b))
-                F.set_rate(cm1, -a)
-                F.set_rate(cm2, -b)
-                F.step(cs, dt)
-                t1 = -F.impulse(cm1) * hz
-                t2 = -F.impulse(cm2) * hz
+                fx_w = m_red * k_vel * (want - (vb - vp))
+                # never ask more than the torque cone gives unsaturated at this theta1
+                if fx_w > k.fx_pos:
+                    fx_w = k.fx_pos
+                elif fx_w < -k.fx_neg:
+                    fx_w = -k.fx_neg
+            # smooth the demand: steps in torque on a stiff light chain lift the foot
+            fx_w = self.fx_filtered = self.fx_filtered + k.f_alpha * (fx_w - self.fx_filtered)
+            fx, fy, t1, t2, scale = allocate(l, k.mu_eff, k.preload, tau_max, s1, c1, s12, c12, fx_w)
+            if scale < stats.saturation:
+                stats.saturation = scale
+            if k.grav:
+                g1, g2 = self._gravity_torques(c1, c12)
+                t1 = max(-tau_max, min(tau_max, t1 + g1))
+                t2 = max(-tau_max, min(tau_max, t2 + g2))
+            F.set_torque(cl1, t1 - t2)
+            F.set_torque(cl2, t2)
+            F.step(cs, dt)
             n += 1
             if abs(t1) > peak1:
                 peak1 = abs(t1)
             if abs(t2) > peak2:
                 peak2 = abs(t2)
             effort += (t1 * t1 + t2 * t2) * inv_tau2
-        stats.torque = (t1, t2)
-        stats.torque_peak = (peak1, peak2)
-        stats.effort = effort / substeps
-        return stats
+            acc.t1, acc.t2 = t1, t2
+        acc.peak1, acc.peak2, acc.effort = peak1, peak2, effort
+        return n
+
+    def _servo_substeps(self, k: "_ModeStep", u1: float, u2: float, n: int, stats: StepStats,
+                        acc: "_TorqueAccount") -> int:
+        """FREE, LIFTOFF and TOUCHDOWN substeps from substep n: the motors servo joint
+        rates (FREE: the command, kept above the clearance and inside the edge guard;
+        touch-down from afar: a joint-space approach; lift-off and the final descent:
+        a vertical foot velocity by damped least squares). Returns the next substep
+        (a completed touch-down hands over to CONTACT in the same substep)."""
+        sc = self.scene
+        F = Fast
+        cs, cl1, cl2, cm1, cm2 = sc.c_space, sc.c_link1, sc.c_link2, sc.c_motor1, sc.c_motor2
+        l, dt, hz, u_max, edge_guard = k.l, k.dt, k.hz, k.u_max, k.edge_guard
+        clearance, lift_speed, lam2 = k.clearance, k.lift_speed, k.lam2
+        peak1, peak2, effort, inv_tau2 = acc.peak1, acc.peak2, acc.effort, k.inv_tau2
+        while n < k.substeps:
+            phase = self.phase
+            if phase == Phase.CONTACT:
+                break
+            th1 = F.angle(cl1)
+            th12 = F.angle(cl2)
+            s1, c1 = math.sin(th1), math.cos(th1)
+            s12, c12 = math.sin(th12), math.cos(th12)
+            h = l * s1 + l * s12
+            jy1 = l * c1 + l * c12
+            jy2 = l * c12
+            approach = phase == Phase.TOUCHDOWN and self._touchdown_needs_approach(c1, c12, h)
+            if phase == Phase.FREE or approach:
+                umax = u_max
+                if approach:
+                    # far above, or on the wrong elbow branch: servo in joint space to the
+                    # configuration at clearance above the touch-down point first
+                    th1_t, th2_t = self._approach_target
+                    a = APPROACH_GAIN * (th1_t - th1)
+                    b = APPROACH_GAIN * wrap_angle(th2_t - (th12 - th1))
+                    a = max(-2 * umax, min(2 * umax, a))
+                    b = max(-2 * umax, min(2 * umax, b))
+                else:
+                    a = max(-umax, min(umax, u1))
+                    b = max(-umax, min(umax, u2))
+                vy = jy1 * a + jy2 * b
+                vmin = CLEARANCE_GAIN * (clearance - h)
+                if vy < vmin:
+                    corr = (vmin - vy) / (jy1 * jy1 + jy2 * jy2 + 1e-9)
+                    a += corr * jy1
+                    b += corr * jy2
+                lo = edge_guard - th1          # FREE keeps theta1 where contact strokes live
+                hi = math.pi - edge_guard - th1
+                a = max(CLEARANCE_GAIN * lo, min(CLEARANCE_GAIN * hi, a))
+                a = max(-2 * umax, min(2 * umax, a))
+                b = max(-2 * umax, min(2 * umax, b))
+            else:
+                jx1 = -l * s1 - l * s12
+                jx2 = -l * s12
+                if phase == Phase.LIFTOFF:
+                    vx, vy = 0.0, lift_speed
+                    if h >= clearance:
+                        self._set_phase(Phase.FREE)
+                else:  # TOUCHDOWN
+                    xr = l * c1 + l * c12
+                    vx = 5.0 * (self.touchdown_x - xr)
+                    vy = -max(0.05, min(lift_speed, 10.0 * h))
+                    if h <= TOUCH_GAP:
+                        self._set_phase(Phase.CONTACT)
+                        F.set_rate(cm1, 0.0)
+                        F.set_rate(cm2, 0.0)
+                        break  # same substep, now as CONTACT
+                # damped least squares: qdot = J^T (J J^T + lam^2 I)^-1 v
+                a11 = jx1 * jx1 + jx2 * jx2 + lam2
+                a12 = jx1 * jy1 + jx2 * jy2
+                a22 = jy1 * jy1 + jy2 * jy2 + lam2
+                det = a11 * a22 - a12 * a12
+                z1 = (a22 * vx - a12 * vy) / det
+                z2 = (a11 * vy - a12 * vx) / det
+                a = jx1 * z1 + jy1 * z2
+                b = jx2 * z1 + jy2 * z2
+                umax = 2.0 * u_max
+                a = max(-umax, min(umax, a))
+                b = max(-umax, min(umax, b))
+            F.set_rate(cm1, -a)
+            F.set_rate(cm2, -b)
+            F.step(cs, dt)
+            t1 = -F.impulse(cm1) * hz
+            t2 = -F.impulse(cm2) * hz
+            n += 1
+            if abs(t1) > peak1:
+                peak1 = abs(t1)
+            if abs(t2) > peak2:
+                peak2 = abs(t2)
+            effort += (t1 * t1 + t2 * t2) * inv_tau2
+            acc.t1, acc.t2 = t1, t2
+        acc.peak1, acc.peak2, acc.effort = peak1, peak2, effort
+        return n
 
     def settle(self, seconds: float = 0.1) -> None:
         """Press the foot with the preload, sliders braked, so that a fresh scene
@@ -388,8 +451,7 @@ class LowLevelController:
                 w12 = F.angular_velocity(cl2)
                 vb = F.velocity(cb).x if cb is not None else 0.0
                 vp = F.velocity(cp).x if cp is not None else 0.0
-                v_cp = vb - l * s1 * w1 - l * s12 * w12 + r * w12 - vp
-                stats.slip += abs(v_cp) * dt
+                stats.slip += abs(contact_point_speed(l, r, s1, s12, w1, w12, vb, vp)) * dt
                 stats.contact_substeps += 1
             F.set_torque(cl1, t1 - t2)
             F.set_torque(cl2, t2)

@@ -201,3 +201,45 @@ def test_human_render_opens_window_lazily():
     assert env.unwrapped._renderer.window is not None
     env.close()
     env.close()
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_goal_env_passes_sb3_check_env_as_users_call_it(env_id):
+    """SB3's checker calls env.compute_reward on what gym.make returns; a flat env
+    must not look like a goal env."""
+    from stable_baselines3.common.env_checker import check_env
+
+    goal = gym.make(env_id, obs_format="goal")
+    check_env(goal)
+    assert callable(goal.compute_reward)
+    flat = gym.make(env_id)
+    check_env(flat)
+    assert not hasattr(flat, "compute_reward")
+
+
+def test_her_trains_on_the_goal_env_with_a_short_episode_limit():
+    """The documented HER set-up: max_episode_steps below learning_starts."""
+    from stable_baselines3 import SAC, HerReplayBuffer
+
+    env = gym.make("LMRobot-R1-v0", obs_format="goal", max_episode_steps=50)
+    model = SAC("MultiInputPolicy", env, replay_buffer_class=HerReplayBuffer, learning_starts=100, device="cpu",
+                policy_kwargs={"net_arch": [16, 16]}, seed=0)
+    model.learn(160)
+    assert model.num_timesteps == 160 and model.replay_buffer.size() == 160   # sampled after 3 episodes ended
+
+
+def test_reward_terms_in_info_sum_to_the_reward_and_weights_are_kwargs():
+    env = gym.make("LMRobot-R1-v0", control="torque")
+    heavy = gym.make("LMRobot-R1-v0", control="torque", slip_weight=1000.0, effort_weight=0.0)
+    env.reset(seed=1), heavy.reset(seed=1)
+    rng = np.random.default_rng(0)
+    terms = ("reward_progress", "reward_success", "reward_slip", "reward_effort")
+    for _ in range(40):
+        a = rng.uniform(-1, 1, 2).astype(np.float32)
+        _, r, *_, info = env.step(a)
+        _, rh, *_, ih = heavy.step(a)
+        assert r == pytest.approx(sum(info[t] for t in terms), abs=1e-12)
+        assert ih["reward_slip"] == pytest.approx(10 * info["reward_slip"]) and ih["reward_effort"] == 0.0
+        assert info["slip_event"] == (info["slip"] > lm_envs.SLIP_EVENT)
+    with pytest.raises(ValueError, match="slip_weight"):
+        gym.make("LMRobot-R1-v0", slip_weight=-1.0)

@@ -1,0 +1,76 @@
+"""The built wheel, installed (not editable) in a fresh venv, is the whole product:
+the quick start, the hyperparameters and the shipped agent work from it."""
+import glob
+import os
+import subprocess
+import sys
+import textwrap
+
+import pytest
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+CHECK = textwrap.dedent("""
+    import os, sys
+    import gymnasium as gym
+    import lm_envs, baselines, agents
+    from agents.config import load_hyperparams
+    from agents.evaluation import run_episodes
+    from agents.policies import load_policy, make_agent_env
+    from baselines import make_oracle
+    venv = sys.prefix
+    for mod in (lm_envs, baselines, agents):
+        assert mod.__file__.startswith(venv), (mod.__file__, venv)
+    # quick start (README)
+    env = gym.make("LMRobot-R3-v0")
+    oracle = make_oracle(env, "stroke")
+    obs, info = env.reset(seed=0)
+    for _ in range(400):
+        obs, reward, terminated, truncated, info = env.step(oracle.predict(obs)[0])
+        if terminated or truncated:
+            break
+    assert info["is_success"], info
+    for env_id in lm_envs.ENV_IDS:
+        assert load_hyperparams(env_id)["env_wrapper"]
+    path = os.path.join(os.path.dirname(agents.__file__), "pretrained", "LMRobot-R3-v0")
+    agent = load_policy(path)
+    eps = run_episodes(lambda: make_agent_env("LMRobot-R3-v0", agent, max_episode_steps=800), agent, "shipped", 2)
+    assert all(e.success for e in eps), eps
+    print("wheel ok", agent.algo, agent.meta["timesteps"])
+""")
+
+
+def test_installed_wheel_runs_the_quick_start_and_the_shipped_agent(tmp_path):
+    build = subprocess.run([sys.executable, "-m", "pip", "wheel", ROOT, "--no-deps", "-q", "-w", str(tmp_path / "dist")],
+                           capture_output=True, text=True, timeout=600)
+    assert build.returncode == 0, build.stderr[-3000:]
+    wheel, = glob.glob(str(tmp_path / "dist" / "lm_envs-*.whl"))
+    venv = tmp_path / "venv"
+    subprocess.run([sys.executable, "-m", "venv", "--system-site-packages", str(venv)], check=True, timeout=300)
+    py = str(venv / "bin" / "python")
+    inst = subprocess.run([py, "-m", "pip", "install", "-q", "--no-deps", wheel], capture_output=True, text=True,
+                          timeout=300)
+    assert inst.returncode == 0, inst.stderr[-3000:]
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    run = subprocess.run([py, "-c", CHECK], capture_output=True, text=True, timeout=600, cwd=str(tmp_path), env=env)
+    assert run.returncode == 0 and "wheel ok ppo" in run.stdout, run.stderr[-3000:]
+
+
+def test_core_packages_import_without_torch_and_agents_name_the_extra():
+    """lm_envs and baselines never need torch; agents says which extra to install."""
+    code = textwrap.dedent("""
+        import sys
+        sys.modules["torch"] = None              # as if torch were not installed
+        sys.modules["stable_baselines3"] = None
+        import gymnasium as gym, lm_envs, baselines
+        env = gym.make("LMRobot-R1-v0")
+        baselines.make_oracle(env).predict(env.reset(seed=0)[0])
+        try:
+            import agents
+        except ImportError as err:
+            print("ERR", err)
+    """)
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300,
+                         env=dict(os.environ, PYTHONPATH=ROOT))
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert 'pip install "lm_envs[train]"' in out.stdout
