@@ -174,8 +174,8 @@ class FeedbackExecutor(Executor):
     MLP) can represent it and DAgger gets the same label for a state however it was
     reached. The plan-following :class:`Executor` keeps hidden state (which leg it is
     on, where a multi-stroke period was centred); re-planning it from scratch every
-    step fails (e.g. a touch-down in progress is re-planned as a FREE swing:
-    ``scripts/bc_diagnostics.py``).
+    step fails (e.g. a touch-down in progress is re-planned as a FREE swing;
+    docs/experiments.md).
 
     The rules, per contact segment ``d`` (the delta change a contact mode still has
     to make: R1 xi* - xi in LOCOMOTION, R2 -(alpha* - alpha) in MANIPULATION, R3 both):

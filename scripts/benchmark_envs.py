@@ -4,8 +4,8 @@ same scene measured in the same run. Prints a Markdown table.
 
     python scripts/benchmark_envs.py [--steps 3000]
 
-ratio = (time of one env.step) / (substeps x time of one bare space.step).
-Targets (issue 2): ratio <= 2 in torque control, <= 3 in mode control.
+ratio = (time of one env.step) / (substeps x time of one bare space.step): the
+Python cost around the physics (controller, observation, info).
 """
 from __future__ import annotations
 

@@ -55,7 +55,7 @@ def summarise(env_id: str, method: str, results: list[dict]) -> str:
         f"| {env_id} | {method} | {len(results)} | {100.0 * len(ok) / len(results):.1f} % | "
         f"{np.mean(times):.1f} | {np.percentile(times, 95):.1f} | "
         f"{np.mean([r['switches'] for r in results]):.1f} | "
-        f"{np.mean([r['slip_events'] for r in results]):.2f} | {np.median(plan):.3f} |",
+        f"{np.mean([r['slip_events'] for r in results]):.2f} | {f'{np.median(plan):.3f}' if len(plan) else '–'} |",
     ]
     return "\n".join(rows)
 
