@@ -91,12 +91,23 @@ def contact_point_speed(l: float, r: float, s1: float, s12: float, w1: float, w1
 
 
 class _TorqueAccount:
-    """Joint torques over the substeps of one env step: last, peaks, summed effort."""
+    """Joint torques over the substeps of one env step: last, peaks, summed effort
+    (sum of (tau1^2 + tau2^2) / tau_max^2)."""
 
-    __slots__ = ("t1", "t2", "peak1", "peak2", "effort")
+    __slots__ = ("t1", "t2", "peak1", "peak2", "effort", "inv_tau2")
 
-    def __init__(self) -> None:
+    def __init__(self, inv_tau2: float) -> None:
         self.t1 = self.t2 = self.peak1 = self.peak2 = self.effort = 0.0
+        self.inv_tau2 = inv_tau2
+
+    def add(self, t1: float, t2: float) -> None:
+        """Account one substep's torques."""
+        self.t1, self.t2 = t1, t2
+        if abs(t1) > self.peak1:
+            self.peak1 = abs(t1)
+        if abs(t2) > self.peak2:
+            self.peak2 = abs(t2)
+        self.effort += (t1 * t1 + t2 * t2) * self.inv_tau2
 
 
 class _ModeStep:
@@ -205,7 +216,7 @@ class LowLevelController:
         self.set_mode(mode)
         k = _ModeStep(self.model, mode, self.scene.c_link1)
         stats = StepStats()
-        acc = _TorqueAccount()
+        acc = _TorqueAccount(k.inv_tau2)
         n = 0
         while n < k.substeps:
             if self.phase == Phase.CONTACT:
@@ -227,7 +238,7 @@ class LowLevelController:
         cs, cl1, cl2, cb, cp = sc.c_space, sc.c_link1, sc.c_link2, sc.c_base, sc.c_platform
         l, r, dt, tau_max = k.l, k.r, k.dt, k.tau_max
         fold_guard, edge_guard, k_vel, m_red = k.fold_guard, k.edge_guard, k.k_vel, k.m_red
-        peak1, peak2, effort, inv_tau2 = acc.peak1, acc.peak2, acc.effort, k.inv_tau2
+        add = acc.add
         t1 = t2 = 0.0
         while n < k.substeps:
             th1 = F.angle(cl1)
@@ -286,13 +297,7 @@ class LowLevelController:
             F.set_torque(cl2, t2)
             F.step(cs, dt)
             n += 1
-            if abs(t1) > peak1:
-                peak1 = abs(t1)
-            if abs(t2) > peak2:
-                peak2 = abs(t2)
-            effort += (t1 * t1 + t2 * t2) * inv_tau2
-            acc.t1, acc.t2 = t1, t2
-        acc.peak1, acc.peak2, acc.effort = peak1, peak2, effort
+            add(t1, t2)
         return n
 
     def _servo_substeps(self, k: "_ModeStep", u1: float, u2: float, n: int, stats: StepStats,
@@ -307,7 +312,7 @@ class LowLevelController:
         cs, cl1, cl2, cm1, cm2 = sc.c_space, sc.c_link1, sc.c_link2, sc.c_motor1, sc.c_motor2
         l, dt, hz, u_max, edge_guard = k.l, k.dt, k.hz, k.u_max, k.edge_guard
         clearance, lift_speed, lam2 = k.clearance, k.lift_speed, k.lam2
-        peak1, peak2, effort, inv_tau2 = acc.peak1, acc.peak2, acc.effort, k.inv_tau2
+        add = acc.add
         while n < k.substeps:
             phase = self.phase
             if phase == Phase.CONTACT:
@@ -378,13 +383,7 @@ class LowLevelController:
             t1 = -F.impulse(cm1) * hz
             t2 = -F.impulse(cm2) * hz
             n += 1
-            if abs(t1) > peak1:
-                peak1 = abs(t1)
-            if abs(t2) > peak2:
-                peak2 = abs(t2)
-            effort += (t1 * t1 + t2 * t2) * inv_tau2
-            acc.t1, acc.t2 = t1, t2
-        acc.peak1, acc.peak2, acc.effort = peak1, peak2, effort
+            add(t1, t2)
         return n
 
     def settle(self, seconds: float = 0.1) -> None:
