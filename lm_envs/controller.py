@@ -81,13 +81,24 @@ def brakes_for(model: RobotModel, mode: Mode, phase: Phase) -> tuple[bool, bool]
     return model.has_base and hold, model.has_platform and hold
 
 
-def contact_point_speed(l: float, r: float, s1: float, s12: float, w1: float, w12: float,
-                        vb: float, vp: float) -> float:
-    """Horizontal speed of the foot's contact point relative to the surface [m/s]
-    (the slip speed; 0 when the foot rolls without slipping): shoulder velocity vb,
-    the arm's foot-centre velocity -l sin(th1) w1 - l sin(th1 + th2) w12, the disc's
-    rolling r w12, minus the surface velocity vp."""
-    return vb - l * s1 * w1 - l * s12 * w12 + r * w12 - vp
+def slip_substep(stats: StepStats, cl1, cl2, cb, cp, l: float, r: float, s1: float, s12: float,
+                 dt: float) -> tuple[float, float]:
+    """Account one contact substep's slip in ``stats`` and return the slider
+    velocities (vb, vp) [m/s] it read.
+
+    Slip is the horizontal speed of the foot's contact point relative to the
+    surface (0 when the disc rolls without slipping): the shoulder velocity vb, the
+    arm's foot-centre velocity -l sin(th1) w1 - l sin(th1 + th2) w12, the disc's
+    rolling r w12, minus the surface velocity vp; integrated over the substep.
+    ``cl1``, ``cl2``, ``cb``, ``cp``: Chipmunk bodies of the links, base, platform."""
+    F = Fast
+    w1 = F.angular_velocity(cl1)
+    w12 = F.angular_velocity(cl2)
+    vb = F.velocity(cb).x if cb is not None else 0.0
+    vp = F.velocity(cp).x if cp is not None else 0.0
+    stats.slip += abs(vb - l * s1 * w1 - l * s12 * w12 + r * w12 - vp) * dt
+    stats.contact_substeps += 1
+    return vb, vp
 
 
 class _TorqueAccount:
@@ -250,12 +261,7 @@ class LowLevelController:
                 self._set_phase(Phase.TOUCHDOWN)
                 stats.extra["lost_contact"] = stats.extra.get("lost_contact", 0) + 1
                 break
-            w1 = F.angular_velocity(cl1)
-            w12 = F.angular_velocity(cl2)
-            vb = F.velocity(cb).x if cb is not None else 0.0
-            vp = F.velocity(cp).x if cp is not None else 0.0
-            stats.slip += abs(contact_point_speed(l, r, s1, s12, w1, w12, vb, vp)) * dt
-            stats.contact_substeps += 1
+            vb, vp = slip_substep(stats, cl1, cl2, cb, cp, l, r, s1, s12, dt)
             want = (2.0 * l * s1 + r) * u1
             off = l * c1 + l * c12   # foot offset from the shoulder; d(off)/dt = -d(delta)/dt
             if off * want > 0.0:     # heading for the fold: brake to stop at fold_guard
@@ -446,12 +452,7 @@ class LowLevelController:
                 sc.set_brakes(hb and not touching, hp and not touching)
                 was_touching = touching
             if touching:
-                w1 = F.angular_velocity(cl1)
-                w12 = F.angular_velocity(cl2)
-                vb = F.velocity(cb).x if cb is not None else 0.0
-                vp = F.velocity(cp).x if cp is not None else 0.0
-                stats.slip += abs(contact_point_speed(l, r, s1, s12, w1, w12, vb, vp)) * dt
-                stats.contact_substeps += 1
+                slip_substep(stats, cl1, cl2, cb, cp, l, r, s1, s12, dt)
             F.set_torque(cl1, t1 - t2)
             F.set_torque(cl2, t2)
             F.step(cs, dt)
