@@ -63,7 +63,8 @@ def test_set_state_continues_the_original_rollout_bit_for_bit(env_id, control, o
             traj.append(env.step(a))
         for k, st in snaps.items():
             env.set_state(copy.deepcopy(st))
-            for j in range(k, min(k + 12, len(actions))):
+            horizon = len(actions) if k == 1 else k + 12      # the first snapshot: to the end (89 steps)
+            for j in range(k, min(horizon, len(actions))):
                 obs, rew, term, trunc, info = env.step(actions[j])
                 ref = traj[j]
                 assert _same(obs, ref[0]) and rew == ref[1] and term == ref[2], (seed, k, j)
