@@ -194,3 +194,22 @@ def save_bc(result: BCResult, directory: str, env_id: str, env_wrapper: list | N
     """Save a clone as a saved agent (:func:`agents.policies.save_policy`, algo "bc")."""
     return save_policy(directory, result.policy, result.obs_rms, "bc", env_id, env_wrapper, max_episode_steps,
                        **extra)
+
+
+def clone_oracle(env_id: str, observations: np.ndarray, actions: np.ndarray, expert: str = "feedback",
+                 dagger_iterations: int = 4, dagger_episodes: int = 50, epochs: int = 150, refit_epochs: int = 50,
+                 seed: int = 0, conf_file: str | None = None, log: Callable[[str], None] | None = print
+                 ) -> DaggerResult:
+    """The project's cloning recipe: BC on oracle demonstrations, then DAgger with the
+    same oracle as labeller, in PPO's network and agent interface (the conf file's
+    entry), so that PPO can start from the clone (``TrainConfig.bc_warmstart``)."""
+    from agents.config import DEFAULT_HYPERPARAMS, episode_limit, load_hyperparams
+    from agents.wrappers import AgentInterface
+    from baselines import make_oracle
+
+    hp = load_hyperparams(env_id, conf_file or DEFAULT_HYPERPARAMS)
+    limit = episode_limit(env_id)
+    return dagger(lambda: gym.make(env_id, max_episode_steps=limit), make_oracle(env_id, expert), observations,
+                  actions, iterations=dagger_iterations, episodes=dagger_episodes, epochs=epochs,
+                  refit_epochs=refit_epochs, policy_kwargs=hp["ppo"].get("policy_kwargs"), seed=seed,
+                  interface=AgentInterface(env_id, hp["env_wrapper"]), log=log)

@@ -3,7 +3,6 @@ data) and the env_wrapper / callback lists they name."""
 from __future__ import annotations
 
 import importlib
-import json
 import os
 from typing import Any, Callable
 
@@ -15,14 +14,28 @@ DEFAULT_HYPERPARAMS = os.path.join(os.path.dirname(__file__), "hyperparams", "pp
 ZOO_ONLY_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "env_wrapper", "callback")
 
 
-def load_hyperparams(env_id: str, path: str = DEFAULT_HYPERPARAMS) -> dict[str, Any]:
-    """The zoo entry for env_id: {'n_envs', 'n_timesteps', 'policy', 'normalize',
-    'env_wrapper', 'callback', 'ppo': kwargs for stable_baselines3.PPO}."""
-    import yaml
+CONTROLS = ("mode", "torque")
 
+
+def hyperparams_key(env_id: str, control: str = "mode") -> str:
+    """The conf-file key of an env id: the id in mode control (rl-zoo's key),
+    ``"<control>/<id>"`` otherwise."""
+    if control not in CONTROLS:
+        raise ValueError(f"control={control!r} is not valid; choose one of {list(CONTROLS)}")
+    key = env_id.split(":")[-1]
+    return key if control == "mode" else f"{control}/{key}"
+
+
+def load_hyperparams(env_id: str, path: str = DEFAULT_HYPERPARAMS, control: str = "mode") -> dict[str, Any]:
+    """The zoo entry for env_id (and control, see :func:`hyperparams_key`): {'n_envs',
+    'n_timesteps', 'policy', 'normalize', 'env_wrapper', 'callback', 'ppo': kwargs for
+    stable_baselines3.PPO}."""
+    from lm_envs.extras import require
+
+    yaml = require("yaml", "train", "reading hyperparameter files")
     with open(path) as fh:
         table = yaml.safe_load(fh)
-    key = env_id.split(":")[-1]
+    key = hyperparams_key(env_id, control)
     if key not in table:
         raise ValueError(f"no hyperparameters for {key!r} in {path}; have {sorted(table)}")
     entry = dict(table[key])

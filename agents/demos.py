@@ -62,6 +62,30 @@ def collect(env_id: str, method: str = "feedback", episodes: int = 200, seed0: i
     return dataset
 
 
+def oracle_pairs(env_id: str, method: str = "feedback", episodes: int = 200, seed0: int = DEMO_SEED0,
+                 max_episode_steps: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """(observation, action) pairs of ``episodes`` oracle episodes, in memory (the
+    same episodes :func:`collect` records, without Minari)."""
+    from baselines import make_oracle
+
+    kwargs = {"max_episode_steps": max_episode_steps} if max_episode_steps else {}
+    env = gym.make(env_id, **kwargs)
+    policy = make_oracle(env, method)
+    obs_all, act_all = [], []
+    for k in range(episodes):
+        obs, _ = env.reset(seed=seed0 + k)
+        policy.reset()
+        while True:
+            action, _ = policy.predict(obs)
+            obs_all.append(obs)
+            act_all.append(action)
+            obs, _, term, trunc, _ = env.step(action)
+            if term or trunc:
+                break
+    env.close()
+    return np.asarray(obs_all, dtype=np.float64), np.asarray(act_all, dtype=np.float32)
+
+
 def load_pairs(dataset_id: str) -> tuple[np.ndarray, np.ndarray]:
     """All (observation, action) pairs of a Minari dataset (the final observation of
     each episode, which has no action, is dropped)."""

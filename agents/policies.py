@@ -2,8 +2,9 @@
 
 A saved agent is a directory::
 
-    agent.json      format and format_version, algo ("ppo", "bc"), env id, env_wrapper
-                    (the agent interface it acts through), max_episode_steps, and
+    agent.json      format and format_version, algo ("ppo", "bc"), env id, env_kwargs
+                    (e.g. control), env_wrapper (the agent interface it acts through),
+                    max_episode_steps, and
                     provenance: lm_envs version and git commit it was made with,
                     training timesteps
     policy.zip      the SB3 ActorCriticPolicy (no optimiser state)
@@ -109,7 +110,7 @@ def write_agent_json(directory: str, algo: str, env_id: str, env_wrapper: list |
         raise ValueError(f"algo={algo!r} is not valid; choose one of {list(ALGOS)}")
     meta = {"format": FORMAT, "format_version": FORMAT_VERSION, "algo": algo, "env": env_id,
             "env_wrapper": list(env_wrapper or []), "max_episode_steps": max_episode_steps,
-            **provenance(), **extra}
+            "env_kwargs": dict(extra.pop("env_kwargs", None) or {}), **provenance(), **extra}
     os.makedirs(directory, exist_ok=True)
     with open(os.path.join(directory, AGENT_FILE), "w") as fh:
         json.dump(meta, fh, indent=1)
@@ -180,13 +181,15 @@ def load_policy(path: str) -> LoadedAgent:
 
 
 def make_agent_env(env_id: str, agent: "LoadedAgent | str | None" = None, **make_kwargs: Any) -> gym.Env:
-    """``gym.make(env_id, **make_kwargs)`` seen through the agent's env_wrapper (the
-    interface it was trained with; None: the raw env)."""
+    """``gym.make(env_id, **env_kwargs, **make_kwargs)`` seen through the agent's
+    env_wrapper: the env kwargs (e.g. ``control``) and the interface the agent was
+    trained with (None: the raw env)."""
     from agents.config import wrapper_fn
 
-    env = gym.make(env_id, **make_kwargs)
     if isinstance(agent, str):
         agent = LoadedAgent(path=agent, meta=read_agent_json(agent))
+    env_kwargs = dict(agent.meta.get("env_kwargs") or {}) if agent is not None else {}
+    env = gym.make(env_id, **{**env_kwargs, **make_kwargs})
     spec = agent.env_wrapper if agent is not None else []
     return wrapper_fn(spec)(env) if spec else env
 

@@ -56,6 +56,9 @@ class TrainConfig:
 
     Args:
         env_id: the task, e.g. ``"LMRobot-R3-v0"``.
+        env_kwargs: keyword arguments of ``gym.make`` (e.g. ``{"control": "torque"}``);
+            recorded in agent.json, so that evaluation rebuilds the same env. The
+            conf file's entry is chosen by ``control`` (agents.config.hyperparams_key).
         seed: training seed (also names the run directory ``seed<k>``).
         timesteps: env steps to train (None: ``n_timesteps`` of the conf file);
             with ``resume``, the steps to add.
@@ -80,6 +83,7 @@ class TrainConfig:
     """
 
     env_id: str = "LMRobot-R1-v0"
+    env_kwargs: dict[str, Any] = field(default_factory=dict)
     seed: int = 0
     timesteps: int | None = None
     n_envs: int | None = None
@@ -97,6 +101,10 @@ class TrainConfig:
     eval_episodes: int = 20
     checkpoint_freq: int = 100_000
     progress_bar: bool = True
+
+    @property
+    def control(self) -> str:
+        return self.env_kwargs.get("control", "mode")
 
     @property
     def run_dir(self) -> str:
@@ -125,6 +133,11 @@ class TrainConfig:
             raise ValueError(f"resume: no {os.path.join(self.run_dir, 'model.zip')}")
         if self.bc_warmstart and not os.path.isdir(self.bc_warmstart):
             raise ValueError(f"bc_warmstart={self.bc_warmstart!r} is not a saved agent directory")
+        if "max_episode_steps" in self.env_kwargs:
+            raise ValueError("give the episode limit as TrainConfig.max_episode_steps, not in env_kwargs")
+        import gymnasium as gym
+        gym.make(self.env_id, **self.env_kwargs).close()      # unknown or bad env kwargs raise here
+        load_hyperparams(self.env_id, self.conf_file, self.control)
 
 
 def parse_overrides(items: list[str]) -> dict[str, Any]:
@@ -135,7 +148,7 @@ def parse_overrides(items: list[str]) -> dict[str, Any]:
     for item in items:
         key, sep, value = item.partition(":")
         if not sep or not key:
-            raise ValueError(f"hyperparameter overrides take KEY:VALUE items, got {item!r}")
+            raise ValueError(f"expected KEY:VALUE items, got {item!r}")
         parsed = yaml.safe_load(value)
         if isinstance(parsed, str):      # YAML 1.1 reads 3e-5 (no dot) as a string
             try:
@@ -200,7 +213,7 @@ def _restore_options(cfg: TrainConfig) -> TrainConfig:
 def _make_envs(cfg: TrainConfig, hp: dict, limit: int) -> tuple[Any, Any]:
     # DummyVecEnv: these envs step in ~0.3 ms, so subprocesses cost more than they save.
     # The episode limit goes to gym.make, inside Monitor (see agents/hyperparams/ppo.yml).
-    env_kwargs = {"max_episode_steps": limit}
+    env_kwargs = {**cfg.env_kwargs, "max_episode_steps": limit}
     wrap = wrapper_fn(hp["env_wrapper"]) if hp["env_wrapper"] else None
     n_envs = cfg.n_envs or hp["n_envs"]
     env = make_vec_env(cfg.env_id, n_envs=n_envs, seed=cfg.seed, vec_env_cls=DummyVecEnv,
@@ -256,17 +269,18 @@ def train(cfg: TrainConfig, callbacks: list[BaseCallback] | None = None) -> Trai
     if cfg.resume:
         cfg = _restore_options(cfg)
     torch.set_num_threads(1)   # PPO with small MLPs: one thread per process is fastest
-    hp = load_hyperparams(cfg.env_id, cfg.conf_file)
+    hp = load_hyperparams(cfg.env_id, cfg.conf_file, cfg.control)
     hp["ppo"].update(cfg.overrides)
     n_envs = cfg.n_envs or hp["n_envs"]
     timesteps = cfg.timesteps or hp["n_timesteps"]
     limit = cfg.max_episode_steps or episode_limit(cfg.env_id)
     run_dir = cfg.run_dir
     os.makedirs(run_dir, exist_ok=True)
-    write_agent_json(run_dir, "ppo", cfg.env_id, hp["env_wrapper"], limit)
+    write_agent_json(run_dir, "ppo", cfg.env_id, hp["env_wrapper"], limit, env_kwargs=cfg.env_kwargs)
     if not cfg.resume:
         with open(os.path.join(run_dir, "hyperparams.json"), "w") as fh:
             json.dump({"ppo": hp["ppo"], "n_envs": n_envs, "conf_file": cfg.conf_file, "overrides": cfg.overrides,
+                       "env_kwargs": cfg.env_kwargs,
                        **{k: getattr(cfg, k) for k in RUN_OPTIONS}}, fh, indent=1, default=str)
     env, eval_env = _make_envs(cfg, hp, limit)
     model_path = os.path.join(run_dir, "model.zip")

@@ -24,7 +24,8 @@ def main() -> None:
     from stable_baselines3 import PPO
     steps = PPO.load(f"{args.run_dir}/model.zip", device="cpu").num_timesteps
     save_policy(args.out, run.policy, run.obs_rms, run.algo, run.env_id, run.env_wrapper,
-                run.meta.get("max_episode_steps"), timesteps=steps, source=args.run_dir)
+                run.meta.get("max_episode_steps"), env_kwargs=run.meta.get("env_kwargs"), timesteps=steps,
+                source=args.run_dir)
     print(f"wrote {args.out} ({steps:,} training steps)")
 
 

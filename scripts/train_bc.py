@@ -21,15 +21,13 @@ import json
 import os
 import time
 
-import gymnasium as gym
 import torch
 
 import lm_envs  # noqa: F401
-from agents.bc import dagger, save_bc
+from agents.bc import clone_oracle, save_bc
 from agents.config import DEFAULT_HYPERPARAMS, episode_limit, load_hyperparams
 from agents.demos import default_dataset_id, load_pairs
-from agents.wrappers import AgentInterface
-from baselines import ORACLE_METHODS, make_oracle
+from baselines import ORACLE_METHODS
 from lm_envs.observation import robot_name
 
 
@@ -51,14 +49,11 @@ def main() -> None:
     obs, act = load_pairs(args.dataset_id or default_dataset_id(args.env, args.expert))
     limit = episode_limit(args.env)
     hp = load_hyperparams(args.env, args.conf_file)
-    interface = AgentInterface(args.env, hp["env_wrapper"])
     print(f"expert: {args.expert} oracle; behaviour cloning on {len(obs)} demonstrated pairs, then {args.dagger} "
           f"DAgger iterations; agent interface {hp['env_wrapper'] or 'raw env'}")
     t0 = time.time()
-    res = dagger(lambda: gym.make(args.env, max_episode_steps=limit), make_oracle(args.env, args.expert), obs, act,
-                 iterations=args.dagger, episodes=args.dagger_episodes, epochs=args.epochs,
-                 refit_epochs=args.refit_epochs, policy_kwargs=hp["ppo"].get("policy_kwargs"), seed=args.seed,
-                 interface=interface)
+    res = clone_oracle(args.env, obs, act, args.expert, args.dagger, args.dagger_episodes, args.epochs,
+                       args.refit_epochs, args.seed, args.conf_file)
     out = args.out or f"runs/bc/{robot_name(args.env)}"
     save_bc(res.result, out, args.env, hp["env_wrapper"], limit, expert=args.expert, pairs=len(res.observations))
     with open(os.path.join(out, "bc_log.json"), "w") as fh:

@@ -24,6 +24,9 @@ from agents.train import TrainConfig, parse_overrides, train
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--env", default="LMRobot-R1-v0")
+    ap.add_argument("--env-kwargs", nargs="+", default=[], metavar="KEY:VALUE",
+                    help="gym.make keyword arguments, e.g. control:torque (values parsed as YAML); "
+                         "control picks the conf file's entry")
     ap.add_argument("--timesteps", type=int, default=None, help="default: n_timesteps of the conf file")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--n-envs", type=int, default=None, help="default: n_envs of the conf file")
@@ -46,7 +49,7 @@ def main() -> None:
     ap.add_argument("--checkpoint-freq", type=int, default=100_000)
     args = ap.parse_args()
     try:
-        cfg = TrainConfig(env_id=args.env, seed=args.seed, timesteps=args.timesteps, n_envs=args.n_envs,
+        cfg = TrainConfig(env_id=args.env, env_kwargs=parse_overrides(args.env_kwargs), seed=args.seed, timesteps=args.timesteps, n_envs=args.n_envs,
                           out=args.out, tag=args.tag, conf_file=args.conf_file,
                           overrides=parse_overrides(args.hyperparams), resume=args.resume,
                           bc_warmstart=args.bc_warmstart, warmstart_std=args.warmstart_std,

@@ -12,8 +12,7 @@ import numpy as np
 import pytest
 
 import lm_envs
-from lm_envs import Mode, RobotParams
-from lm_envs.controller import Phase
+from lm_envs import Mode
 
 ENV_IDS = lm_envs.ENV_IDS
 

@@ -47,3 +47,17 @@ LMRobot-R3-v0:
     - agents.wrappers.ContactCommand: {contact_speed: 0.5, hysteresis: 0.5}
     - agents.wrappers.MirrorSymmetry
     - agents.wrappers.RelativeObservation: {fine_scale: 0.05}
+
+# Torque control (env kwarg control="torque": the raw, non-decoupled problem; key
+# "<control>/<env id>", read by agents.config.load_hyperparams(env_id, control=...),
+# not by rl_zoo3, which keys by env id only). No agent interface: the action is the
+# joint torques (R3: and the two brake scores); the same PPO and goal curriculum.
+torque/LMRobot-R1-v0: &torque
+  <<: *defaults
+  env_wrapper: []
+
+torque/LMRobot-R2-v0:
+  <<: *torque
+
+torque/LMRobot-R3-v0:
+  <<: *torque
