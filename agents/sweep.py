@@ -112,13 +112,21 @@ def load_sweep(path: str, out: str | None = None) -> SweepSpec:
         if a["trainer"] not in TRAINERS:
             raise ValueError(f"{path}: trainer {a['trainer']!r} is not valid; choose one of {list(TRAINERS)}")
         _unknown(set(a.get("bc") or {}), BC_KEYS, f"{path}: bc of {a['name']}")
+        steps = a.get("timesteps")
+        if isinstance(steps, dict):
+            unknown_ids = sorted(set(steps) - {e["id"] for e in envs})
+            if unknown_ids:
+                raise ValueError(f"{path}: {a['name']}: timesteps for {unknown_ids}, which are not among the envs")
+        elif steps is not None and not isinstance(steps, int):
+            raise ValueError(f"{path}: {a['name']}: timesteps must be an int or a mapping env id -> int")
         a["controls"] = list(a.get("controls") or (["mode"] if a["trainer"] in CLONING else ["mode", "torque"]))
         if a["trainer"] in CLONING and a["controls"] != ["mode"]:
             raise ValueError(f"{path}: {a['name']}: the {a['trainer']} trainer clones the mode-control oracle; "
                              f"its controls can only be ['mode']")
         algos.append(a)
-    if len({a["name"] for a in algos}) != len(algos):
-        raise ValueError(f"{path}: algorithm names must be unique")
+    pairs = [(a["name"], c) for a in algos for c in a["controls"]]
+    if len(set(pairs)) != len(pairs):
+        raise ValueError(f"{path}: two algorithms share a name and a control; names must be unique per control")
     seeds = raw["seeds"]
     if not (isinstance(seeds, list) and all(isinstance(s, int) and s >= 0 for s in seeds)):
         raise ValueError(f"{path}: seeds must be a list of ints >= 0, got {seeds!r}")
@@ -171,11 +179,32 @@ def trial_configs(spec: SweepSpec) -> list[dict]:
             continue
         out.append({"root": spec.root, "variant": _variant(env), "env_id": env["id"], "env_kwargs": env["kwargs"],
                     "algo": algo["name"], "trainer": algo["trainer"], "tag": _tag(algo, point, env), "seed": seed,
-                    "timesteps": algo.get("timesteps"), "overrides": {**(algo.get("hyperparams") or {}), **point},
+                    "timesteps": _steps(algo, env), "overrides": {**(algo.get("hyperparams") or {}), **point},
                     "bc": dict(algo.get("bc") or {}), "warmstart_std": float(algo.get("warmstart_std", 0.0)),
                     "critic_warmup": algo.get("critic_warmup"), "no_curriculum": bool(algo.get("no_curriculum",
                                                                                               algo["trainer"] == "ppo_bc")),
                     "train": dict(spec.train)})
+    return out
+
+
+def _steps(algo: dict, env: dict) -> int | None:
+    steps = algo.get("timesteps")
+    return steps.get(env["id"]) if isinstance(steps, dict) else steps
+
+
+def select(trials: list[dict], only: dict[str, list[str]] | None) -> list[dict]:
+    """The trials matching every ``only`` filter (keys: env, algo, control, seed), e.g.
+    ``{"env": ["LMRobot-R1-v0"], "algo": ["ppo"]}``: a part of a sweep."""
+    if not only:
+        return trials
+    fields = {"env": lambda t: t["env_id"], "algo": lambda t: t["algo"],
+              "control": lambda t: t["env_kwargs"].get("control", "mode"), "seed": lambda t: str(t["seed"])}
+    bad = sorted(set(only) - set(fields))
+    if bad:
+        raise ValueError(f"--only: unknown key(s) {bad}; valid: {sorted(fields)}")
+    out = [t for t in trials if all(fields[k](t) in set(v) for k, v in only.items())]
+    if not out:
+        raise ValueError(f"--only {only} selects no trial")
     return out
 
 
@@ -328,8 +357,35 @@ def _train_clone(trial: dict, out_dir: str) -> dict:
 
 
 # ------------------------------------------------------------ the evaluation
-def evaluate_spec(variant: dict, spec: str, evaluation: dict) -> tuple[str, list[tuple[str, str, list]]]:
-    """Evaluate one policy spec on the variant's seeded tasks (a Ray task's body)."""
+def evaluate_spec(variant: dict, spec: str, evaluation: dict, cache: str | None = None
+                  ) -> tuple[str, list[tuple[str, str, list]]]:
+    """Evaluate one policy spec on the variant's seeded tasks (a Ray task's body).
+
+    ``cache``: a folder for the episodes; a result is reused while the policy (for a
+    run: its model.zip) and the evaluation settings are unchanged."""
+    import hashlib
+
+    from agents.evaluation import Episode
+
+    path = None
+    if cache:
+        model = spec.partition(":")[2]
+        stamp = os.path.getmtime(os.path.join(model, "model.zip")) if spec.startswith("agent:") else 0
+        key = json.dumps([variant, spec, evaluation, stamp], sort_keys=True, default=str)
+        path = os.path.join(cache, hashlib.sha256(key.encode()).hexdigest()[:20] + ".json")
+        if os.path.isfile(path):
+            with open(path) as fh:
+                saved = json.load(fh)
+            return spec, [(g, n, [Episode(**e) for e in eps]) for g, n, eps in saved]
+    result = _evaluate(variant, spec, evaluation)
+    if path:
+        os.makedirs(cache, exist_ok=True)
+        with open(path, "w") as fh:
+            json.dump([(g, n, [e.row() for e in eps]) for g, n, eps in result], fh)
+    return spec, result
+
+
+def _evaluate(variant: dict, spec: str, evaluation: dict) -> list[tuple[str, str, list]]:
     import lm_envs  # noqa: F401  (registers the envs in the Ray worker)
     from agents.config import episode_limit
     from agents.evaluation import run_episodes
@@ -343,7 +399,7 @@ def evaluate_spec(variant: dict, spec: str, evaluation: dict) -> tuple[str, list
             eps = run_episodes(lambda: make_agent_env(env_id, entry.agent, max_episode_steps=limit), entry.policy,
                                entry.name, evaluation["tasks"], evaluation["task_set"], deterministic=not sampled)
             out.append((entry.group + (" (sampled)" if sampled else ""), entry.name, eps))
-    return spec, out
+    return out
 
 
 def evaluation_jobs(spec: SweepSpec) -> list[tuple[list[str], dict, str]]:
@@ -377,33 +433,35 @@ class SweepResult:
 
 
 def run_sweep(spec: SweepSpec, address: str | None = None, resume: bool = False,
-              max_concurrent: int | None = None, verbose: int = 1) -> SweepResult:
-    """Run every trial of the sweep on Ray Tune, evaluate everything, write the report."""
+              max_concurrent: int | None = None, verbose: int = 1,
+              only: dict[str, list[str]] | None = None) -> SweepResult:
+    """Run the sweep's trials (``only``: a part of them, see :func:`select`) on Ray
+    Tune, evaluate everything the sweep has finished so far, write the report."""
     ray = require("ray", "sweep", "sweeps")
     from ray import tune
 
     root = spec.root
-    exp_dir = os.path.join(root, "ray")
+    trials = select(trial_configs(spec), only)
+    name = "ray" if not only else "ray-" + "-".join(f"{k}={','.join(sorted(v))}" for k, v in sorted(only.items()))
+    exp_dir = os.path.join(root, name)
     if os.path.isdir(exp_dir) and not resume:
-        raise ValueError(f"{root} already holds a sweep: pass --resume to continue it, or choose another --out")
+        raise ValueError(f"{exp_dir} already holds this sweep: pass --resume to continue it, or choose another --out")
     os.makedirs(root, exist_ok=True)
     with open(os.path.join(root, "sweep.json"), "w") as fh:          # what this sweep ran
         json.dump(asdict(spec), fh, indent=1)
     if not ray.is_initialized():
         ray.init(address=address, include_dashboard=False, log_to_driver=verbose > 1,
                  **({} if address else {"num_cpus": os.cpu_count()}))
-    trials = trial_configs(spec)
     trainable = tune.with_resources(run_trial, {"cpu": float(spec.resources.get("cpu", 1))})
     param_space: dict[str, Any] = {"trial": tune.grid_search(trials)}
     tune_config = tune.TuneConfig(max_concurrent_trials=max_concurrent, reuse_actors=False)
     if "optuna" in spec.search:
         param_space["search"], tune_config = _optuna(spec, max_concurrent)
         param_space["trial"] = trials[0]
-    run_config = tune.RunConfig(name="ray", storage_path=root, verbose=verbose,
+    run_config = tune.RunConfig(name=name, storage_path=root, verbose=verbose,
                                 failure_config=tune.FailureConfig(max_failures=0))
-    name_exp = os.path.join(root, "ray")
-    if resume and tune.Tuner.can_restore(name_exp):
-        tuner = tune.Tuner.restore(name_exp, trainable, resume_unfinished=True, resume_errored=True)
+    if resume and tune.Tuner.can_restore(exp_dir):
+        tuner = tune.Tuner.restore(exp_dir, trainable, resume_unfinished=True, resume_errored=True)
     else:
         tuner = tune.Tuner(trainable, param_space=param_space, tune_config=tune_config, run_config=run_config)
     started = time.time()
@@ -444,7 +502,8 @@ def _evaluate_all(spec: SweepSpec) -> dict[str, dict[str, list[list]]]:
     import ray
 
     task = ray.remote(num_cpus=1)(evaluate_spec)
-    refs = [(variants, task.remote(env, s, spec.evaluation)) for variants, env, s in evaluation_jobs(spec)]
+    cache = os.path.join(spec.root, "eval_cache")
+    refs = [(variants, task.remote(env, s, spec.evaluation, cache)) for variants, env, s in evaluation_jobs(spec)]
     out: dict[str, dict[str, list[list]]] = {}
     for variants, ref in refs:
         _, entries = ray.get(ref)

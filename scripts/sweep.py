@@ -4,7 +4,7 @@ then the evaluation of everything next to the oracles and one aggregated report.
 
     python scripts/sweep.py sweeps/smoke.yml                      # Ray on this machine
     python scripts/sweep.py sweeps/smoke.yml --resume             # skips finished trials
-    python scripts/sweep.py sweeps/benchmark.yml --max-concurrent 2
+    python scripts/sweep.py sweeps/benchmark.yml --only env=LMRobot-R1-v0 algo=ppo control=mode   # a part
     python scripts/sweep.py sweeps/benchmark.yml --address 10.0.0.5:6379   # an existing Ray cluster
 
 Writes <out>/<name>/: runs/ (the run layout of train_ppo.py, readable by
@@ -27,7 +27,17 @@ def main() -> None:
     ap.add_argument("--resume", action="store_true", help="continue the sweep in its output folder")
     ap.add_argument("--max-concurrent", type=int, default=None, help="trials at once (default: as CPUs allow)")
     ap.add_argument("--out", default=None, help="output root (default: the file's 'out', else sweeps_out)")
+    ap.add_argument("--only", nargs="+", default=[], metavar="KEY=V1,V2",
+                    help="run a part of the sweep: trials whose env, algo, control or seed is listed, e.g. "
+                         "env=LMRobot-R1-v0,LMRobot-R2-v0 algo=ppo control=mode (the report covers every "
+                         "finished trial)")
     args = ap.parse_args()
+    only = {}
+    for item in args.only:
+        key, sep, values = item.partition("=")
+        if not sep or not values:
+            ap.error(f"--only takes KEY=V1,V2 items, got {item!r}")
+        only[key] = values.split(",")
     try:
         from agents.sweep import load_sweep, run_sweep
         spec = load_sweep(args.sweep, out=args.out)
@@ -36,7 +46,8 @@ def main() -> None:
     except ValueError as err:
         ap.error(str(err))
     try:
-        result = run_sweep(spec, address=args.address, resume=args.resume, max_concurrent=args.max_concurrent)
+        result = run_sweep(spec, address=args.address, resume=args.resume, max_concurrent=args.max_concurrent,
+                           only=only)
     except ValueError as err:
         ap.error(str(err))
     print(f"{result.trials} trials ({result.trained} trained now, {len(result.errors)} failed); "

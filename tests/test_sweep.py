@@ -127,3 +127,38 @@ def test_sweep_runs_resumes_and_runs_on_a_cluster_by_address(tmp_path):
         assert (out / "cluster" / "runs" / "LMRobot-R2-v0" / "ppo" / "seed3" / "trial.json").exists()
     finally:
         subprocess.run([ray, "stop", "--force"], capture_output=True, text=True, timeout=300, env=env)
+
+
+def test_only_selects_a_part_and_timesteps_per_env(tmp_path):
+    from agents.sweep import load_sweep, select, trial_configs
+
+    spec = load_sweep(os.path.join(ROOT, "sweeps", "benchmark.yml"), out=str(tmp_path))
+    part = select(trial_configs(spec), {"env": ["LMRobot-R1-v0", "LMRobot-R2-v0"], "algo": ["ppo"],
+                                        "control": ["mode"]})
+    assert len(part) == 10 and {t["timesteps"] for t in part} == {400_000}
+    r3 = select(trial_configs(spec), {"env": ["LMRobot-R3-v0"], "algo": ["ppo"], "control": ["mode"]})
+    assert {t["timesteps"] for t in r3} == {1_500_000}
+    with pytest.raises(ValueError, match="unknown key"):
+        select(trial_configs(spec), {"robot": ["R1"]})
+    with pytest.raises(ValueError, match="selects no trial"):
+        select(trial_configs(spec), {"seed": ["99"]})
+    with pytest.raises(ValueError, match="not among the envs"):
+        load_sweep(_write(tmp_path, """
+            name: y
+            envs: [LMRobot-R1-v0]
+            algorithms: [{name: ppo, trainer: ppo, timesteps: {LMRobot-R3-v0: 10}}]
+            seeds: [0]
+        """), out=str(tmp_path))
+
+
+def test_evaluation_results_are_cached_per_policy(tmp_path):
+    from agents.sweep import evaluate_spec
+
+    ev = {"oracles": ["stroke"], "random": False, "tasks": 2, "task_set": 0, "sampled": False, "max_steps": 80}
+    variant = {"id": "LMRobot-R1-v0", "kwargs": {}}
+    _, first = evaluate_spec(variant, "oracle:stroke", ev, cache=str(tmp_path))
+    assert len(os.listdir(tmp_path)) == 1
+    _, again = evaluate_spec(variant, "oracle:stroke", ev, cache=str(tmp_path))
+    assert [e.row() for e in first[0][2]] == [e.row() for e in again[0][2]]
+    _, other = evaluate_spec(variant, "oracle:stroke", dict(ev, tasks=3), cache=str(tmp_path))
+    assert len(other[0][2]) == 3 and len(os.listdir(tmp_path)) == 2
