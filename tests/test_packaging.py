@@ -72,3 +72,16 @@ def test_core_packages_import_without_torch_and_agents_name_the_extra():
                          env=dict(os.environ, PYTHONPATH=ROOT))
     assert out.returncode == 0, out.stderr[-2000:]
     assert 'pip install "lm_envs[train]"' in out.stdout
+
+
+def test_sweeps_without_ray_say_how_to_install_it(tmp_path):
+    code = textwrap.dedent(f"""
+        import sys
+        sys.modules["ray"] = None
+        sys.argv = ["sweep.py", {os.path.join(ROOT, "sweeps", "smoke.yml")!r}, "--out", {str(tmp_path)!r}]
+        import runpy
+        runpy.run_path({os.path.join(ROOT, "scripts", "sweep.py")!r}, run_name="__main__")
+    """)
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300,
+                         env=dict(os.environ, PYTHONPATH=ROOT))
+    assert out.returncode != 0 and 'pip install "lm_envs[sweep]"' in out.stderr
