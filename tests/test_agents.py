@@ -223,24 +223,14 @@ def test_dagger_labels_every_visited_state_with_the_oracle(demos):
 
     res = dagger(make_env, make_oracle("R1"), obs, act, iterations=1, episodes=3, beta=1.0, epochs=2,
                  refit_epochs=2, seed0=777, log=None)
-    env, oracle = make_env(), make_oracle("R1")
-    ref_obs, ref_act = [], []
-    for k in range(3):
-        o, _ = env.reset(seed=777 + k)
-        oracle.reset()
-        while True:
-            a, _ = oracle.predict(o)
-            ref_obs.append(o)
-            ref_act.append(a)
-            o, _, term, trunc, _ = env.step(a)
-            if term or trunc:
-                break
+    from agents.demos import oracle_pairs
+    ref_obs, ref_act = oracle_pairs("LMRobot-R1-v0", "stroke", 3, seed0=777, max_episode_steps=150)
     assert len(res.observations) == len(obs) + len(ref_obs)
     assert np.allclose(res.observations[len(obs):], ref_obs)
     assert np.allclose(res.actions[len(obs):], ref_act)
     assert res.history == [{"iteration": 1, "beta": 1.0, "pairs": len(res.observations), "rollout_success": 1.0}]
     with pytest.raises(ValueError, match="beta"):
-        dagger(make_env, oracle, obs, act, beta=1.5)
+        dagger(make_env, make_oracle("R1"), obs, act, beta=1.5)
 
 
 @pytest.mark.slow
