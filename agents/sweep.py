@@ -450,7 +450,9 @@ def run_sweep(spec: SweepSpec, address: str | None = None, resume: bool = False,
     with open(os.path.join(root, "sweep.json"), "w") as fh:          # what this sweep ran
         json.dump(asdict(spec), fh, indent=1)
     if not ray.is_initialized():
-        ray.init(address=address, include_dashboard=False, log_to_driver=verbose > 1,
+        # no address: a new Ray instance of this process ("local"), never one that
+        # happens to run on the machine
+        ray.init(address=address or "local", include_dashboard=False, log_to_driver=verbose > 1,
                  **({} if address else {"num_cpus": os.cpu_count()}))
     trainable = tune.with_resources(run_trial, {"cpu": float(spec.resources.get("cpu", 1))})
     param_space: dict[str, Any] = {"trial": tune.grid_search(trials)}

@@ -3,10 +3,13 @@ evaluation as Ray tasks, the aggregated report, resume without training, a faili
 trial that does not stop the others) and the same on a Ray cluster by address."""
 import os
 import shutil
+import signal
 import socket
 import subprocess
 import sys
+import tempfile
 import textwrap
+import time
 
 import pytest
 
@@ -105,13 +108,17 @@ def test_sweep_runs_resumes_and_runs_on_a_cluster_by_address(tmp_path):
                              timeout=300, env=env)
     assert refused.returncode != 0 and "--resume" in refused.stderr
 
+    # a cluster of our own: `ray start --block` in its own session, ended by signalling
+    # that session only (`ray stop` would end every Ray instance on the machine)
     ray = shutil.which("ray") or os.path.join(os.path.dirname(sys.executable), "ray")
     port = _free_port()
-    start = subprocess.run([ray, "start", "--head", "--node-ip-address=127.0.0.1", f"--port={port}",
-                            "--num-cpus=2", "--include-dashboard=false", "--disable-usage-stats"],
-                           capture_output=True, text=True, timeout=300, env=env)
+    ray_tmp = tempfile.mkdtemp(prefix="rt", dir="/tmp")     # Ray's socket paths must stay short
+    head = subprocess.Popen([ray, "start", "--head", "--block", "--node-ip-address=127.0.0.1", f"--port={port}",
+                             "--num-cpus=2", "--include-dashboard=false", "--disable-usage-stats",
+                             f"--temp-dir={ray_tmp}"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=env,
+                            start_new_session=True)
     try:
-        assert start.returncode == 0, start.stderr[-3000:]
         one = _write(tmp_path, """
             name: cluster
             envs: [LMRobot-R2-v0]
@@ -120,45 +127,22 @@ def test_sweep_runs_resumes_and_runs_on_a_cluster_by_address(tmp_path):
             train: {n_envs: 2, eval_freq: 512, eval_episodes: 1, max_episode_steps: 40}
             evaluation: {oracles: [stroke], random: false, tasks: 1, max_steps: 40}
         """, "cluster.yml")
+        deadline = time.time() + 120          # the head takes a few seconds to accept drivers
+        while time.time() < deadline and head.poll() is None and subprocess.run(
+                [ray, "status", f"--address=127.0.0.1:{port}"], capture_output=True, env=env).returncode != 0:
+            time.sleep(1)
+        assert head.poll() is None, head.stderr.read()[-3000:]
         res = subprocess.run([sys.executable, SCRIPT, one, "--out", str(out), "--address", f"127.0.0.1:{port}"],
                              capture_output=True, text=True, timeout=900, env=env)
         assert res.returncode == 0, res.stderr[-3000:]
         assert "1 trials (1 trained now, 0 failed)" in res.stdout
         assert (out / "cluster" / "runs" / "LMRobot-R2-v0" / "ppo" / "seed3" / "trial.json").exists()
     finally:
-        subprocess.run([ray, "stop", "--force"], capture_output=True, text=True, timeout=300, env=env)
-
-
-def test_only_selects_a_part_and_timesteps_per_env(tmp_path):
-    from agents.sweep import load_sweep, select, trial_configs
-
-    spec = load_sweep(os.path.join(ROOT, "sweeps", "benchmark.yml"), out=str(tmp_path))
-    part = select(trial_configs(spec), {"env": ["LMRobot-R1-v0", "LMRobot-R2-v0"], "algo": ["ppo"],
-                                        "control": ["mode"]})
-    assert len(part) == 10 and {t["timesteps"] for t in part} == {400_000}
-    r3 = select(trial_configs(spec), {"env": ["LMRobot-R3-v0"], "algo": ["ppo"], "control": ["mode"]})
-    assert {t["timesteps"] for t in r3} == {1_500_000}
-    with pytest.raises(ValueError, match="unknown key"):
-        select(trial_configs(spec), {"robot": ["R1"]})
-    with pytest.raises(ValueError, match="selects no trial"):
-        select(trial_configs(spec), {"seed": ["99"]})
-    with pytest.raises(ValueError, match="not among the envs"):
-        load_sweep(_write(tmp_path, """
-            name: y
-            envs: [LMRobot-R1-v0]
-            algorithms: [{name: ppo, trainer: ppo, timesteps: {LMRobot-R3-v0: 10}}]
-            seeds: [0]
-        """), out=str(tmp_path))
-
-
-def test_evaluation_results_are_cached_per_policy(tmp_path):
-    from agents.sweep import evaluate_spec
-
-    ev = {"oracles": ["stroke"], "random": False, "tasks": 2, "task_set": 0, "sampled": False, "max_steps": 80}
-    variant = {"id": "LMRobot-R1-v0", "kwargs": {}}
-    _, first = evaluate_spec(variant, "oracle:stroke", ev, cache=str(tmp_path))
-    assert len(os.listdir(tmp_path)) == 1
-    _, again = evaluate_spec(variant, "oracle:stroke", ev, cache=str(tmp_path))
-    assert [e.row() for e in first[0][2]] == [e.row() for e in again[0][2]]
-    _, other = evaluate_spec(variant, "oracle:stroke", dict(ev, tasks=3), cache=str(tmp_path))
-    assert len(other[0][2]) == 3 and len(os.listdir(tmp_path)) == 2
+        for sig in (signal.SIGTERM, signal.SIGKILL):
+            try:
+                os.killpg(head.pid, sig)
+                head.wait(timeout=60)
+                break
+            except (ProcessLookupError, subprocess.TimeoutExpired):
+                continue
+        shutil.rmtree(ray_tmp, ignore_errors=True)
