@@ -535,8 +535,8 @@ def write_sweep_report(spec: SweepSpec, groups_by_variant: dict, errors: dict[st
             fh.write(f"{variant}\n\n{table}\n")
         write_csv(groups, os.path.join(folder, "episodes.csv"))
         env_id = _env_id_of(spec, variant)
-        write_plots(groups, folder, {g: _run_dirs(root, env_id, g) for g in groups
-                                     if not g.startswith(("oracle", "random"))})
+        write_plots(groups, folder, {g: _run_dirs(root, env_id, g) for g in groups       # learning curves
+                                     if not g.startswith(("oracle", "random")) and not g.endswith("(sampled)")})
         lines += [f"## {variant}", "", table, ""]
         summary += _summary_rows(root, variant, env_id, groups)
     lines += ["## Summary", "", "| variant | policy | seeds | success IQM [95 % CI] | per seed | oracle-normalised IQM | "
