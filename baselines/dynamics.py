@@ -148,8 +148,8 @@ def env_dynamics(model: RobotModel, mode: Mode, s: float) -> LeafDynamics:
     if plat_rel:
         mass[1, 1] += model.platform_mass
     # the disc's lowest material point: the foot centre's Jacobian plus r on the angle columns
-    jc = np.array([[1.0, -1.0, -l * s1 - l * s12 + r, -l * s12 + r],
-                   [0.0, 0.0, l * c1 + l * c12, l * c12]])
+    jx1, jx2, jy1, jy2 = model.jacobian(th1, -2.0 * th1)      # the foot centre's (RobotModel)
+    jc = np.array([[1.0, -1.0, jx1 + r, jx2 + r], [0.0, 0.0, jy1, jy2]])
     gravity = -g * m * (j1y + j2y)
     keep = [i for i, free in enumerate((base_rel, plat_rel, True, True)) if free]
     mass, jc, gravity = mass[np.ix_(keep, keep)], jc[:, keep], gravity[keep]

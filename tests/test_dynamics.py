@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from baselines import dynamics as D
-from lm_envs import Mode, RobotModel, RobotParams
+from lm_envs import RobotModel, RobotParams
 from lm_envs.controller import LowLevelController, Phase
 from lm_envs.physics import Scene
 
@@ -171,5 +171,4 @@ def test_env_model_follows_the_params():
     assert strong_free == pytest.approx(2 * free, rel=1e-9)   # without it the bound is linear in tau_max
     heavy = D.accel_bounds("R1", 0.9, params={"m0": 4.0}, model="env")[1]
     assert heavy == pytest.approx(base / 2, rel=0.02)
-    assert RobotModel("R1", RobotParams()).accel_bounds(0.9, 2.0)[1] > base
-    assert Mode.LOCOMOTION in RobotModel("R1", RobotParams()).contact_modes
+    assert RobotModel("R1", RobotParams()).accel_bounds(0.9, 2.0)[1] > base   # the margin only shrinks

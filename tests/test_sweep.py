@@ -108,8 +108,8 @@ def test_sweep_runs_resumes_and_runs_on_a_cluster_by_address(tmp_path):
                              timeout=300, env=env)
     assert refused.returncode != 0 and "--resume" in refused.stderr
 
-    # a cluster of our own: `ray start --block` in its own session, ended by signalling
-    # that session only (`ray stop` would end every Ray instance on the machine)
+    # a cluster of our own: `ray start --block` as its own process group, ended by signalling
+    # that group only (`ray stop` would end every Ray instance on the machine)
     ray = shutil.which("ray") or os.path.join(os.path.dirname(sys.executable), "ray")
     port = _free_port()
     ray_tmp = tempfile.mkdtemp(prefix="rt", dir="/tmp")     # Ray's socket paths must stay short
