@@ -126,22 +126,48 @@ def paper_dynamics(model: RobotModel, mode: Mode, s: float) -> LeafDynamics:
                         Affine((1.0 / s, 0.0), 0.0), p.mu, 0.0, p.tau_max)
 
 
-def env_dynamics(model: RobotModel, mode: Mode, s: float) -> LeafDynamics:
-    """The environment's model at rest on the leaf (see the module docstring)."""
+def arm_mass_matrix(model: RobotModel, th1: float, th2: float) -> np.ndarray:
+    """The 4 x 4 mass matrix of the links in the generalized coordinates (xi, alpha,
+    theta1, theta2) (theta2 relative), base and platform masses not included: each
+    link of mass link_mass with its centre at mid-length and inertia m l^2 / 12, as
+    the physics builds them (alpha moves no link: its row and column are 0)."""
     p = model.params
-    l, r, m, g = p.l, p.foot_radius, p.link_mass, p.gravity
-    th1 = math.acos(max(-1.0, min(1.0, -s / (2.0 * l))))
+    l, m = p.l, p.link_mass
     s1, c1 = math.sin(th1), math.cos(th1)
-    s12, c12 = -s1, c1                        # theta1 + theta2 = -theta1 on S1
+    s12, c12 = math.sin(th1 + th2), math.cos(th1 + th2)
     inertia = m * l * l / 12.0
-    # generalized coordinates (xi, alpha, theta1, theta2); braked sliders are removed below
     j1x = np.array([1.0, 0.0, -0.5 * l * s1, 0.0])
     j1y = np.array([0.0, 0.0, 0.5 * l * c1, 0.0])
     j2x = np.array([1.0, 0.0, -l * s1 - 0.5 * l * s12, -0.5 * l * s12])
     j2y = np.array([0.0, 0.0, l * c1 + 0.5 * l * c12, 0.5 * l * c12])
     w1, w2 = np.array([0.0, 0.0, 1.0, 0.0]), np.array([0.0, 0.0, 1.0, 1.0])
-    mass = (m * (np.outer(j1x, j1x) + np.outer(j1y, j1y) + np.outer(j2x, j2x) + np.outer(j2y, j2y))
+    return (m * (np.outer(j1x, j1x) + np.outer(j1y, j1y) + np.outer(j2x, j2x) + np.outer(j2y, j2y))
             + inertia * (np.outer(w1, w1) + np.outer(w2, w2)))
+
+
+def arm_dynamics(model: RobotModel, th1: float, th2: float, w1: float, w2: float
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """(M, h) of the arm with its shoulder held (sliders braked): M q'' + h = tau for
+    q = (theta1, theta2), tau the joint torques (tau1 shoulder, tau2 elbow); h holds the
+    Coriolis and centrifugal terms and the links' weight."""
+    p = model.params
+    l, m, g = p.l, p.link_mass, p.gravity
+    big_m = arm_mass_matrix(model, th1, th2)[2:, 2:]
+    k = m * l * 0.5 * l * math.sin(th2)          # m l1 lc2 sin(theta2)
+    c1, c12 = math.cos(th1), math.cos(th1 + th2)
+    h = np.array([-k * (2.0 * w1 * w2 + w2 * w2) + m * g * (0.5 * l * c1 + l * c1 + 0.5 * l * c12),
+                  k * w1 * w1 + m * g * 0.5 * l * c12])
+    return big_m, h
+
+
+def env_dynamics(model: RobotModel, mode: Mode, s: float) -> LeafDynamics:
+    """The environment's model at rest on the leaf (see the module docstring)."""
+    p = model.params
+    l, r, m, g = p.l, p.foot_radius, p.link_mass, p.gravity
+    th1 = math.acos(max(-1.0, min(1.0, -s / (2.0 * l))))
+    c1, c12 = math.cos(th1), math.cos(th1)        # theta1 + theta2 = -theta1 on S1
+    # generalized coordinates (xi, alpha, theta1, theta2); braked sliders are removed below
+    mass = arm_mass_matrix(model, th1, -2.0 * th1)
     base_rel, plat_rel = model.released(mode)
     if base_rel:
         mass[0, 0] += model.base_mass
@@ -150,7 +176,7 @@ def env_dynamics(model: RobotModel, mode: Mode, s: float) -> LeafDynamics:
     # the disc's lowest material point: the foot centre's Jacobian plus r on the angle columns
     jx1, jx2, jy1, jy2 = model.jacobian(th1, -2.0 * th1)      # the foot centre's (RobotModel)
     jc = np.array([[1.0, -1.0, jx1 + r, jx2 + r], [0.0, 0.0, jy1, jy2]])
-    gravity = -g * m * (j1y + j2y)
+    gravity = -g * m * np.array([0.0, 0.0, 0.5 * l * c1 + l * c1 + 0.5 * l * c12, 0.5 * l * c12])
     keep = [i for i, free in enumerate((base_rel, plat_rel, True, True)) if free]
     mass, jc, gravity = mass[np.ix_(keep, keep)], jc[:, keep], gravity[keep]
     n = len(keep)
@@ -279,14 +305,43 @@ def profile(robot: str | RobotModel, s0: float, v0: float, s1: float, v1: float,
     if v0 * d < 0 or v1 * d < 0:
         raise ValueError(f"v0 = {v0} and v1 = {v1} must point from s0 to s1 (or be 0)")
     grid = np.linspace(s0, s1, max(3, int(points)))
-    dx = abs(s1 - s0) / (len(grid) - 1)
     bounds = [leaf_dynamics(rm, md, float(x), model) for x in grid]
     acc = [extreme(b, d) for b in bounds]          # accelerate toward s1
     dec = [extreme(b, -d) for b in bounds]         # brake
     a = np.array([d * u for u, _ in acc])          # >= 0 along the direction
     b = np.array([-d * u for u, _ in dec])         # >= 0
+    pp = phase_plane(grid, a, b, abs(v0), abs(v1), s1)
+    tau = np.array([acc[i][1] if pp.before[i] else dec[i][1] for i in range(len(grid))])
+    u = np.where(pp.before, d * a, -d * b)
+    return Profile(pp.duration, pp.switch, pp.t, grid, d * pp.w, u, tau, d * np.sqrt(pp.w_acc2),
+                   d * np.sqrt(pp.w_dec2), rm.name, md, model)
+
+
+@dataclass
+class PhasePlane:
+    """The bang-bang solution on a grid: ``w`` the speed along the grid [m/s],
+    ``before`` the points before the switch, ``w_acc2``/``w_dec2`` the squared speeds of
+    the forward and backward curves."""
+
+    duration: float
+    switch: float
+    t: np.ndarray
+    w: np.ndarray
+    before: np.ndarray
+    w_acc2: np.ndarray
+    w_dec2: np.ndarray
+
+
+def phase_plane(grid: np.ndarray, a: np.ndarray, b: np.ndarray, v0: float, v1: float,
+                s1: float | None = None) -> PhasePlane:
+    """Forward/backward phase-plane integration on a uniform grid from grid[0] to
+    grid[-1]: ``a`` and ``b`` the acceleration and braking magnitudes (> 0) at the
+    grid points, ``v0``/``v1`` the speeds (>= 0) at the ends. Raises ValueError when
+    the stroke cannot stop (reach v1) in time."""
+    s1 = float(grid[-1]) if s1 is None else s1
     if np.any(a <= 0) or np.any(b <= 0):
         raise ValueError("the bounds give no acceleration or no braking somewhere on this stroke")
+    dx = abs(float(grid[-1] - grid[0])) / (len(grid) - 1)
     w_acc2 = v0 * v0 + 2.0 * np.concatenate([[0.0], np.cumsum(0.5 * (a[1:] + a[:-1]) * dx)])
     tail = np.concatenate([np.cumsum((0.5 * (b[1:] + b[:-1]) * dx)[::-1])[::-1], [0.0]])
     w_dec2 = v1 * v1 + 2.0 * tail
@@ -304,11 +359,8 @@ def profile(robot: str | RobotModel, s0: float, v0: float, s1: float, v1: float,
     w = np.sqrt(np.maximum(np.minimum(w_acc2, w_dec2), 0.0))
     dt = 2.0 * dx / np.maximum(w[1:] + w[:-1], 1e-300)
     t = np.concatenate([[0.0], np.cumsum(dt)])
-    before = np.abs(grid - s0) < abs(switch - s0)
-    u = np.where(before, d * a, -d * b)
-    tau = np.array([acc[i][1] if before[i] else dec[i][1] for i in range(len(grid))])
-    return Profile(float(t[-1]), switch, t, grid, d * w, u, tau, d * np.sqrt(np.maximum(w_acc2, 0.0)),
-                   d * np.sqrt(np.maximum(w_dec2, 0.0)), rm.name, md, model)
+    before = np.abs(grid - grid[0]) < abs(switch - grid[0])
+    return PhasePlane(float(t[-1]), switch, t, w, before, np.maximum(w_acc2, 0.0), np.maximum(w_dec2, 0.0))
 
 
 def rest_to_rest(robot: str | RobotModel, s0: float, s1: float, mode: Mode | int | str | None = None,
