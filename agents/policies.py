@@ -202,11 +202,12 @@ class PolicyEntry:
     name: str
     policy: Any
     agent: LoadedAgent | None = None
+    env_kwargs: dict = field(default_factory=dict)    # what the policy's env needs (an oracle's control)
 
 
 def policies_from_spec(spec: str, env_id: str, seed: int = 0) -> list[PolicyEntry]:
     """The policies of one spec (see the module docstring); bad specs raise ValueError."""
-    from baselines import ORACLE_METHODS, make_oracle
+    from baselines import ORACLE_METHODS, make_oracle, oracle_env_kwargs
 
     from agents.evaluation import RandomPolicy
 
@@ -218,7 +219,8 @@ def policies_from_spec(spec: str, env_id: str, seed: int = 0) -> list[PolicyEntr
         method = arg or "stroke"
         if method not in ORACLE_METHODS:
             raise ValueError(f"unknown oracle {method!r} in {spec!r}; valid: {list(ORACLE_METHODS)}")
-        return [PolicyEntry(f"oracle:{method}", f"oracle:{method}", make_oracle(env_id, method))]
+        return [PolicyEntry(f"oracle:{method}", f"oracle:{method}", make_oracle(env_id, method), None,
+                            oracle_env_kwargs(method))]
     if kind == "random":
         return [PolicyEntry("random", "random", RandomPolicy(gym.make(env_id).action_space, seed))]
     paths = sorted(p for p in glob.glob(arg) if os.path.isfile(os.path.join(p, AGENT_FILE)))

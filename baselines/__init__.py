@@ -3,11 +3,16 @@
 * :mod:`baselines.kinematics`: stratified fields, Lie brackets, exact flows (Sec. 4).
 * :mod:`baselines.planner`: kinematic BVP planners, ``method="stroke"`` and
   ``method="bracket"`` (Philip Hall, corrected by ERRATA.md).
-* :mod:`baselines.executor`: one closed-loop executor for every plan.
-* :func:`make_oracle`: an SB3-style policy over the envs' contact-mode actions.
+* :mod:`baselines.executor`: one closed-loop executor for every kinematic plan.
+* :mod:`baselines.dynamics`: contact dynamics and time-optimal strokes (Sec. 5).
+* :mod:`baselines.dynamic`: the torque-level oracle built on them.
+* :func:`make_oracle`: an SB3-style policy over the envs' own actions (contact modes,
+  or torques for ``method="dynamic"``).
 """
 from baselines.executor import Executor
-from baselines.oracle import ORACLE_METHODS, OraclePolicy, make_oracle
+from baselines.oracle import (ORACLE_CONTROL, ORACLE_METHODS, DynamicOracle, OraclePolicy, make_oracle,
+                              oracle_env_kwargs)
 from baselines.planner import KinematicPlanner, Plan, Primitive
 
-__all__ = ["Executor", "KinematicPlanner", "ORACLE_METHODS", "OraclePolicy", "Plan", "Primitive", "make_oracle"]
+__all__ = ["DynamicOracle", "Executor", "KinematicPlanner", "ORACLE_CONTROL", "ORACLE_METHODS", "OraclePolicy",
+           "Plan", "Primitive", "make_oracle", "oracle_env_kwargs"]

@@ -8,6 +8,13 @@
 * ``"feedback"``: the stroke oracle as a state-feedback law
   (:class:`baselines.executor.FeedbackExecutor`): every action a function of the
   observation alone, the expert that behaviour cloning and DAgger imitate.
+* ``"dynamic"``: the torque-level oracle of Sec. 5 (:mod:`baselines.dynamic`):
+  time-optimal contact strokes and torque-limited swings, for ``control="torque"``
+  envs. On a mode-control env it raises: the mode controller's velocity loop, force
+  filter and half-cone braking set a stroke's timing, so the time-optimal profile
+  can only be flown in torque control (``ORACLE_CONTROL``).
+
+The kinematic oracles act through contact-mode actions (``control="mode"``).
 """
 from __future__ import annotations
 
@@ -16,6 +23,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from baselines.dynamic import DynamicExecutor, DynamicPlanner, DynamicReport
 from baselines.executor import HOLD_TOLERANCE, SWITCH_TOL, Executor, FeedbackExecutor
 from baselines.planner import SIZINGS, KinematicPlanner
 from lm_envs.env import DEFAULT_TOLERANCE
@@ -26,7 +34,15 @@ from lm_envs.robot import RobotModel
 
 
 
-ORACLE_METHODS = ("stroke", "bracket", "feedback")
+ORACLE_METHODS = ("stroke", "bracket", "feedback", "dynamic")
+ORACLE_CONTROL = {"stroke": "mode", "bracket": "mode", "feedback": "mode", "dynamic": "torque"}
+
+
+def oracle_env_kwargs(method: str) -> dict[str, str]:
+    """The env kwargs an oracle needs on a registered id ({} or {"control": "torque"})."""
+    if method not in ORACLE_METHODS:
+        raise ValueError(f"method={method!r} is not valid; choose one of {list(ORACLE_METHODS)}")
+    return {} if ORACLE_CONTROL[method] == "mode" else {"control": ORACLE_CONTROL[method]}
 
 
 class OraclePolicy:
@@ -45,20 +61,23 @@ class OraclePolicy:
 
     def __init__(self, model: RobotModel, method: str = "stroke", sizing: str = "exact",
                  tolerance: float = DEFAULT_TOLERANCE):
-        if method not in ORACLE_METHODS:
+        if method not in ORACLE_METHODS or ORACLE_CONTROL[method] != "mode":
             raise ValueError(f"method={method!r} is not valid; choose one of {list(ORACLE_METHODS)}")
         if sizing not in SIZINGS:
             raise ValueError(f"sizing={sizing!r} is not valid; choose one of {list(SIZINGS)}")
         self.model = model
         self.method = method
         self.sizing = sizing
-        self.planner = KinematicPlanner(model, "stroke" if method == "feedback" else method, sizing)
+        self.planner = self._planner(method, sizing)
         # the executors hold (stop correcting) within 0.4 of the task tolerance, at most 8 mm;
         # the feedback law leaves a segment for another within 0.75 of it, at most 15 mm
         self.hold_tolerance = min(HOLD_TOLERANCE, 0.4 * tolerance)
         self.switch_tolerance = max(self.hold_tolerance, min(SWITCH_TOL, 0.75 * tolerance))
         self.executors: list[Executor] = []
         self._goals: list[tuple] = []
+
+    def _planner(self, method: str, sizing: str) -> Any:
+        return KinematicPlanner(self.model, "stroke" if method == "feedback" else method, sizing)
 
     def reset(self) -> None:
         for ex in self.executors:
@@ -95,6 +114,33 @@ class OraclePolicy:
         return (out[0] if single else out), state
 
 
+class DynamicOracle(OraclePolicy):
+    """The torque-level oracle (``method="dynamic"``): one
+    :class:`baselines.dynamic.DynamicExecutor` per batch entry, acting through the
+    env's torque actions (R3: with its brake scores). ``reports`` gives each
+    executor's :class:`baselines.dynamic.DynamicReport` of its current episode."""
+
+    def __init__(self, model: RobotModel, tolerance: float = DEFAULT_TOLERANCE):
+        self.model = model
+        self.method = "dynamic"
+        self.sizing = "exact"
+        self.hold_tolerance = min(HOLD_TOLERANCE, 0.4 * tolerance)
+        self.planner = DynamicPlanner(model)
+        self.executors = []
+        self._goals = []
+
+    def _executor(self) -> DynamicExecutor:
+        return DynamicExecutor(self.planner, self.hold_tolerance)
+
+    @property
+    def plan_times(self) -> list[float]:
+        return [ex.report.plan_time / ex.report.plans for ex in self.executors if ex.report.plans]
+
+    @property
+    def reports(self) -> list[DynamicReport]:
+        return [ex.report for ex in self.executors]
+
+
 def env_facts(env: Any) -> tuple[RobotModel, float, str, tuple]:
     """(robot model, success tolerance, control, single-env action shape) of an env
     id, a Gymnasium env, a Gymnasium vector env (sync, async, or this project's) or an
@@ -127,16 +173,34 @@ def make_oracle(env: Any, method: str = "stroke", sizing: str = "exact") -> Orac
     """The oracle ``method`` (one of ``ORACLE_METHODS``) for an env id
     ('LMRobot-R3-v0', 'R3'), an env, a Gymnasium vector env or an SB3 VecEnv: it
     uses that env's ``RobotParams`` and success tolerance (an id: its registered
-    kwargs). The oracles act through contact-mode actions (``control="mode"``), the
-    raw env's action space (not an agent wrapper's)."""
+    kwargs). The kinematic oracles act through contact-mode actions
+    (``control="mode"``), the dynamic one through torques (``control="torque"``),
+    always the raw env's action space (not an agent wrapper's). An env id with the
+    dynamic oracle is taken in torque control (``oracle_env_kwargs``)."""
     if method not in ORACLE_METHODS:
         raise ValueError(f"method={method!r} is not valid; choose one of {list(ORACLE_METHODS)}")
     model, tolerance, control, shape = env_facts(env)
+    if method == "dynamic":
+        if isinstance(env, str):         # an id: the oracle's env is made with oracle_env_kwargs
+            control, shape = "torque", None
+        return _dynamic_oracle(model, tolerance, control, shape)
     if control != "mode":
         raise ValueError(f"the {method} oracle acts through contact-mode actions: make the env with "
-                         f"control='mode' (got control={control!r})")
+                         f"control='mode' (got control={control!r}), or use method='dynamic' in torque control")
     if shape is not None and tuple(shape) != (len(model.modes) + 2,):
         raise ValueError(f"the oracle acts through the env's own contact-mode actions of shape "
                          f"{(len(model.modes) + 2,)}, but this env takes {tuple(shape)} (an agent wrapper?): "
                          f"give it the unwrapped env or its id")
     return OraclePolicy(model, method, sizing, tolerance)
+
+
+def _dynamic_oracle(model: RobotModel, tolerance: float, control: str, shape: Any) -> DynamicOracle:
+    if control != "torque":
+        raise ValueError("the dynamic oracle flies time-optimal torque profiles, which the mode controller's "
+                         "velocity loop cannot: make the env with control='torque' (e.g. "
+                         "gym.make('LMRobot-R1-v0', control='torque')); on mode control use method='stroke'")
+    n_torque = 4 if model.name == "R3" else 2
+    if shape is not None and tuple(shape) != (n_torque,):
+        raise ValueError(f"the dynamic oracle acts through the env's own torque actions of shape ({n_torque},), "
+                         f"but this env takes {tuple(shape)} (an agent wrapper?): give it the unwrapped env")
+    return DynamicOracle(model, tolerance)

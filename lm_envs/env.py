@@ -383,7 +383,7 @@ class LMRobotEnv(gym.Env):
         return {
             "is_success": success,
             "distance": math.sqrt(sum(e * e for e in err)),
-            "mode": self._ctl.mode,
+            "mode": self._ctl.mode if self.control == "mode" else self._torque_mode(touching),
             "phase": self._ctl.phase.name,
             "stratum": stratum,
             "contact": touching,
@@ -398,6 +398,20 @@ class LMRobotEnv(gym.Env):
             "torque_peak": np.array(stats.torque_peak),
             "effort": stats.effort,
         }
+
+    def _torque_mode(self, touching: bool) -> Mode:
+        """In torque control, the contact mode the physics realises (info["mode"]): FREE
+        with the foot off the surface, else the contact mode whose released sliders
+        (RobotModel.released) are the unbraked ones; R3 in contact with both brakes on
+        counts as FREE (no slider can move)."""
+        if not touching:
+            return Mode.FREE
+        sc = self._scene
+        released = ((self.model.has_base and not sc.base_braked), (self.model.has_platform and not sc.platform_braked))
+        for mode in self.model.contact_modes:
+            if self.model.released(mode) == released:
+                return mode
+        return Mode.FREE if self.model.name == "R3" else self.model.contact_modes[0]
 
     # ================================================================= state
     def get_state(self) -> dict[str, Any]:

@@ -56,7 +56,7 @@ def main() -> None:
             print(f"{entry.name}{' sampled' if sampled else ''}: {args.tasks} tasks", file=sys.stderr, flush=True)
             fr: list = []
             eps = run_episodes(lambda: make_agent_env(args.env, entry.agent, max_episode_steps=limit,
-                                                      render_mode=render),
+                                                      render_mode=render, **entry.env_kwargs),
                                entry.policy, entry.name + (" (sampled)" if sampled else ""), args.tasks,
                                args.task_set, frames=fr if args.video else None, deterministic=not sampled)
             groups.setdefault(group, []).append(eps)

@@ -30,15 +30,20 @@ def run_episode(env_id: str, method: str, seed: int, max_steps: int | None = Non
 
     import lm_envs  # noqa: F401
     from agents.evaluation import run_episodes
-    from baselines import make_oracle
+    from baselines import make_oracle, oracle_env_kwargs
 
     kwargs = {"render_mode": "rgb_array"} if frames is not None else {}
+    kwargs.update(oracle_env_kwargs(method))
     if max_steps is not None:
         kwargs["max_episode_steps"] = max_steps
     policy = make_oracle(env_id, method)
     ep, = run_episodes(lambda: gym.make(env_id, **kwargs), policy, method, seeds=[seed], frames=frames)
-    return {"seed": seed, "success": ep.success, "time": ep.time, "steps": ep.steps, "switches": ep.switches,
-            "slip_events": ep.slip_events, "distance": ep.distance, "plan_times": policy.plan_times}
+    out = {"seed": seed, "success": ep.success, "time": ep.time, "steps": ep.steps, "switches": ep.switches,
+           "slip_events": ep.slip_events, "distance": ep.distance, "plan_times": policy.plan_times}
+    for report in getattr(policy, "reports", [])[:1]:      # the dynamic oracle's planned breakdown
+        out.update(stroke_plan=report.stroke_time, swing_plan=report.swing_time, swings=report.swings,
+                   strokes=report.strokes, loco_manip="LOCO_MANIP" in report.modes)
+    return out
 
 
 def _worker(args: tuple) -> dict:
@@ -57,6 +62,16 @@ def summarise(env_id: str, method: str, results: list[dict]) -> str:
         f"{np.mean([r['switches'] for r in results]):.1f} | "
         f"{np.mean([r['slip_events'] for r in results]):.2f} | {f'{np.median(plan):.3f}' if len(plan) else '–'} |",
     ]
+    if ok and "stroke_plan" in ok[0]:
+        strokes = np.mean([r["stroke_plan"] for r in ok])
+        swings = np.mean([r["swing_plan"] for r in ok])
+        ratio = np.mean([r["time"] / (r["stroke_plan"] + r["swing_plan"]) for r in ok])
+        rows += ["", "| planned strokes (rest_to_rest) [s] | planned swings, lift-off and touch-down [s] | "
+                 "time / planned | strokes / ep | swings / ep | episodes using LOCO_MANIP |",
+                 "|---|---|---|---|---|---|",
+                 f"| {strokes:.2f} | {swings:.2f} | {ratio:.3f} | {np.mean([r['strokes'] for r in ok]):.2f} | "
+                 f"{np.mean([r['swings'] for r in ok]):.2f} | "
+                 f"{100.0 * np.mean([r['loco_manip'] for r in ok]):.0f} % |"]
     return "\n".join(rows)
 
 
@@ -93,8 +108,8 @@ def main() -> None:
         if args.render:
             import gymnasium as gym
             import lm_envs  # noqa: F401
-            from baselines import make_oracle
-            env = gym.make(args.env, render_mode="human")
+            from baselines import make_oracle, oracle_env_kwargs
+            env = gym.make(args.env, render_mode="human", **oracle_env_kwargs(args.method))
             pol = make_oracle(env, args.method)
             obs, _ = env.reset(seed=args.seed0)
             done = False

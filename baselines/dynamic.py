@@ -1,0 +1,887 @@
+"""The dynamic (torque-level) oracle of paper Sec. 5: time-optimal contact strokes
+and torque-limited swings, acting through ``control="torque"`` at the env's 10 Hz.
+
+Pieces, from the bottom up:
+
+* :class:`LeafTable`: the environment's acceleration bounds along a contact leaf
+  (:func:`baselines.dynamics.env_dynamics`: link masses, rolling foot, the
+  controller's cone margin and preload) tabulated per side of the fold, with fast
+  rest-to-rest durations (:func:`baselines.dynamics.phase_plane`, the integration of
+  :func:`baselines.dynamics.profile`) and the smallest torques that realise an s''
+  with CONE_SLACK of friction-cone slack.
+* :class:`StrokeControl`: one contact stroke under the zero-order hold of an env
+  step: full acceleration while the next step's state stays below the braking
+  curve (PLAN_BRAKE of the braking bound), else the constant s'' that lands the next
+  step on it; the last millimetres by two-step deadbeat feedback where the bounds
+  allow it. Every s'' is inside the bounds, so the force keeps the cone margin.
+  The leaf speed is read from the sliders (heavy, they do not ring with the links).
+* :class:`SwingPath`: a FREE swing: one smooth foot path (vertical lift-off,
+  SWING_HEIGHT in the middle, vertical descent) time-scaled by a bang-bang profile
+  whose inverse-dynamics torques use SWING_TORQUE of tau_max, then a hover, a slow
+  touch-down and a pressing landing. Tracked at 10 Hz by a two-step least-squares
+  fit of the torques through the arm's predicted motion (:func:`predict_arm`, the
+  closed-form arm model :func:`arm_terms`). Around it the executor presses gently
+  before the lift-off (RELEASE_STEPS), lifts the foot straight up (LIFT_ACCEL) and
+  settles after the landing (SETTLE_STEPS): a torque step on the 0.02 kg links
+  otherwise slides the foot.
+* :class:`DynamicPlanner`: chooses strokes for time: each mode's share of the goal
+  (R3: every decomposition into two of LOCOMOTION, MANIPULATION, LOCO_MANIP, both
+  orders), the first stroke from where the foot is or after a swing, the others
+  placed on their side where they are fastest, the number of swings that is fastest.
+* :class:`DynamicExecutor`: one env's state machine (stroke, swing), re-planning
+  from the measured state after every stroke and swing, and landing again when a
+  stroke loses its foot.
+
+Contact losses: at 240 Hz Chipmunk moves the foot, a point l/2 from link 2's centre,
+along the chord of its rotation, (l/2)(w dt)^2/2 a substep away from the surface;
+below the collision slop no contact bias pushes back, so a fast stroke (w ~ 0.2
+rad/s) loses its contact for a substep about once a second and slides 1-3 mm
+(docs/experiments.md). The oracle's slip events are mostly these.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any, Mapping
+
+import numpy as np
+
+from baselines.dynamics import arm_dynamics, env_dynamics, extreme, phase_plane, s_limits
+from baselines.planner import KinematicPlanner
+from lm_envs.robot import Mode, RobotModel, wrap_angle
+
+# --- bounds and strokes
+TABLE_POINTS = 161        # grid points of the bounds table per side of the fold
+STROKE_POINTS = 41        # grid points of a duration estimate (the planner's)
+ENV_MODEL = "env"         # the bounds model the oracle plans with (baselines.dynamics.MODELS)
+CONE_SLACK = 0.3          # [N] friction-cone slack the stroke torques keep (more where the box forces it)
+PLAN_BRAKE = 0.95         # share of the braking bound in the braking curve (the rest: feedback reserve)
+END_TOL = 1.5e-3          # [m] a stroke ends this close to its target ...
+END_SPEED = 5.0e-3        # [m/s] ... and this slow
+DEADBEAT_ZONE = 4.0e-3    # [m] closer than this, and slower than DEADBEAT_SPEED: deadbeat feedback
+DEADBEAT_SPEED = 0.02     # [m/s]
+LOST_HEIGHT = 3.0e-3      # [m] a stroke whose foot centre is this high has lost its contact
+# --- swings
+SWING_HEIGHT = 0.05       # [m] foot-centre height of a swing's middle
+SWING_TORQUE = 0.6        # share of tau_max the swing's feed-forward torques use (the rest: feedback)
+SWING_POINTS = 241        # points of a swing path ...
+ESTIMATE_POINTS = 61      # ... and of the planner's swing-time estimates
+HOVER = 0.004             # [m] the swing's path ends this high above its landing point, at rest ...
+HOVER_HOLD = 0.2          # [s] ... holds there while the tracking settles ...
+TOUCH_SPEED = 0.03        # [m/s] ... then descends vertically at this speed ...
+SWING_PRESS = 0.002       # [m] ... to this far below the contact line (it lands pressing)
+LANDED_HEIGHT = 1.0e-4    # [m] a swing has landed when the foot centre is this low (or touches)
+SETTLE_PRESS = 2.0        # [preloads] normal force of the release and settle steps
+RELEASE_STEPS = 1         # env steps of that press before a lift-off ...
+SETTLE_STEPS = 1          # ... and after a touch-down
+LIFT_ACCEL = 0.5          # [m/s^2] the lift-off: one step up at this, one braking (~5 mm, at rest)
+SWING_SETTLE = 0.4        # [s] the planner's allowance for release, lift-off and settle
+SWING_LIMIT = 4.0         # a swing not landed after this many planned durations (+1 s) is re-planned
+PREDICT_SUBSTEPS = 6      # Runge-Kutta steps of the swing's one-step prediction
+PREDICT_RATE_LIMIT = 100.0  # [rad/s] a prediction past this rate is out of range
+NEWTON_ITERATIONS = 2     # Gauss-Newton iterations of the swing's two-step tracking
+SWING_TRUST = 0.25        # [tau_max] largest torque change of one Gauss-Newton step
+# --- planning
+PLACEMENTS = 13           # candidate start points of a placed stroke on its side
+PLACE_MARGIN = 0.02       # [m] of delta: placed strokes keep this far from their side's ends (landing error)
+MIN_STROKE = 2.0e-3       # [m] of delta: shorter shares of a goal are left to the tolerance
+
+
+def _side(model: RobotModel, th1: float) -> int:
+    """0 for the side with the foot ahead (theta1 < pi/2), 1 behind."""
+    return 0 if th1 < 0.5 * math.pi else 1
+
+
+# ================================================================ the leaf table
+class LeafTable:
+    """The environment's bounds on s'' along one mode's contact leaf, both sides.
+
+    ``s`` [m] is -2 l cos(theta1) (negative with the foot ahead of the shoulder).
+    Tabulated on ``TABLE_POINTS`` points per side between the contact controller's
+    guards (:func:`baselines.dynamics.s_limits`), linearly interpolated."""
+
+    def __init__(self, model: RobotModel, mode: Mode):
+        self.model, self.mode = model, mode
+        lo, hi = s_limits(model, "env")
+        self.lo, self.hi = lo, hi
+        mag = np.linspace(lo, hi, TABLE_POINTS)
+        self.grid = np.concatenate([-mag[::-1], mag])          # side 0 (s < 0) then side 1
+        rows = []
+        for s in self.grid:
+            dyn = env_dynamics(model, mode, float(s))
+            rows.append([*dyn.s_ddot.a, dyn.s_ddot.c, *dyn.fx.a, dyn.fx.c, *dyn.fy.a, dyn.fy.c,
+                         extreme(dyn, -1.0)[0], extreme(dyn, 1.0)[0]])
+        self.coef = np.array(rows)
+        self.mu_eff, self.preload, self.tau_max = dyn.mu_eff, dyn.preload, dyn.tau_max
+
+    def _row(self, s: float) -> np.ndarray:
+        n = TABLE_POINTS
+        part = slice(0, n) if s < 0 else slice(n, 2 * n)
+        g = self.grid[part]
+        x = min(max(s, g[0]), g[-1])
+        k = min(max(int(np.searchsorted(g, x)), 1), n - 1)
+        f = (x - g[k - 1]) / (g[k] - g[k - 1])
+        c = self.coef[part]
+        return c[k - 1] + f * (c[k] - c[k - 1])
+
+    def bounds(self, s: float) -> tuple[float, float]:
+        """(u_min, u_max) [m/s^2] at s (clamped into its side's guards)."""
+        row = self._row(s)
+        return float(row[9]), float(row[10])
+
+    def clamp(self, s: float) -> float:
+        """s moved into its side's range [lo, hi] of |s|."""
+        return math.copysign(min(max(abs(s), self.lo), self.hi), s if s != 0.0 else -1.0)
+
+    def torques(self, s: float, u: float) -> tuple[float, float, float]:
+        """(tau1, tau2, u) realising s'' = u at s: the smallest torques whose cone slack
+        (f_y - preload - |f_x| / mu_eff) is CONE_SLACK, or the largest slack there is;
+        u is first clipped into the bounds."""
+        row = self._row(s)
+        a = row[0:2]
+        u = min(max(u, row[9]), row[10])
+        t = self.tau_max
+        # the line a . tau = u - c: tau = p + lam * n
+        nn = float(a @ a)
+        p = a * (u - row[2]) / nn
+        n = np.array([-a[1], a[0]]) / math.sqrt(nn)
+        lam_lo, lam_hi = -math.inf, math.inf
+        for i in range(2):
+            if abs(n[i]) > 1e-12:
+                x1, x2 = (-t - p[i]) / n[i], (t - p[i]) / n[i]
+                lam_lo, lam_hi = max(lam_lo, min(x1, x2)), min(lam_hi, max(x1, x2))
+            elif abs(p[i]) > t + 1e-9:
+                lam_lo, lam_hi = 1.0, 0.0
+        if lam_lo > lam_hi:                       # rounding at a vertex: take the bound's torques
+            lam_lo = lam_hi = 0.5 * (lam_lo + lam_hi)
+
+        def slack(lam: float) -> float:
+            tau = p + lam * n
+            fx = row[3] * tau[0] + row[4] * tau[1] + row[5]
+            fy = row[6] * tau[0] + row[7] * tau[1] + row[8]
+            return fy - self.preload - abs(fx) / self.mu_eff
+
+        cands = [lam_lo, lam_hi]
+        fxn = row[3] * n[0] + row[4] * n[1]
+        if abs(fxn) > 1e-12:
+            lam0 = -(row[3] * p[0] + row[4] * p[1] + row[5]) / fxn
+            if lam_lo < lam0 < lam_hi:
+                cands.append(lam0)
+        lam = max(cands, key=slack)
+        if slack(lam) > CONE_SLACK:
+            # the smallest torques (nearest lam = 0, the line's minimum-norm point) keeping CONE_SLACK
+            lam0 = min(max(0.0, lam_lo), lam_hi)
+            if slack(lam0) >= CONE_SLACK:
+                lam = lam0
+            else:
+                inside, outside = lam, lam0
+                for _ in range(40):
+                    mid = 0.5 * (inside + outside)
+                    if slack(mid) >= CONE_SLACK:
+                        inside = mid
+                    else:
+                        outside = mid
+                lam = inside
+        tau = p + lam * n
+        return float(np.clip(tau[0], -t, t)), float(np.clip(tau[1], -t, t)), float(u)
+
+    def _magnitudes(self, s0: float, s1: float, points: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        grid = np.linspace(s0, s1, points)
+        d = 1.0 if s1 > s0 else -1.0
+        n = TABLE_POINTS
+        part = slice(0, n) if s0 < 0 else slice(n, 2 * n)
+        g = self.grid[part]
+        umin = np.interp(grid, g, self.coef[part, 9])
+        umax = np.interp(grid, g, self.coef[part, 10])
+        acc, brake = (umax, -umin) if d > 0 else (-umin, umax)
+        return grid, acc, brake
+
+    def duration(self, s0: float, s1: float, brake_share: float = 1.0) -> float:
+        """Rest-to-rest time-optimal duration [s] from s0 to s1 (same side)."""
+        if abs(s1 - s0) < 1e-9:
+            return 0.0
+        grid, acc, brake = self._magnitudes(s0, s1, STROKE_POINTS)
+        return phase_plane(grid, acc, brake_share * brake, 0.0, 0.0).duration
+
+    def brake_speed(self, s: float, s1: float) -> float:
+        """Speed [m/s] from which braking with PLAN_BRAKE of the bound stops at s1 (0
+        past s1)."""
+        if abs(s1 - s) < 1e-12:
+            return 0.0
+        grid, _, brake = self._magnitudes(s, s1, 24)
+        dx = abs(s1 - s) / (len(grid) - 1)
+        return math.sqrt(2.0 * PLAN_BRAKE * float(np.sum(0.5 * (brake[1:] + brake[:-1]))) * dx)
+
+
+# ============================================================ the stroke control
+class StrokeControl:
+    """A contact stroke to s1 under a zero-order hold of one env step (see the
+    module docstring). :meth:`u` gives the step's s'' [m/s^2]."""
+
+    def __init__(self, table: LeafTable, dt: float):
+        self.table, self.dt = table, dt
+
+    def u(self, s: float, v: float, s1: float) -> float:
+        T, tb = self.dt, self.table
+        e = s1 - s
+        umin, umax = tb.bounds(tb.clamp(s + 0.5 * v * T))
+        if abs(e) < DEADBEAT_ZONE and abs(v) < DEADBEAT_SPEED:
+            u_db = e / (T * T) - 1.5 * v / T       # two-step deadbeat, where the bounds allow it
+            if umin <= u_db <= umax:
+                return u_db
+        d = 1.0 if e > 0 else -1.0
+        w = d * v                                  # speed toward s1
+        a_full, b_full = (umax, -umin) if d > 0 else (-umin, umax)
+
+        def gap(ud: float) -> float:               # end-of-step speed above the braking curve
+            x = s + d * (w * T + 0.5 * ud * T * T)
+            w1 = w + ud * T
+            if d * (s1 - x) <= 0.0:
+                return w1 + 1.0                    # past the target: too fast
+            return w1 - tb.brake_speed(x, s1)
+
+        if w < 0.0 or gap(a_full) <= 0.0:
+            return d * a_full
+        if gap(-b_full) >= 0.0:
+            return -d * b_full
+        lo, hi = -b_full, a_full
+        for _ in range(30):
+            mid = 0.5 * (lo + hi)
+            if gap(mid) > 0.0:
+                hi = mid
+            else:
+                lo = mid
+        return d * lo
+
+
+# ====================================================== the free arm's motion
+def arm_terms(model: RobotModel, th1: float, th2: float, w1: float, w2: float
+              ) -> tuple[float, float, float, float, float]:
+    """(M11, M12, M22, h1, h2) of :func:`baselines.dynamics.arm_dynamics` in closed
+    form on floats (the swing's predictor and timing call it thousands of times)."""
+    p = model.params
+    l, m, g = p.l, p.link_mass, p.gravity
+    inertia = m * l * l / 12.0
+    c2 = math.cos(th2)
+    m22 = 0.25 * m * l * l + inertia
+    m12 = m * l * l * (0.25 + 0.5 * c2) + inertia
+    m11 = m * l * l * (1.5 + c2) + 2.0 * inertia
+    k = 0.5 * m * l * l * math.sin(th2)
+    c1, c12 = math.cos(th1), math.cos(th1 + th2)
+    h1 = -k * (2.0 * w1 * w2 + w2 * w2) + m * g * l * (1.5 * c1 + 0.5 * c12)
+    h2 = k * w1 * w1 + 0.5 * m * g * l * c12
+    return m11, m12, m22, h1, h2
+
+
+def arm_accel(model: RobotModel, th1: float, th2: float, w1: float, w2: float,
+              tau1: float, tau2: float) -> tuple[float, float]:
+    """(theta1'', theta2'') of the arm with its shoulder held under joint torques."""
+    m11, m12, m22, h1, h2 = arm_terms(model, th1, th2, w1, w2)
+    r1, r2 = tau1 - h1, tau2 - h2
+    det = m11 * m22 - m12 * m12
+    return (m22 * r1 - m12 * r2) / det, (m11 * r2 - m12 * r1) / det
+
+
+def predict_arm(model: RobotModel, x: tuple[float, float, float, float], tau: tuple[float, float],
+                dt: float, n: int = PREDICT_SUBSTEPS) -> tuple[float, float, float, float]:
+    """The arm's state (theta1, theta2, w1, w2) after ``dt`` under constant torques
+    (classical Runge-Kutta, n steps; inf once a rate passes PREDICT_RATE_LIMIT)."""
+    h = dt / n
+    a, b, c, d = x
+    t1, t2 = tau
+    for _ in range(n):
+        k1a, k1b = arm_accel(model, a, b, c, d, t1, t2)
+        c2, d2 = c + 0.5 * h * k1a, d + 0.5 * h * k1b
+        k2a, k2b = arm_accel(model, a + 0.5 * h * c, b + 0.5 * h * d, c2, d2, t1, t2)
+        c3, d3 = c + 0.5 * h * k2a, d + 0.5 * h * k2b
+        k3a, k3b = arm_accel(model, a + 0.5 * h * c2, b + 0.5 * h * d2, c3, d3, t1, t2)
+        c4, d4 = c + h * k3a, d + h * k3b
+        k4a, k4b = arm_accel(model, a + h * c3, b + h * d3, c4, d4, t1, t2)
+        a += h * (c + 2.0 * c2 + 2.0 * c3 + c4) / 6.0
+        b += h * (d + 2.0 * d2 + 2.0 * d3 + d4) / 6.0
+        c += h * (k1a + 2.0 * k2a + 2.0 * k3a + k4a) / 6.0
+        d += h * (k1b + 2.0 * k2b + 2.0 * k3b + k4b) / 6.0
+        if abs(c) > PREDICT_RATE_LIMIT or abs(d) > PREDICT_RATE_LIMIT:
+            return math.inf, math.inf, math.inf, math.inf
+    return a, b, c, d
+
+
+# =============================================================== the swing
+class SwingPath:
+    """A FREE swing of the foot from theta1 = th_a (on S1 or near it) to the S1 point
+    of th_b on the same side: one smooth foot path (vertical lift-off and touch-down,
+    SWING_HEIGHT at its middle, pressing SWING_PRESS at its end); q(sigma)
+    by inverse kinematics on the elbow branch of S1, sigma(t) a bang-bang profile of
+    duration ``duration`` whose feed-forward torques stay within SWING_TORQUE tau_max."""
+
+    def __init__(self, model: RobotModel, th_a: float, th2_a: float, th_b: float, points: int = SWING_POINTS):
+        p = model.params
+        self.model, self.l = model, p.l
+        l = p.l
+        xa = l * math.cos(th_a) + l * math.cos(th_a + th2_a)
+        ya = max(0.0, l * math.sin(th_a) + l * math.sin(th_a + th2_a))
+        xb = 2.0 * l * math.cos(th_b)
+        self.side = _side(model, th_b)
+        sig = np.linspace(0.0, 1.0, points)
+        # one smooth path: the height a bump (4 H sigma (1 - sigma)) that starts and ends
+        # vertically, the horizontal move a quintic smoothstep (flat at both ends: within
+        # the last 2 mm above the surface the foot moves ~1e-5 of the swing sideways)
+        xs = xa + (xb - xa) * (sig ** 3 * (10.0 - 15.0 * sig + 6.0 * sig * sig))
+        ys = ya * (1.0 - sig) + 4.0 * SWING_HEIGHT * sig * (1.0 - sig) + HOVER * sig ** 4
+        self.xb = xb
+        self.q = np.array([self._ik(x, y) for x, y in zip(xs, ys)])
+        self.q[:, 1] = np.unwrap(self.q[:, 1])
+        self.q[:, 0] = np.unwrap(self.q[:, 0])
+        self.q[0] = (th_a, th2_a + 2 * math.pi * round((self.q[0, 1] - th2_a) / (2 * math.pi)))
+        ds = sig[1] - sig[0]
+        self.dq = np.gradient(self.q, ds, axis=0)
+        self.ddq = np.gradient(self.dq, ds, axis=0)
+        self.sig = sig
+        self.duration = self._duration(p.tau_max * SWING_TORQUE, points)
+
+    def _ik(self, x: float, y: float) -> tuple[float, float]:
+        """(theta1, theta2) putting the foot centre at (x, y) from the shoulder, on
+        S1's elbow branch of this side."""
+        l = self.l
+        d = min(math.hypot(x, y), 2.0 * l - 1e-9)
+        half = math.acos(d / (2.0 * l))
+        base = math.atan2(y, x)
+        if self.side == 0:
+            return base + half, -2.0 * half
+        return base - half, 2.0 * half
+
+    def _duration(self, tau_lim: float, points: int) -> float:
+        """Shortest bang-bang duration whose feed-forward torques stay within tau_lim
+        (the inertial and velocity terms scale with 1 / duration^2)."""
+        # unit-duration profile: sigma'' = +-4, sigma'^2 = 8 sigma (accel half), 8 (1 - sigma) (decel)
+        worst, hold = 0.0, 0.0
+        for k in range(0, points, max(1, points // 30)):
+            sg = self.sig[k]
+            sdd = 4.0 if sg < 0.5 else -4.0
+            sd = math.sqrt(8.0 * min(sg, 1.0 - sg))
+            th1, th2 = self.q[k]
+            a1 = self.dq[k, 0] * sdd + self.ddq[k, 0] * sd * sd
+            a2 = self.dq[k, 1] * sdd + self.ddq[k, 1] * sd * sd
+            m11, m12, m22, h1, h2 = arm_terms(self.model, th1, th2, self.dq[k, 0] * sd, self.dq[k, 1] * sd)
+            _, _, _, g1, g2 = arm_terms(self.model, th1, th2, 0.0, 0.0)
+            worst = max(worst, abs(m11 * a1 + m12 * a2 + h1 - g1), abs(m12 * a1 + m22 * a2 + h2 - g2))
+            hold = max(hold, abs(g1), abs(g2))
+        room = tau_lim - hold
+        if room <= 0:
+            raise ValueError("the links' weight leaves no torque for a swing")
+        return math.sqrt(worst / room)
+
+    @property
+    def touchdown_time(self) -> float:
+        """[s] of the hold at HOVER (the tracking settles) and the vertical descent that
+        follow the path."""
+        return HOVER_HOLD + (HOVER + SWING_PRESS) / TOUCH_SPEED
+
+    def reference(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(q, q_dot, q_ddot) at time t from the swing's start: the time-scaled path,
+        then the vertical descent (held at its end)."""
+        big_t = self.duration
+        if t > big_t:
+            return self._descent(t - big_t)
+        tt = max(t, 0.0) / big_t
+        if tt < 0.5:
+            sg, sd, sdd = 2.0 * tt * tt, 4.0 * tt, 4.0
+        else:
+            sg, sd, sdd = 1.0 - 2.0 * (1.0 - tt) ** 2, 4.0 * (1.0 - tt), -4.0
+        sd, sdd = sd / big_t, sdd / (big_t * big_t)
+        q = np.array([np.interp(sg, self.sig, self.q[:, i]) for i in range(2)])
+        dq = np.array([np.interp(sg, self.sig, self.dq[:, i]) for i in range(2)])
+        ddq = np.array([np.interp(sg, self.sig, self.ddq[:, i]) for i in range(2)])
+        return q, dq * sd, dq * sdd + ddq * sd * sd
+
+    def _descent(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        y = max(HOVER - TOUCH_SPEED * max(t - HOVER_HOLD, 0.0), -SWING_PRESS)
+        q = self._near_end(self._ik(self.xb, y))
+        if y <= -SWING_PRESS:
+            return q, np.zeros(2), np.zeros(2)
+        q2 = self._near_end(self._ik(self.xb, y - 1e-4))
+        return q, (q2 - q) / 1e-4 * TOUCH_SPEED, np.zeros(2)
+
+    def _near_end(self, q: tuple[float, float]) -> np.ndarray:
+        """Angles equal to ``q`` modulo 2 pi, nearest the path's end (below the
+        contact line atan2 jumps by 2 pi)."""
+        end = self.q[-1]
+        return np.array([end[0] + wrap_angle(q[0] - end[0]), end[1] + wrap_angle(q[1] - end[1])])
+
+    def torques(self, t: float, q: np.ndarray, qd: np.ndarray, dt: float) -> tuple[float, float]:
+        """The step's torques: the torques of this step and the next whose predicted
+        motion (:func:`predict_arm`) stays closest to the reference's states at t + dt
+        and t + 2 dt (Gauss-Newton least squares from the computed-torque guess,
+        velocities weighted by dt); this step's are applied."""
+        model, t_max = self.model, self.model.params.tau_max
+        x0 = (float(q[0]), float(q[1]), float(qd[0]), float(qd[1]))
+        q1, qd1, _ = self.reference(t + dt)
+        q2, qd2, _ = self.reference(t + 2.0 * dt)
+        goal = np.array([q1[0], q1[1], dt * qd1[0], dt * qd1[1], q2[0], q2[1], dt * qd2[0], dt * qd2[1]])
+        z = np.clip(np.array(self._guess(t, x0, dt) + self._guess(t + dt, x0, dt)), -t_max, t_max)
+
+        def residual(zz: np.ndarray) -> np.ndarray:
+            x1 = predict_arm(model, x0, (zz[0], zz[1]), dt)
+            x2 = predict_arm(model, x1, (zz[2], zz[3]), dt)
+            if not all(math.isfinite(v) for v in x2):
+                raise FloatingPointError
+            r = np.array([x1[0], x1[1], dt * x1[2], dt * x1[3], x2[0], x2[1], dt * x2[2], dt * x2[3]]) - goal
+            for i in (0, 1, 4, 5):
+                r[i] = wrap_angle(r[i])
+            return r
+
+        try:
+            r = residual(z)
+        except (FloatingPointError, ValueError, OverflowError):
+            return tuple(float(v) for v in np.clip(z[:2], -t_max, t_max))
+        for _ in range(NEWTON_ITERATIONS):
+            try:
+                jac = np.empty((8, 4))
+                for i in range(4):
+                    dz = np.zeros(4)
+                    dz[i] = 1e-5
+                    jac[:, i] = (residual(z + dz) - r) / 1e-5
+                step = np.linalg.lstsq(jac, r, rcond=None)[0]
+                norm = float(np.max(np.abs(step)))
+                if norm > SWING_TRUST * t_max:       # a trust region: the guess is near
+                    step *= SWING_TRUST * t_max / norm
+                z_new = np.clip(z - step, -t_max, t_max)
+                r_new = residual(z_new)
+            except (FloatingPointError, ValueError, OverflowError, np.linalg.LinAlgError):
+                break                 # the prediction left its range: keep the last iterate
+            if float(r_new @ r_new) >= float(r @ r):
+                break                 # no improvement: keep the last iterate
+            z, r = z_new, r_new
+        return float(z[0]), float(z[1])
+
+    def _guess(self, t: float, x0: tuple, dt: float) -> tuple[float, float]:
+        """Computed torque of the reference's mean acceleration over [t, t + dt]."""
+        _, qd_r, _ = self.reference(t)
+        q_n, qd_n, _ = self.reference(t + dt)
+        a = (qd_n - qd_r) / dt
+        big_m, h = arm_dynamics(self.model, x0[0], x0[1], x0[2], x0[3])
+        tau = big_m @ a + h
+        return float(tau[0]), float(tau[1])
+
+
+# ============================================================= the planner
+@dataclass(frozen=True)
+class Stroke:
+    """A contact stroke in ``mode`` changing delta by ``d_delta`` [m] from theta1 ``th_a``
+    to ``th_b``; ``duration`` its rest-to-rest estimate [s]."""
+
+    mode: Mode
+    th_a: float
+    th_b: float
+    d_delta: float
+    duration: float
+
+
+@dataclass(frozen=True)
+class Swing:
+    """A FREE swing from theta1 ``th_a`` to the S1 point of ``th_b``; ``duration`` [s]."""
+
+    th_a: float
+    th_b: float
+    duration: float
+
+
+@dataclass
+class DynamicPlan:
+    segments: list = field(default_factory=list)
+
+    @property
+    def duration(self) -> float:
+        return sum(s.duration for s in self.segments)
+
+    @property
+    def swings(self) -> int:
+        return sum(isinstance(s, Swing) for s in self.segments)
+
+
+class DynamicPlanner:
+    """Chooses the strokes and swings of a goal for time (module docstring)."""
+
+    def __init__(self, model: RobotModel):
+        self.model = model
+        self.kin = KinematicPlanner(model)
+        self.tables = {m: LeafTable(model, m) for m in model.contact_modes}
+        lo, hi = s_limits(model, "env")
+        l = model.params.l
+        # the contact sides in theta1 (s = -2 l cos theta1): [acos(hi/2l), acos(lo/2l)] and mirrored
+        a, b = math.acos(hi / (2 * l)), math.acos(lo / (2 * l))
+        self.sides = ((a, b), (math.pi - b, math.pi - a))
+        self._best: dict = {}
+        self._swing: dict = {}
+
+    # -------------------------------------------------------------- costs
+    def s_of(self, th: float) -> float:
+        return -2.0 * self.model.params.l * math.cos(th)
+
+    def stroke_time(self, mode: Mode, th_a: float, th_b: float) -> float:
+        return self.tables[mode].duration(self.s_of(th_a), self.s_of(th_b))
+
+    def swing_time(self, th_a: float, th_b: float) -> float:
+        key = (round(th_a, 2), round(th_b, 2))
+        if key not in self._swing:
+            th2 = self.model.s1_theta2(key[0])
+            sw = SwingPath(self.model, key[0], th2, key[1], ESTIMATE_POINTS)
+            self._swing[key] = sw.duration + sw.touchdown_time + SWING_SETTLE
+        return self._swing[key]
+
+    def best_stroke(self, mode: Mode, side: int, length: float) -> tuple[float, float, float]:
+        """(th_a, th_b, duration) of the fastest stroke changing delta by ``length``
+        (signed) on a side: the start searched on PLACEMENTS points of the side (the
+        best placement cached per centimetre of length)."""
+        lo, hi = self.sides[side]
+        # placed strokes keep PLACE_MARGIN from the side's ends (a landing is that precise)
+        u_lo, u_hi = self.kin.U(lo) + PLACE_MARGIN, self.kin.U(hi) - PLACE_MARGIN
+        span = u_hi - u_lo
+
+        def place(f: float) -> tuple[float, float, float]:
+            room = max(span - abs(length), 0.0)
+            ua = u_lo + f * room if length > 0 else u_hi - f * room
+            th_a, th_b = self.kin.U_inv(ua, lo, hi), self.kin.U_inv(ua + length, lo, hi)
+            return th_a, th_b, self.stroke_time(mode, th_a, th_b)
+
+        key = (mode, side, round(length, 2))
+        if key not in self._best:
+            fs = np.linspace(0.0, 1.0, PLACEMENTS)
+            self._best[key] = float(fs[int(np.argmin([place(f)[2] for f in fs]))])
+        return place(self._best[key])
+
+    # ----------------------------------------------------------- one mode
+    def _piece(self, th: float, mode: Mode, d: float) -> list:
+        """The fastest strokes (with swings) for a delta change d in one mode from
+        theta1 = th, on th's side."""
+        side = _side(self.model, th)
+        lo, hi = self.sides[side]
+        th = min(max(th, lo), hi)
+        u_lo, u_hi, u0 = self.kin.U(lo), self.kin.U(hi), self.kin.U(th)
+        span = u_hi - u_lo
+        avail = (u_hi - u0) if d > 0 else (u0 - u_lo)
+        sgn = 1.0 if d > 0 else -1.0
+        span -= 2.0 * PLACE_MARGIN
+        n_min = max(1, math.ceil(abs(d) / (0.999 * span)))
+        best, best_t = None, math.inf
+        for n in (n_min, n_min + 1):
+            firsts = [None]                   # None: swing first
+            if avail > 1e-6:
+                firsts += sorted({min(avail, abs(d)) * f for f in (0.25, 0.5, 0.75, 1.0)})
+            for d1 in firsts:
+                segs, cur = [], th
+                rest, k = abs(d), n
+                if d1 is not None:
+                    if abs(d) - d1 > (n - 1) * 0.999 * span or (n == 1 and d1 < abs(d) - 1e-9):
+                        continue
+                    th_b = self.kin.U_inv(u0 + sgn * d1, lo, hi)
+                    segs.append(Stroke(mode, th, th_b, sgn * d1, self.stroke_time(mode, th, th_b)))
+                    cur, rest, k = th_b, abs(d) - d1, n - 1
+                for _ in range(k):
+                    if rest <= 1e-9:
+                        break
+                    th_a, th_b, t = self.best_stroke(mode, side, sgn * rest / k)
+                    segs.append(Swing(cur, th_a, self.swing_time(cur, th_a)))
+                    segs.append(Stroke(mode, th_a, th_b, sgn * rest / k, t))
+                    cur = th_b
+                total = sum(s.duration for s in segs)
+                if total < best_t:
+                    best, best_t = segs, total
+        return best or []
+
+    def pieces(self, errors: Mapping[str, float]) -> list[list[tuple[Mode, float]]]:
+        """Candidate (mode, delta change) sequences that reach the goal errors."""
+        m = self.model
+        if m.name == "R1":
+            return [[(Mode.LOCOMOTION, errors["xi"])]]
+        if m.name == "R2":
+            return [[(Mode.MANIPULATION, -errors["alpha"])]]
+        e = np.array([errors["xi"], errors["alpha"]])
+        out = []
+        modes = m.contact_modes
+        for i in range(len(modes)):
+            for j in range(i + 1, len(modes)):
+                a, b = modes[i], modes[j]
+                mat = np.array([m.split(a), m.split(b)]).T
+                if abs(np.linalg.det(mat)) < 1e-9:
+                    continue
+                x = np.linalg.solve(mat, e)
+                seq = [(md, float(v)) for md, v in zip((a, b), x) if abs(v) > MIN_STROKE]
+                out += [seq, seq[::-1]] if len(seq) == 2 else [seq]
+        return out
+
+    def plan(self, th1: float, errors: Mapping[str, float]) -> DynamicPlan:
+        """The fastest plan from theta1 (in contact, at rest) for the goal errors
+        (goal - position per slider)."""
+        best = DynamicPlan()
+        best_t = math.inf
+        for seq in self.pieces(errors):
+            segs, th = [], th1
+            for mode, d in seq:
+                part = self._piece(th, mode, d)
+                segs += part
+                strokes = [s for s in part if isinstance(s, Stroke)]
+                th = strokes[-1].th_b if strokes else th
+            plan = DynamicPlan(segs)
+            if plan.duration < best_t:
+                best, best_t = plan, plan.duration
+        return best
+
+
+# ============================================================ the executor
+@dataclass
+class DynamicReport:
+    """What one episode's executor did: planned stroke and swing times [s], planning
+    wall time [s], mode switches."""
+
+    stroke_time: float = 0.0
+    swing_time: float = 0.0
+    plan_time: float = 0.0
+    plans: int = 0
+    swings: int = 0
+    strokes: int = 0
+    modes: list = field(default_factory=list)
+    recoveries: int = 0               # swings that re-landed a foot lost in a stroke
+
+
+class DynamicExecutor:
+    """One env's dynamic oracle: executes the planner's first segment, re-plans after
+    each stroke and swing from the measured state. ``act`` maps decoded observation
+    fields to a torque-control action."""
+
+    def __init__(self, planner: DynamicPlanner, hold_tolerance: float):
+        self.planner = planner
+        self.model = planner.model
+        self.hold = hold_tolerance
+        p = self.model.params
+        self.dt = p.control_dt
+        self.controls = {m: StrokeControl(t, self.dt) for m, t in planner.tables.items()}
+        self.reset()
+
+    def reset(self) -> None:
+        self.segment: Any = None
+        self.final = False
+        self.landing = False          # the next stroke follows a swing's touch-down
+        self.settle = 0               # steps of pressing (no traction) left before the stroke
+        self.release = 0              # ... and before a swing's lift-off
+        self.lift = 0                 # steps of the vertical lift-off left (up, then braking)
+        self.rebuild = False          # the swing's path is re-planned from the lifted foot
+        self.target_delta = 0.0
+        self.swing: SwingPath | None = None
+        self.t_swing = 0.0
+        self.report = DynamicReport()
+        self.last_mode = None
+
+    # ---------------------------------------------------------------- helpers
+    def _errors(self, f: Mapping[str, float]) -> dict[str, float]:
+        return {k: f[k + "_goal"] - f[k] for k in self.model.sliders}
+
+    def _delta(self, f: Mapping[str, float]) -> float:
+        return f.get("xi", 0.0) - f.get("alpha", 0.0)
+
+    def _leaf_speed(self, f: Mapping[str, float]) -> float:
+        """s_dot [m/s] in contact, from the sliders' speeds (delta_dot = (2 l sin th1 + r)
+        th1_dot on the leaf): the heavy sliders do not ring with the light links, whose
+        rates jump for a step when the torques switch."""
+        p = self.model.params
+        big = 2.0 * p.l * math.sin(f["theta1"])
+        return (f.get("xi_dot", 0.0) - f.get("alpha_dot", 0.0)) * big / (big + p.foot_radius)
+
+    def _action(self, tau1: float, tau2: float, mode: Mode | None) -> np.ndarray:
+        tm = self.model.params.tau_max
+        a = [tau1 / tm, tau2 / tm]
+        if self.model.name == "R3":
+            if mode is None or mode == Mode.FREE:
+                a += [1.0, 1.0]
+            else:
+                base, plat = self.model.released(mode)
+                a += [-1.0 if base else 1.0, -1.0 if plat else 1.0]
+        return np.clip(np.array(a, dtype=np.float32), -1.0, 1.0)
+
+    def _next(self, f: Mapping[str, float]) -> None:
+        t0 = time.perf_counter()
+        plan = self.planner.plan(f["theta1"], self._errors(f))
+        self.report.plan_time += time.perf_counter() - t0
+        self.report.plans += 1
+        self.segment = plan.segments[0] if plan.segments else None
+        self.final = len(plan.segments) == 1
+        if isinstance(self.segment, Stroke):
+            d = self.segment.d_delta
+            if self.final:            # the last stroke stops inside the tolerance, not at the goal
+                d -= math.copysign(min(self.hold, 0.5 * abs(d)), d)
+            self.target_delta = self._delta(f) + d
+            self.report.strokes += 1
+            self.report.stroke_time += self.segment.duration
+            if self.last_mode != self.segment.mode:
+                self.report.modes.append(self.segment.mode.name)
+                self.last_mode = self.segment.mode
+            self.settle = SETTLE_STEPS if self.landing else 0
+            self.landing = False
+        elif isinstance(self.segment, Swing):
+            self.landing = True
+            self.swing = SwingPath(self.model, f["theta1"], f["theta2"], self.segment.th_b)
+            self.t_swing = 0.0
+            self.release = RELEASE_STEPS if f["contact"] > 0.5 else 0
+            self.lift = 2 if f["contact"] > 0.5 else 0
+            self.rebuild = False
+            self.report.swings += 1
+            self.report.swing_time += self.swing.duration + self.swing.touchdown_time + SWING_SETTLE
+            if self.last_mode != Mode.FREE:
+                self.report.modes.append("FREE")
+                self.last_mode = Mode.FREE
+
+    # -------------------------------------------------------------------- act
+    def act(self, f: Mapping[str, float]) -> np.ndarray:
+        if self.segment is None:
+            self._next(f)
+        seg = self.segment
+        if isinstance(seg, Swing):
+            return self._act_swing(f)
+        if isinstance(seg, Stroke):
+            return self._act_stroke(f, seg)
+        return self._hold(f)
+
+    def _stroke_target(self, f: Mapping[str, float], seg: Stroke) -> float:
+        """s at the end of the stroke from the remaining delta change (so that slip and
+        rolling are corrected as the stroke goes)."""
+        pl = self.planner
+        side = _side(self.model, seg.th_b)
+        lo, hi = pl.sides[side]
+        th = min(max(f["theta1"], lo), hi)
+        th_end = pl.kin.U_inv(pl.kin.U(th) + self.target_delta - self._delta(f), lo, hi)
+        return pl.s_of(th_end)
+
+    def _act_stroke(self, f: Mapping[str, float], seg: Stroke) -> np.ndarray:
+        l = self.model.params.l
+        th1 = f["theta1"]
+        if f["foot_height"] > LOST_HEIGHT:       # the foot left the surface: land again first
+            self._land(f)
+            return self.act(f)
+        s = -2.0 * l * math.cos(th1)
+        v = self._leaf_speed(f)
+        s1 = self._stroke_target(f, seg)
+        if abs(s1 - s) < END_TOL and abs(v) < END_SPEED and not self.final:
+            self._next(f)
+            return self.act(f)
+        table = self.planner.tables[seg.mode]
+        if self.settle > 0:           # just landed: press gently, no traction, then stroke
+            self.settle -= 1
+            return self._press(f, seg.mode)
+        else:
+            u = self.controls[seg.mode].u(s, v, s1)
+        t1, t2, _ = table.torques(table.clamp(s + 0.5 * v * self.dt), u)
+        return self._action(t1, t2, seg.mode)
+
+    def _land(self, f: Mapping[str, float]) -> None:
+        """A swing from wherever the arm is to the nearest contact point of its side."""
+        lo, hi = self.planner.sides[_side(self.model, f["theta1"])]
+        th_b = min(max(f["theta1"], lo), hi)
+        self.segment = Swing(f["theta1"], th_b, 0.0)
+        self.swing = SwingPath(self.model, f["theta1"], f["theta2"], th_b)
+        self.t_swing = 0.0
+        self.landing = True
+        self.report.recoveries += 1
+
+    def _act_swing(self, f: Mapping[str, float]) -> np.ndarray:
+        sw = self.swing
+        q = np.array([f["theta1"], f["theta2"]])
+        qd = np.array([f["theta1_dot"], f["theta2_dot"]])
+        landed = self.t_swing >= sw.duration and (f["contact"] > 0.5 or f["foot_height"] <= LANDED_HEIGHT)
+        if landed or self.t_swing > SWING_LIMIT * sw.duration + 1.0:
+            self._next(f)
+            return self.act(f)
+        if self.release > 0:          # unload the contact gently before the lift-off
+            self.release -= 1
+            return self._press(f, Mode.FREE)
+        if self.lift > 0:             # lift the foot straight up, then plan the path from there
+            self.lift -= 1
+            t1, t2 = self._lift_torques(f, LIFT_ACCEL if self.lift else -LIFT_ACCEL)
+            if not self.lift:
+                self.rebuild = True
+            return self._action(t1, t2, Mode.FREE)
+        if self.rebuild:
+            self.rebuild = False
+            self.swing = sw = SwingPath(self.model, f["theta1"], f["theta2"], self.segment.th_b)
+        t1, t2 = sw.torques(self.t_swing, q, qd, self.dt)
+        self.t_swing += self.dt
+        return self._action(t1, t2, Mode.FREE)
+
+    def _lift_torques(self, f: Mapping[str, float], accel: float) -> tuple[float, float]:
+        """Computed torques for a vertical foot acceleration ``accel`` [m/s^2] (no
+        sideways one): q'' = J^-1 (0, accel), tau = M q'' + h."""
+        th1, th2, w1, w2 = f["theta1"], f["theta2"], f["theta1_dot"], f["theta2_dot"]
+        jx1, jx2, jy1, jy2 = self.model.jacobian(th1, th2)
+        det = jx1 * jy2 - jx2 * jy1
+        qdd = np.array([-jx2 * accel / det, jx1 * accel / det])
+        big_m, h = arm_dynamics(self.model, th1, th2, w1, w2)
+        tau = big_m @ qdd + h
+        t_max = self.model.params.tau_max
+        return float(np.clip(tau[0], -t_max, t_max)), float(np.clip(tau[1], -t_max, t_max))
+
+    def _press(self, f: Mapping[str, float], mode: Mode) -> np.ndarray:
+        """Press the foot with SETTLE_PRESS preloads and no traction (tau = -J^T f)."""
+        t1, t2 = self.model.contact_torques(f["theta1"], f["theta2"], 0.0, SETTLE_PRESS * self.model.params.preload)
+        return self._action(t1, t2, mode)
+
+    def _hold(self, f: Mapping[str, float]) -> np.ndarray:
+        """Nothing left to do: press the foot with no traction (sliders braked)."""
+        mode = self.model.contact_modes[0]
+        table = self.planner.tables[mode]
+        s = -2.0 * self.model.params.l * math.cos(f["theta1"])
+        t1, t2, _ = table.torques(table.clamp(s), 0.0)
+        return self._action(t1, t2, None)
+
+
+# ===================================================== one stroke, for checks
+@dataclass
+class StrokeRun:
+    """One contact stroke flown in the physics (:func:`fly_stroke`): ``duration`` [s]
+    until the stroke is within END_TOL of its end and slower than ``speed_tol``,
+    ``planned`` the rest-to-rest duration of ``rest_to_rest(model="env")``, the slip
+    events and the final leaf speed |s_dot| [m/s]."""
+
+    duration: float
+    planned: float
+    slip_events: int
+    final_speed: float
+    steps: int
+
+
+def fly_stroke(env: Any, mode: Mode | int | str, th_a: float, th_b: float, speed_tol: float = 0.01,
+               max_steps: int = 400, seed: int = 0) -> StrokeRun:
+    """Reset a ``control="torque"`` env at rest with theta1 = th_a (sliders at 0) and fly
+    the contact stroke to th_b in ``mode`` with the dynamic oracle's stroke control
+    (the executor's own code path, with the stroke as its last segment)."""
+    from baselines.dynamics import rest_to_rest
+    from lm_envs.observation import decode_observation
+
+    u = env.unwrapped
+    if u.control != "torque":
+        raise ValueError("fly_stroke needs a control='torque' env")
+    model = u.model
+    mode = model.check_mode(mode)
+    d_delta = model.delta_change(th_a, th_b)
+    dx, da = model.split(mode)
+    goal = {k: c * d_delta for k, c in zip(("xi", "alpha"), (dx, da)) if k in model.sliders}
+    start = {"theta1": th_a, **{k: 0.0 for k in model.sliders}}
+    obs, _ = env.reset(seed=seed, options={"start": start, "goal": goal})
+    ex = DynamicExecutor(DynamicPlanner(model), 0.0)
+    f = {k: float(v) for k, v in decode_observation(model, obs).items()}
+    seg = Stroke(mode, th_a, th_b, d_delta, 0.0)
+    ex.segment, ex.final, ex.target_delta = seg, True, ex._delta(f) + d_delta
+    l = model.params.l
+    s1 = -2.0 * l * math.cos(th_b)
+    slips, done_at = 0, None
+    for k in range(max_steps):
+        obs, _, _, _, info = u.step(ex.act(f))
+        f = {k2: float(v) for k2, v in decode_observation(model, obs).items()}
+        slips += bool(info["slip_event"])
+        s = -2.0 * l * math.cos(f["theta1"])
+        v = ex._leaf_speed(f)
+        if abs(s - s1) < END_TOL and abs(v) < speed_tol:
+            done_at = k + 1
+            break
+    planned = rest_to_rest(model, -2.0 * l * math.cos(th_a), s1, mode, model=ENV_MODEL).duration
+    steps = done_at or max_steps
+    return StrokeRun(steps * model.params.control_dt, planned, slips, abs(v), steps)

@@ -1,0 +1,190 @@
+"""The dynamic (torque-level) oracle: its pieces against the physics and the bounds
+model, single strokes against rest_to_rest, and seeded episodes on every robot."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import lm_envs  # noqa: F401
+from baselines import DynamicOracle, make_oracle, oracle_env_kwargs
+from baselines import dynamic as DY
+from baselines.dynamics import arm_dynamics, env_dynamics, extreme
+from lm_envs import RobotModel, RobotParams
+from lm_envs.observation import decode_observation
+from lm_envs.robot import Mode
+
+STROKES = [("R1", "LOCOMOTION"), ("R2", "MANIPULATION"), ("R3", "LOCOMOTION"), ("R3", "MANIPULATION"),
+           ("R3", "LOCO_MANIP")]
+
+
+def _fields(model, obs):
+    return {k: float(v) for k, v in decode_observation(model, obs).items()}
+
+
+def test_arm_terms_equal_the_numpy_model():
+    """The swing's float closed form is arm_dynamics (one arm model)."""
+    model = RobotModel("R1", RobotParams(gravity=9.81))
+    rng = np.random.default_rng(0)
+    for th1, th2, w1, w2 in rng.uniform(-3, 3, (50, 4)):
+        m11, m12, m22, h1, h2 = DY.arm_terms(model, th1, th2, w1, w2)
+        big_m, h = arm_dynamics(model, th1, th2, w1, w2)
+        assert np.allclose([[m11, m12], [m12, m22]], big_m, rtol=1e-12, atol=1e-15)
+        assert np.allclose([h1, h2], h, rtol=1e-12, atol=1e-15)
+
+
+def test_arm_prediction_matches_pymunk_in_free_flight():
+    """predict_arm (the swing tracker's model) against Pymunk: one env step of constant
+    torques on a lifted R1 arm, base braked: within 5 % of each coordinate's change."""
+    env = gym.make("LMRobot-R1-v0", control="torque")
+    model = env.unwrapped.model
+    obs, _ = env.reset(seed=1, options={"start": {"theta1": 1.0, "xi": 0.0}})
+    for _ in range(3):                                  # lift the foot off the surface
+        obs, *_ = env.step(np.array([0.15, 0.05], dtype=np.float32))
+    rng = np.random.default_rng(0)
+    for _ in range(4):
+        f = _fields(model, obs)
+        assert f["foot_height"] > 0.01
+        tau = rng.uniform(-0.05, 0.05, 2)
+        pred = DY.predict_arm(model, (f["theta1"], f["theta2"], f["theta1_dot"], f["theta2_dot"]), tuple(tau),
+                              model.params.control_dt, 20)
+        obs, *_ = env.step(tau.astype(np.float32))
+        g = _fields(model, obs)
+        real = np.array([g["theta1"], g["theta2"], g["theta1_dot"], g["theta2_dot"]])
+        start = np.array([f["theta1"], f["theta2"], f["theta1_dot"], f["theta2_dot"]])
+        # within 5 % of the step's change of each coordinate, plus 3e-3 (rad, rad/s)
+        assert np.all(np.abs(np.array(pred) - real) <= 0.05 * np.abs(real - start) + 3e-3), (pred, real, start)
+
+
+@pytest.mark.parametrize("robot,mode", STROKES)
+def test_leaf_torques_realise_the_asked_acceleration_inside_the_cone(robot, mode):
+    """LeafTable.torques: s'' = u exactly (inside the bounds), the torque box, and the
+    contact force inside the controller's cone with at least the asked slack."""
+    model = RobotModel(robot, RobotParams())
+    md = model.check_mode(mode)
+    table = DY.LeafTable(model, md)
+    rng = np.random.default_rng(1)
+    for s in np.concatenate([rng.uniform(table.lo, table.hi, 20), -rng.uniform(table.lo, table.hi, 20)]):
+        dyn = env_dynamics(model, md, float(s))
+        u_lo, u_hi = extreme(dyn, -1.0)[0], extreme(dyn, 1.0)[0]
+        for u in np.linspace(0.95 * u_lo, 0.95 * u_hi, 7):
+            t1, t2, u_used = table.torques(float(s), float(u))
+            assert abs(t1) <= model.params.tau_max + 1e-12 and abs(t2) <= model.params.tau_max + 1e-12
+            assert dyn.s_ddot((t1, t2)) == pytest.approx(u_used, rel=2e-3, abs=2e-4)
+            fx, fy = dyn.fx((t1, t2)), dyn.fy((t1, t2))
+            assert fy - dyn.preload - abs(fx) / dyn.mu_eff >= -2e-3
+
+
+@pytest.mark.parametrize("robot,mode", STROKES)
+def test_a_stroke_in_pymunk_takes_its_time_optimal_duration(robot, mode):
+    """Issue acceptance: one stroke flown under the oracle's torques lasts within 10 %
+    of rest_to_rest(model="env").duration and ends slower than 1 cm/s (measured: within
+    3 %). Slip events are counted and bounded (see docs/experiments.md: contact losses
+    of Chipmunk's chord drift at 240 Hz)."""
+    env = gym.make(f"LMRobot-{robot}-v0", control="torque")
+    for th_a, th_b in ((0.45, 1.25), (2.75, 1.85)):
+        run = DY.fly_stroke(env, mode, th_a, th_b)
+        assert run.duration <= 1.10 * run.planned, run
+        assert run.duration >= 0.97 * run.planned, run             # no faster than the bound allows
+        assert run.final_speed < 0.01
+        assert run.slip_events <= 1
+
+
+def test_planner_uses_loco_manip_where_it_pays():
+    """R3 with a goal along LOCO_MANIP's split (xi and alpha in the ratio of the
+    momentum split) plans one LOCO_MANIP stroke, no other mode."""
+    model = RobotModel("R3", RobotParams())
+    dx, da = model.split(Mode.LOCO_MANIP)
+    plan = DY.DynamicPlanner(model).plan(0.5, {"xi": 0.6 * dx, "alpha": 0.6 * da})
+    strokes = [s for s in plan.segments if isinstance(s, DY.Stroke)]
+    assert [s.mode for s in strokes] == [Mode.LOCO_MANIP]
+    assert sum(s.d_delta for s in strokes) == pytest.approx(0.6)
+
+
+def test_planner_chooses_the_faster_of_a_direct_stroke_and_a_swing():
+    """From where the foot stands a stroke toward the fold is fast: no swing. Near the
+    stretched arm the bounds are small, and a swing to a better start pays: the plan
+    is never slower than either alternative."""
+    model = RobotModel("R1", RobotParams())
+    pl = DY.DynamicPlanner(model)
+    for th, d in ((1.1, 0.3), (0.6, 0.3), (0.5, 0.9)):
+        plan = pl.plan(th, {"xi": d})
+        th_b = pl.kin.U_inv(pl.kin.U(th) + d, *pl.sides[0])
+        direct = pl.stroke_time(Mode.LOCOMOTION, th, th_b)
+        th_a, _, placed = pl.best_stroke(Mode.LOCOMOTION, 0, d)
+        assert plan.duration <= min(direct, pl.swing_time(th, th_a) + placed) + 1e-9
+        assert sum(s.d_delta for s in plan.segments if isinstance(s, DY.Stroke)) == pytest.approx(d)
+    assert pl.plan(1.1, {"xi": 0.3}).swings == 0
+    assert pl.plan(0.6, {"xi": 0.3}).swings == 1
+
+
+def test_dynamic_oracle_needs_torque_control():
+    with pytest.raises(ValueError, match="control='torque'"):
+        make_oracle(gym.make("LMRobot-R1-v0"), "dynamic")
+    with pytest.raises(ValueError, match="method='dynamic'"):
+        make_oracle(gym.make("LMRobot-R1-v0", control="torque"), "stroke")
+    assert oracle_env_kwargs("dynamic") == {"control": "torque"} and oracle_env_kwargs("stroke") == {}
+    assert isinstance(make_oracle("LMRobot-R3-v0", "dynamic"), DynamicOracle)
+
+
+@pytest.mark.parametrize("robot", ["R1", "R2", "R3"])
+def test_seeded_dynamic_oracle_episodes(robot):
+    """A few seeded default tasks per robot in torque control: every one reached, and
+    faster than the stroke oracle (mode control) on the same tasks in total."""
+    env = gym.make(f"LMRobot-{robot}-v0", control="torque")
+    oracle = make_oracle(env, "dynamic")
+    mode_env = gym.make(f"LMRobot-{robot}-v0")
+    stroke = make_oracle(mode_env, "stroke")
+    t_dyn = t_stroke = 0.0
+    for seed in (0, 1, 2):
+        for e, pol in ((env, oracle), (mode_env, stroke)):
+            obs, _ = e.reset(seed=seed)
+            pol.reset()
+            for k in range(e.spec.max_episode_steps):
+                obs, _, term, trunc, info = e.step(pol.predict(obs)[0])
+                assert np.all(np.isfinite(obs))
+                if term or trunc:
+                    break
+            assert term, (robot, seed, e is env)
+            if e is env:
+                t_dyn += k + 1
+            else:
+                t_stroke += k + 1
+    assert t_dyn < 0.9 * t_stroke
+
+
+def test_dynamic_oracle_is_batched():
+    """One executor per batch entry: a 2-env vector env steps both to their goals."""
+    envs = gym.make_vec("LMRobot-R1-v0", num_envs=2, vectorization_mode="sync", control="torque")
+    oracle = make_oracle(envs, "dynamic")
+    obs, _ = envs.reset(seed=[3, 4])
+    done = np.zeros(2, bool)
+    for _ in range(200):
+        obs, _, term, trunc, _ = envs.step(oracle.predict(obs)[0])
+        done |= term
+        if done.all():
+            break
+    assert done.all()
+    assert len(oracle.reports) == 2
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("robot", ["R1", "R2", "R3"])
+def test_dynamic_oracle_500_tasks(robot):
+    """Issue acceptance on the 500 seeded default tasks: success >= 99 % and time-to-goal
+    <= 0.75 x the stroke oracle's README figure, within 1.15 x its own plan."""
+    from agents.evaluation import run_episodes
+
+    stroke_time = {"R1": 7.9, "R2": 7.7, "R3": 23.5}[robot]
+    oracle = make_oracle(f"LMRobot-{robot}-v0", "dynamic")
+    planned, times, ok = [], [], 0
+    eps = run_episodes(lambda: gym.make(f"LMRobot-{robot}-v0", **oracle_env_kwargs("dynamic")), oracle,
+                       "dynamic", seeds=range(500),
+                       on_episode=lambda ep: planned.append(oracle.reports[0].stroke_time
+                                                            + oracle.reports[0].swing_time))
+    for ep, plan in zip(eps, planned):
+        ok += ep.success
+        if ep.success:
+            times.append(ep.time / plan)
+    assert ok >= 495
+    assert np.mean([e.time for e in eps if e.success]) <= 0.75 * stroke_time
+    assert np.mean(times) <= 1.15
