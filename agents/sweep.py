@@ -396,7 +396,8 @@ def _evaluate(variant: dict, spec: str, evaluation: dict) -> list[tuple[str, str
     out = []
     for entry in policies_from_spec(spec, env_id):
         for sampled in ((False, True) if (evaluation["sampled"] and entry.agent) else (False,)):
-            eps = run_episodes(lambda: make_agent_env(env_id, entry.agent, max_episode_steps=limit), entry.policy,
+            eps = run_episodes(lambda: make_agent_env(env_id, entry.agent, max_episode_steps=limit, **entry.env_kwargs),
+                               entry.policy,
                                entry.name, evaluation["tasks"], evaluation["task_set"], deterministic=not sampled)
             out.append((entry.group + (" (sampled)" if sampled else ""), entry.name, eps))
     return out
@@ -538,13 +539,15 @@ def write_sweep_report(spec: SweepSpec, groups_by_variant: dict, errors: dict[st
         write_plots(groups, folder, {g: _run_dirs(root, env_id, g) for g in groups       # learning curves
                                      if not g.startswith(("oracle", "random")) and not g.endswith("(sampled)")})
         lines += [f"## {variant}", "", table, ""]
-        summary += _summary_rows(root, variant, env_id, groups)
-    lines += ["## Summary", "", "| variant | policy | seeds | success IQM [95 % CI] | per seed | oracle-normalised IQM | "
-              "time / oracle | slip events | mode switches | wall time per run [min] |",
-              "|---|---|---|---|---|---|---|---|---|---|"]
+        summary += _summary_rows(root, variant, env_id, groups, _reference(spec, variant, groups))
+    lines += ["## Summary", "", "Time and normalised success are relative to the variant's reference oracle: the "
+              "first oracle acting in the variant's control (the dynamic oracle in torque control).", "",
+              "| variant | policy | seeds | success IQM [95 % CI] | per seed | oracle-normalised IQM | "
+              "reference | time / reference | slip events | mode switches | wall time per run [min] |",
+              "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in summary:
         lines.append(f"| {r['variant']} | {r['policy']} | {r['seeds']} | {r['success_iqm']} | {r['success_per_seed']} | "
-                     f"{r['normalised_iqm']} | {r['time_over_oracle']} | {r['slip_events']:.2f} | "
+                     f"{r['normalised_iqm']} | {r['reference']} | {r['time_over_oracle']} | {r['slip_events']:.2f} | "
                      f"{r['switches']:.1f} | {r['wall_time_min']} |")
     if errors:
         lines += ["", "## Failed trials", ""] + [f"* `{k}`: {v}" for k, v in sorted(errors.items())]
@@ -559,12 +562,23 @@ def write_sweep_report(spec: SweepSpec, groups_by_variant: dict, errors: dict[st
     return path
 
 
-def _summary_rows(root: str, variant: str, env_id: str, groups: dict) -> list[dict]:
-    """One summary row per policy of a variant (statistics as agents.report's table)."""
+def _reference(spec: SweepSpec, variant: str, groups: dict) -> str | None:
+    """The variant's reference oracle group: the first oracle acting in the variant's
+    control (baselines.ORACLE_CONTROL), else the first oracle."""
+    from baselines import ORACLE_CONTROL
+
+    control = next(e for e in spec.envs if _variant(e) == variant).get("kwargs", {}).get("control", "mode")
+    oracles = [g for g in groups if g.startswith("oracle:")]
+    same = [g for g in oracles if ORACLE_CONTROL.get(g.split(":", 1)[1]) == control]
+    return (same or oracles or [None])[0]
+
+
+def _summary_rows(root: str, variant: str, env_id: str, groups: dict, oracle: str | None) -> list[dict]:
+    """One summary row per policy of a variant (statistics as agents.report's table),
+    relative to the reference oracle group ``oracle``."""
     from agents.evaluation import oracle_normalised, stratified_bootstrap_ci, summarise
     from agents.report import time_ratios
 
-    oracle = next((g for g in groups if g.startswith("oracle")), None)
     ref = float(np.mean([e.success for e in groups[oracle][0]])) if oracle else float("nan")
     rnd = float(np.mean([e.success for e in groups["random"][0]])) if "random" in groups else 0.0
     rows = []
@@ -578,7 +592,7 @@ def _summary_rows(root: str, variant: str, env_id: str, groups: dict) -> list[di
         ratios = time_ratios(per_seed, groups[oracle][0]) if oracle else []
         walls = [w for w in (_wall_time(root, env_id, g, eps[0].policy) for eps in per_seed) if w is not None]
         s = summarise([e for eps in per_seed for e in eps])
-        rows.append({"variant": variant, "policy": g, "seeds": len(per_seed),
+        rows.append({"variant": variant, "policy": g, "seeds": len(per_seed), "reference": oracle or "–",
                      "success_iqm": f"{100 * point:.1f} % [{100 * lo:.1f}, {100 * hi:.1f}]",
                      "success_per_seed": " ".join(f"{100 * r[0]:.0f}" for r in rates), "normalised_iqm": norm,
                      "time_over_oracle": f"{np.mean(ratios):.2f}" if ratios else "–",

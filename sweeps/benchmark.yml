@@ -16,10 +16,10 @@ algorithms:
   - {name: ppo, trainer: ppo, controls: [mode],
      timesteps: {LMRobot-R1-v0: 400000, LMRobot-R2-v0: 400000, LMRobot-R3-v0: 1500000}}
   # PPO in raw torque control (ppo.yml's torque/<id> entries)
-  - {name: ppo, trainer: ppo, controls: [torque], timesteps: 2000000}
+  - {name: ppo, trainer: ppo, controls: [torque], timesteps: 1000000}
   # PPO from a DAgger clone of the feedback oracle
   - {name: ppo_bc, trainer: ppo_bc, warmstart_std: 0.3, bc: {demos: 200, dagger: 4, dagger_episodes: 50},
      timesteps: {LMRobot-R1-v0: 200000, LMRobot-R2-v0: 200000, LMRobot-R3-v0: 300000}}
 seeds: [0, 1, 2, 3, 4]
 train: {eval_freq: 50000, eval_episodes: 20, checkpoint_freq: 100000}
-evaluation: {oracles: [stroke, feedback], random: true, tasks: 100, sampled: true}
+evaluation: {oracles: [stroke, feedback, dynamic], random: true, tasks: 100, sampled: true}
