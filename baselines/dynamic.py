@@ -49,6 +49,7 @@ import numpy as np
 
 from baselines.dynamics import arm_dynamics, env_dynamics, extreme, phase_plane, s_limits
 from baselines.planner import KinematicPlanner
+from lm_envs.controller import CONTACT_GAP
 from lm_envs.robot import Mode, RobotModel, wrap_angle
 
 # --- bounds and strokes
@@ -76,7 +77,14 @@ SETTLE_PRESS = 2.0        # [preloads] normal force of the release and settle st
 RELEASE_STEPS = 1         # env steps of that press before a lift-off ...
 SETTLE_STEPS = 1          # ... and after a touch-down
 LIFT_ACCEL = 0.5          # [m/s^2] the lift-off: one step up at this, one braking (~5 mm, at rest)
-SWING_SETTLE = 0.4        # [s] the planner's allowance for release, lift-off and settle
+LIFT_UP = 3.0             # [m/s^2] vertical foot acceleration of a brake-ended stroke's lift-off
+LIFT_SLACK = 2.0e-3       # [m] a brake-ended stroke lifts off when its stop is this close to s1
+LIFT_HORIZON = 60         # [steps] the look-ahead of a brake-ended stroke's lift-off
+STOP_STEPS = 2            # env steps that stop the arm in the air after a brake-ended stroke
+UNLOAD_STEPS = 1          # env steps of pressing without traction before that lift-off (a torque step slides the foot)
+RAMP = 0.5                # share of s'' in a stroke's first step (the same)
+SWING_SETTLE = 0.4        # [s] the planner's allowance for release, lift-off and settle ...
+AIR_SETTLE = 0.1          # [s] ... and for the settle of a swing that starts in the air (its stop: Travel.time)
 SWING_LIMIT = 4.0         # a swing not landed after this many planned durations (+1 s) is re-planned
 PREDICT_SUBSTEPS = 6      # Runge-Kutta steps of the swing's one-step prediction
 PREDICT_RATE_LIMIT = 100.0  # [rad/s] a prediction past this rate is out of range
@@ -204,6 +212,20 @@ class LeafTable:
         grid, acc, brake = self._magnitudes(s0, s1, STROKE_POINTS)
         return phase_plane(grid, acc, brake_share * brake, 0.0, 0.0).duration
 
+    def lift_duration(self, s0: float, s1: float, travel: "Travel") -> float:
+        """Duration [s] of a brake-ended stroke from rest at s0 toward s1: full
+        acceleration to the point where the lift-off and the brakes stop the slider at
+        s1 (``travel``), then the lift-off (``travel.time``)."""
+        if abs(s1 - s0) < 1e-9:
+            return 0.0
+        grid, acc, _ = self._magnitudes(s0, s1, STROKE_POINTS)
+        dx = abs(s1 - s0) / (len(grid) - 1)
+        w = np.sqrt(2.0 * np.concatenate([[0.0], np.cumsum(0.5 * (acc[1:] + acc[:-1]) * dx)]))
+        rest = np.abs(s1 - grid)
+        k = int(np.argmax(rest <= travel.distance(w)))        # the first grid point on the lift curve
+        t = np.concatenate([[0.0], np.cumsum(2.0 * dx / np.maximum(w[1:] + w[:-1], 1e-300))])
+        return float(t[k]) + travel.time(float(w[k]))
+
     def brake_speed(self, s: float, s1: float) -> float:
         """Speed [m/s] from which braking with PLAN_BRAKE of the bound stops at s1 (0
         past s1)."""
@@ -215,6 +237,43 @@ class LeafTable:
 
 
 # ============================================================ the stroke control
+@dataclass(frozen=True)
+class Travel:
+    """What a brake-ended stroke's slider does once its end starts at leaf speed w: it
+    coasts for ``coast`` [s] (UNLOAD_STEPS of pressing without traction, then the
+    lift-off: R1/R2 until the foot is CONTACT_GAP up and the stabiliser brakes, R3 the
+    lift-off step, then the oracle brakes), then each moving slider brakes at
+    brake_force / its mass. ``k_brake`` = sum of c_i^2 / (2 a_i)
+    over the moving sliders (c_i = d slider / d delta)."""
+
+    coast: float
+    k_brake: float
+    step: float                   # [s] the env step
+
+    def distance(self, w):
+        """delta travelled [m] from the lift-off to rest (w >= 0; arrays too)."""
+        return w * self.coast + self.k_brake * w * w
+
+    def time(self, w: float) -> float:
+        """[s] from the start of the end to the arm stopped in the air (the brakes pull
+        the sliders back to where they engaged, which the STOP_STEPS take)."""
+        return self.coast + STOP_STEPS * self.step
+
+
+def travel_of(model: RobotModel, mode: Mode) -> Travel | None:
+    """The :class:`Travel` of a mode's brake-ended strokes, or None where no brake can
+    end a stroke (R1/R2 without the stabiliser)."""
+    p = model.params
+    if model.name != "R3" and not p.stabiliser:
+        return None
+    coast = p.control_dt * UNLOAD_STEPS + (p.control_dt if model.name == "R3" else math.sqrt(2.0 * CONTACT_GAP / LIFT_UP))
+    k = 0.0
+    for c, mass in zip(model.split(mode), (model.base_mass, model.platform_mass)):
+        if c:
+            k += c * c / (2.0 * p.brake_force / mass)
+    return Travel(coast, k, p.control_dt)
+
+
 class StrokeControl:
     """A contact stroke to s1 under a zero-order hold of one env step (see the
     module docstring). :meth:`u` gives the step's s'' [m/s^2]."""
@@ -305,6 +364,51 @@ def predict_arm(model: RobotModel, x: tuple[float, float, float, float], tau: tu
         if abs(c) > PREDICT_RATE_LIMIT or abs(d) > PREDICT_RATE_LIMIT:
             return math.inf, math.inf, math.inf, math.inf
     return a, b, c, d
+
+
+def lift_control(control: "StrokeControl", s: float, v: float, s1: float, travel: Travel) -> tuple[float, bool]:
+    """(s'', lift now) of a brake-ended stroke to s1 under the zero-order hold.
+
+    A lift-off can only start at a step boundary, and a step moves the slider by w T
+    (7 cm at 0.7 m/s), far more than one step's s'' can shift it (a T^2 / 2 ~ 1 mm):
+    so the stopping point is steered over several steps. Receding horizon: the fewest
+    steps k after which a lift-off stops the slider at s1 with one constant s'' in the
+    bounds (the stopping point grows with s''), and that s'' for this step; lift now
+    when k = 0 fits (within LIFT_SLACK) or no k does (the slider stops short: the
+    re-plan makes up the rest)."""
+    T, tb = control.dt, control.table
+    e = s1 - s
+    d = 1.0 if e > 0 else -1.0
+    rem, w = abs(e), d * v
+    umin, umax = tb.bounds(tb.clamp(s + 0.5 * v * T))
+    a_full, b_full = (umax, -umin) if d > 0 else (-umin, umax)
+
+    def over(ud: float, k: int) -> float:        # stopping point past s1 [m] after k steps at ud
+        t = k * T
+        w_k = w + ud * t
+        if w_k < 0.0:                              # it would stop (and turn) before the lift-off
+            return -rem
+        return w * t + 0.5 * ud * t * t + travel.distance(w_k) - rem
+
+    if w > 0.0 and abs(over(0.0, 0)) <= LIFT_SLACK:
+        return 0.0, True
+    for k in range(1, LIFT_HORIZON + 1):
+        hi, lo = over(a_full, k), over(-b_full, k)
+        if hi < 0.0:
+            continue                               # even full acceleration stops short: more steps
+        if lo > 0.0:                               # even full braking passes s1: too fast already
+            if w > 0.0 and over(0.0, 0) < 0.0:
+                return 0.0, True                   # stop short of s1 rather than pass it
+            return control.u(s, v, s1), False      # brake in contact
+        u_lo, u_hi = -b_full, a_full
+        for _ in range(30):
+            mid = 0.5 * (u_lo + u_hi)
+            if over(mid, k) > 0.0:
+                u_hi = mid
+            else:
+                u_lo = mid
+        return d * u_lo, False
+    return d * a_full, False                       # the lift-off is beyond the horizon: accelerate
 
 
 # =============================================================== the swing
@@ -469,22 +573,26 @@ class SwingPath:
 @dataclass(frozen=True)
 class Stroke:
     """A contact stroke in ``mode`` changing delta by ``d_delta`` [m] from theta1 ``th_a``
-    to ``th_b``; ``duration`` its rest-to-rest estimate [s]."""
+    to ``th_b``; ``duration`` its estimate [s]: rest to rest in contact, or, if
+    ``brake_end``, accelerating to a lift-off whose brakes stop the sliders at th_b."""
 
     mode: Mode
     th_a: float
     th_b: float
     d_delta: float
     duration: float
+    brake_end: bool = False
 
 
 @dataclass(frozen=True)
 class Swing:
-    """A FREE swing from theta1 ``th_a`` to the S1 point of ``th_b``; ``duration`` [s]."""
+    """A FREE swing from theta1 ``th_a`` to the S1 point of ``th_b``; ``duration`` [s];
+    ``airborne``: it starts with the foot already up (after a brake-ended stroke)."""
 
     th_a: float
     th_b: float
     duration: float
+    airborne: bool = False
 
 
 @dataclass
@@ -512,6 +620,7 @@ class DynamicPlanner:
         # the contact sides in theta1 (s = -2 l cos theta1): [acos(hi/2l), acos(lo/2l)] and mirrored
         a, b = math.acos(hi / (2 * l)), math.acos(lo / (2 * l))
         self.sides = ((a, b), (math.pi - b, math.pi - a))
+        self.travels = {m: travel_of(model, m) for m in model.contact_modes}
         self._best: dict = {}
         self._swing: dict = {}
 
@@ -519,21 +628,25 @@ class DynamicPlanner:
     def s_of(self, th: float) -> float:
         return -2.0 * self.model.params.l * math.cos(th)
 
-    def stroke_time(self, mode: Mode, th_a: float, th_b: float) -> float:
+    def stroke_time(self, mode: Mode, th_a: float, th_b: float, brake_end: bool = False) -> float:
+        """Estimated duration [s] of a stroke (brake-ended if asked and possible)."""
+        travel = self.travels[mode] if brake_end else None
+        if travel is not None:
+            return self.tables[mode].lift_duration(self.s_of(th_a), self.s_of(th_b), travel)
         return self.tables[mode].duration(self.s_of(th_a), self.s_of(th_b))
 
-    def swing_time(self, th_a: float, th_b: float) -> float:
+    def swing_time(self, th_a: float, th_b: float, airborne: bool = False) -> float:
         key = (round(th_a, 2), round(th_b, 2))
         if key not in self._swing:
             th2 = self.model.s1_theta2(key[0])
             sw = SwingPath(self.model, key[0], th2, key[1], ESTIMATE_POINTS)
-            self._swing[key] = sw.duration + sw.touchdown_time + SWING_SETTLE
-        return self._swing[key]
+            self._swing[key] = sw.duration + sw.touchdown_time
+        return self._swing[key] + (AIR_SETTLE if airborne else SWING_SETTLE)
 
     def best_stroke(self, mode: Mode, side: int, length: float) -> tuple[float, float, float]:
-        """(th_a, th_b, duration) of the fastest stroke changing delta by ``length``
-        (signed) on a side: the start searched on PLACEMENTS points of the side (the
-        best placement cached per centimetre of length)."""
+        """(th_a, th_b, duration) of the fastest brake-ended stroke changing delta by
+        ``length`` (signed) on a side: the start searched on PLACEMENTS points of the
+        side (the best placement cached per centimetre of length)."""
         lo, hi = self.sides[side]
         # placed strokes keep PLACE_MARGIN from the side's ends (a landing is that precise)
         u_lo, u_hi = self.kin.U(lo) + PLACE_MARGIN, self.kin.U(hi) - PLACE_MARGIN
@@ -543,7 +656,7 @@ class DynamicPlanner:
             room = max(span - abs(length), 0.0)
             ua = u_lo + f * room if length > 0 else u_hi - f * room
             th_a, th_b = self.kin.U_inv(ua, lo, hi), self.kin.U_inv(ua + length, lo, hi)
-            return th_a, th_b, self.stroke_time(mode, th_a, th_b)
+            return th_a, th_b, self.stroke_time(mode, th_a, th_b, brake_end=True)
 
         key = (mode, side, round(length, 2))
         if key not in self._best:
@@ -552,43 +665,56 @@ class DynamicPlanner:
         return place(self._best[key])
 
     # ----------------------------------------------------------- one mode
-    def _piece(self, th: float, mode: Mode, d: float) -> list:
+    def _piece(self, th: float, mode: Mode, d: float, airborne: bool = False, end_brake: bool = True) -> list:
         """The fastest strokes (with swings) for a delta change d in one mode from
-        theta1 = th, on th's side."""
+        theta1 = th, on th's side: n strokes (the fewest that fit, or one more), the
+        first from where the foot is (unless ``airborne``) or after a swing, the others
+        placed. Strokes followed by a swing end on the brakes; the last one too if
+        ``end_brake`` (else it stops in contact, for a next mode without a swing)."""
         side = _side(self.model, th)
         lo, hi = self.sides[side]
         th = min(max(th, lo), hi)
         u_lo, u_hi, u0 = self.kin.U(lo), self.kin.U(hi), self.kin.U(th)
-        span = u_hi - u_lo
+        span = u_hi - u_lo - 2.0 * PLACE_MARGIN
         avail = (u_hi - u0) if d > 0 else (u0 - u_lo)
         sgn = 1.0 if d > 0 else -1.0
-        span -= 2.0 * PLACE_MARGIN
         n_min = max(1, math.ceil(abs(d) / (0.999 * span)))
-        best, best_t = None, math.inf
+        best, best_t = [], math.inf
         for n in (n_min, n_min + 1):
             firsts = [None]                   # None: swing first
-            if avail > 1e-6:
+            if avail > 1e-6 and not airborne:
                 firsts += sorted({min(avail, abs(d)) * f for f in (0.25, 0.5, 0.75, 1.0)})
             for d1 in firsts:
-                segs, cur = [], th
-                rest, k = abs(d), n
-                if d1 is not None:
-                    if abs(d) - d1 > (n - 1) * 0.999 * span or (n == 1 and d1 < abs(d) - 1e-9):
-                        continue
-                    th_b = self.kin.U_inv(u0 + sgn * d1, lo, hi)
-                    segs.append(Stroke(mode, th, th_b, sgn * d1, self.stroke_time(mode, th, th_b)))
-                    cur, rest, k = th_b, abs(d) - d1, n - 1
-                for _ in range(k):
-                    if rest <= 1e-9:
-                        break
-                    th_a, th_b, t = self.best_stroke(mode, side, sgn * rest / k)
-                    segs.append(Swing(cur, th_a, self.swing_time(cur, th_a)))
-                    segs.append(Stroke(mode, th_a, th_b, sgn * rest / k, t))
-                    cur = th_b
+                if d1 is not None and (abs(d) - d1 > (n - 1) * 0.999 * span or (n == 1 and d1 < abs(d) - 1e-9)):
+                    continue
+                lengths = [] if d1 is None else [d1]
+                rest = abs(d) - (d1 or 0.0)
+                k = n - len(lengths)
+                lengths += [rest / k] * k if rest > 1e-9 else []
+                segs = self._strokes(th, mode, side, sgn, lengths, d1 is not None, airborne, end_brake)
                 total = sum(s.duration for s in segs)
                 if total < best_t:
                     best, best_t = segs, total
-        return best or []
+        return best
+
+    def _strokes(self, th: float, mode: Mode, side: int, sgn: float, lengths: list, direct: bool,
+                 airborne: bool, end_brake: bool) -> list:
+        """Segments of strokes of the given |delta| lengths: the first from th if
+        ``direct``, the others (and the first otherwise) placed, swings between."""
+        lo, hi = self.sides[side]
+        segs, cur, air = [], th, airborne
+        for i, length in enumerate(lengths):
+            brake = end_brake or i < len(lengths) - 1
+            if i == 0 and direct:
+                th_a = th
+                th_b = self.kin.U_inv(self.kin.U(th) + sgn * length, lo, hi)
+            else:
+                th_a, th_b, _ = self.best_stroke(mode, side, sgn * length)
+                segs.append(Swing(cur, th_a, self.swing_time(cur, th_a, air), air))
+            segs.append(Stroke(mode, th_a, th_b, sgn * length, self.stroke_time(mode, th_a, th_b, brake),
+                               brake and self.travels[mode] is not None))
+            cur, air = th_b, segs[-1].brake_end
+        return segs
 
     def pieces(self, errors: Mapping[str, float]) -> list[list[tuple[Mode, float]]]:
         """Candidate (mode, delta change) sequences that reach the goal errors."""
@@ -611,21 +737,26 @@ class DynamicPlanner:
                 out += [seq, seq[::-1]] if len(seq) == 2 else [seq]
         return out
 
-    def plan(self, th1: float, errors: Mapping[str, float]) -> DynamicPlan:
-        """The fastest plan from theta1 (in contact, at rest) for the goal errors
-        (goal - position per slider)."""
+    def plan(self, th1: float, errors: Mapping[str, float], airborne: bool = False) -> DynamicPlan:
+        """The fastest plan from theta1 (at rest; the foot on the surface, or above it
+        if ``airborne``) for the goal errors (goal - position per slider). Between two
+        modes' pieces the foot either stays in contact (the first piece's last stroke
+        stops in contact) or lifts off on the brakes and swings: both are tried."""
         best = DynamicPlan()
         best_t = math.inf
         for seq in self.pieces(errors):
-            segs, th = [], th1
-            for mode, d in seq:
-                part = self._piece(th, mode, d)
-                segs += part
-                strokes = [s for s in part if isinstance(s, Stroke)]
-                th = strokes[-1].th_b if strokes else th
-            plan = DynamicPlan(segs)
-            if plan.duration < best_t:
-                best, best_t = plan, plan.duration
+            for keep_contact in ((False, True) if len(seq) > 1 else (False,)):
+                segs, th, air = [], th1, airborne
+                for i, (mode, d) in enumerate(seq):
+                    last = i == len(seq) - 1
+                    part = self._piece(th, mode, d, air, end_brake=last or not keep_contact)
+                    segs += part
+                    strokes = [s for s in part if isinstance(s, Stroke)]
+                    if strokes:
+                        th, air = strokes[-1].th_b, strokes[-1].brake_end
+                plan = DynamicPlan(segs)
+                if plan.duration < best_t:
+                    best, best_t = plan, plan.duration
         return best
 
 
@@ -667,6 +798,9 @@ class DynamicExecutor:
         self.release = 0              # ... and before a swing's lift-off
         self.lift = 0                 # steps of the vertical lift-off left (up, then braking)
         self.rebuild = False          # the swing's path is re-planned from the lifted foot
+        self.stopping = 0             # steps left that stop the arm in the air after a brake-ended stroke
+        self.unload = 0               # steps left of a brake-ended stroke's end (unload, lift-off)
+        self.ramp = False             # the next stroke step is the stroke's first
         self.target_delta = 0.0
         self.swing: SwingPath | None = None
         self.t_swing = 0.0
@@ -701,14 +835,14 @@ class DynamicExecutor:
 
     def _next(self, f: Mapping[str, float]) -> None:
         t0 = time.perf_counter()
-        plan = self.planner.plan(f["theta1"], self._errors(f))
+        plan = self.planner.plan(f["theta1"], self._errors(f), airborne=self._airborne(f))
         self.report.plan_time += time.perf_counter() - t0
         self.report.plans += 1
         self.segment = plan.segments[0] if plan.segments else None
         self.final = len(plan.segments) == 1
         if isinstance(self.segment, Stroke):
             d = self.segment.d_delta
-            if self.final:            # the last stroke stops inside the tolerance, not at the goal
+            if self.final and not self.segment.brake_end:   # it stops inside the tolerance, not at the goal
                 d -= math.copysign(min(self.hold, 0.5 * abs(d)), d)
             self.target_delta = self._delta(f) + d
             self.report.strokes += 1
@@ -718,6 +852,7 @@ class DynamicExecutor:
                 self.last_mode = self.segment.mode
             self.settle = SETTLE_STEPS if self.landing else 0
             self.landing = False
+            self.ramp = True
         elif isinstance(self.segment, Swing):
             self.landing = True
             self.swing = SwingPath(self.model, f["theta1"], f["theta2"], self.segment.th_b)
@@ -726,13 +861,17 @@ class DynamicExecutor:
             self.lift = 2 if f["contact"] > 0.5 else 0
             self.rebuild = False
             self.report.swings += 1
-            self.report.swing_time += self.swing.duration + self.swing.touchdown_time + SWING_SETTLE
+            self.report.swing_time += (self.swing.duration + self.swing.touchdown_time
+                                       + (AIR_SETTLE if self.segment.airborne else SWING_SETTLE))
             if self.last_mode != Mode.FREE:
                 self.report.modes.append("FREE")
                 self.last_mode = Mode.FREE
 
     # -------------------------------------------------------------------- act
     def act(self, f: Mapping[str, float]) -> np.ndarray:
+        if self.stopping > 0:         # a brake-ended stroke lifted off: brake, stop the arm
+            self.stopping -= 1
+            return self._stop(f)
         if self.segment is None:
             self._next(f)
         seg = self.segment
@@ -763,13 +902,30 @@ class DynamicExecutor:
         s1 = self._stroke_target(f, seg)
         if abs(s1 - s) < END_TOL and abs(v) < END_SPEED and not self.final:
             self._next(f)
+            if isinstance(self.segment, Stroke) and abs(self._stroke_target(f, self.segment) - s) < END_TOL:
+                self.final = True     # nothing a stroke could add: hold here
             return self.act(f)
         table = self.planner.tables[seg.mode]
         if self.settle > 0:           # just landed: press gently, no traction, then stroke
             self.settle -= 1
             return self._press(f, seg.mode)
+        if self.unload > 0:           # a brake-ended stroke's end: unload, then lift off
+            self.unload -= 1
+            if self.unload:
+                return self._press(f, seg.mode)
+            self.segment, self.stopping = None, STOP_STEPS
+            t1, t2 = self._lift_torques(f, LIFT_UP)   # straight up, the sliders coasting; then the brakes
+            return self._action(t1, t2, seg.mode)
+        if seg.brake_end:
+            u, lift = lift_control(self.controls[seg.mode], s, v, s1, self.planner.travels[seg.mode])
+            if lift:
+                self.unload = UNLOAD_STEPS + 1
+                return self.act(f)
         else:
             u = self.controls[seg.mode].u(s, v, s1)
+        if self.ramp:                 # the stroke's first step: half the s''
+            self.ramp = False
+            u *= RAMP
         t1, t2, _ = table.torques(table.clamp(s + 0.5 * v * self.dt), u)
         return self._action(t1, t2, seg.mode)
 
@@ -807,13 +963,23 @@ class DynamicExecutor:
         self.t_swing += self.dt
         return self._action(t1, t2, Mode.FREE)
 
+    def _airborne(self, f: Mapping[str, float]) -> bool:
+        return f["contact"] < 0.5 and f["foot_height"] > LOST_HEIGHT
+
     def _lift_torques(self, f: Mapping[str, float], accel: float) -> tuple[float, float]:
-        """Computed torques for a vertical foot acceleration ``accel`` [m/s^2] (no
-        sideways one): q'' = J^-1 (0, accel), tau = M q'' + h."""
+        """Computed torques for a vertical foot acceleration ``accel`` [m/s^2] and none
+        sideways (the shoulder taken as unaccelerated): q'' = J^-1 ((0, accel) - J' q'),
+        tau = M q'' + h."""
         th1, th2, w1, w2 = f["theta1"], f["theta2"], f["theta1_dot"], f["theta2_dot"]
+        l = self.model.params.l
         jx1, jx2, jy1, jy2 = self.model.jacobian(th1, th2)
+        w12 = w1 + w2
+        # J' q': the foot's acceleration at q'' = 0 (centripetal)
+        cx = -l * math.cos(th1) * w1 * w1 - l * math.cos(th1 + th2) * w12 * w12
+        cy = -l * math.sin(th1) * w1 * w1 - l * math.sin(th1 + th2) * w12 * w12
+        bx, by = -cx, accel - cy
         det = jx1 * jy2 - jx2 * jy1
-        qdd = np.array([-jx2 * accel / det, jx1 * accel / det])
+        qdd = np.array([(jy2 * bx - jx2 * by) / det, (jx1 * by - jy1 * bx) / det])
         big_m, h = arm_dynamics(self.model, th1, th2, w1, w2)
         tau = big_m @ qdd + h
         t_max = self.model.params.tau_max
@@ -824,8 +990,20 @@ class DynamicExecutor:
         t1, t2 = self.model.contact_torques(f["theta1"], f["theta2"], 0.0, SETTLE_PRESS * self.model.params.preload)
         return self._action(t1, t2, mode)
 
+    def _stop(self, f: Mapping[str, float]) -> np.ndarray:
+        """In the air, sliders braked: torques that bring the joint rates to 0 in a step
+        (still rising while the foot is within SWING_HEIGHT / 4 of the surface)."""
+        th1, th2, w1, w2 = f["theta1"], f["theta2"], f["theta1_dot"], f["theta2_dot"]
+        big_m, h = arm_dynamics(self.model, th1, th2, w1, w2)
+        tau = big_m @ (-np.array([w1, w2]) / self.dt) + h
+        t_max = self.model.params.tau_max
+        return self._action(float(np.clip(tau[0], -t_max, t_max)), float(np.clip(tau[1], -t_max, t_max)), None)
+
     def _hold(self, f: Mapping[str, float]) -> np.ndarray:
-        """Nothing left to do: press the foot with no traction (sliders braked)."""
+        """Nothing left to do: in the air stop the arm, on the surface press the foot
+        with no traction (sliders braked)."""
+        if self._airborne(f):
+            return self._stop(f)
         mode = self.model.contact_modes[0]
         table = self.planner.tables[mode]
         s = -2.0 * self.model.params.l * math.cos(f["theta1"])
@@ -849,10 +1027,14 @@ class StrokeRun:
 
 
 def fly_stroke(env: Any, mode: Mode | int | str, th_a: float, th_b: float, speed_tol: float = 0.01,
-               max_steps: int = 400, seed: int = 0) -> StrokeRun:
+               max_steps: int = 400, seed: int = 0, brake_end: bool = False) -> StrokeRun:
     """Reset a ``control="torque"`` env at rest with theta1 = th_a (sliders at 0) and fly
     the contact stroke to th_b in ``mode`` with the dynamic oracle's stroke control
-    (the executor's own code path, with the stroke as its last segment)."""
+    (the executor's own code path, the stroke its last segment). Contact-ended: done
+    within END_TOL of th_b slower than ``speed_tol``, ``planned`` is
+    rest_to_rest(model="env"); ``brake_end``: done when the sliders are slower than
+    ``speed_tol`` after the lift-off, ``planned`` the planner's estimate, and
+    ``final_speed`` is then the error of delta at rest [m]."""
     from baselines.dynamics import rest_to_rest
     from lm_envs.observation import decode_observation
 
@@ -868,20 +1050,32 @@ def fly_stroke(env: Any, mode: Mode | int | str, th_a: float, th_b: float, speed
     obs, _ = env.reset(seed=seed, options={"start": start, "goal": goal})
     ex = DynamicExecutor(DynamicPlanner(model), 0.0)
     f = {k: float(v) for k, v in decode_observation(model, obs).items()}
-    seg = Stroke(mode, th_a, th_b, d_delta, 0.0)
-    ex.segment, ex.final, ex.target_delta = seg, True, ex._delta(f) + d_delta
+    seg = Stroke(mode, th_a, th_b, d_delta, 0.0, brake_end and ex.planner.travels[mode] is not None)
+    ex.segment, ex.final, ex.target_delta, ex.ramp = seg, True, ex._delta(f) + d_delta, True
     l = model.params.l
     s1 = -2.0 * l * math.cos(th_b)
-    slips, done_at = 0, None
+    slips, done_at, lifted = 0, None, False
     for k in range(max_steps):
         obs, _, _, _, info = u.step(ex.act(f))
         f = {k2: float(v) for k2, v in decode_observation(model, obs).items()}
         slips += bool(info["slip_event"])
+        if seg.brake_end:
+            lifted = lifted or ex.segment is None
+            speed = max(abs(f.get(k2 + "_dot", 0.0)) for k2 in model.sliders)
+            if lifted and speed < speed_tol:
+                done_at, v = k + 1, ex._delta(f) - d_delta
+                break
+            if lifted:
+                ex.segment = DynamicPlan()            # nothing to re-plan: hold in the air
+            continue
         s = -2.0 * l * math.cos(f["theta1"])
         v = ex._leaf_speed(f)
         if abs(s - s1) < END_TOL and abs(v) < speed_tol:
             done_at = k + 1
             break
-    planned = rest_to_rest(model, -2.0 * l * math.cos(th_a), s1, mode, model=ENV_MODEL).duration
+    if seg.brake_end:
+        planned = ex.planner.stroke_time(mode, th_a, th_b, brake_end=True)
+    else:
+        planned = rest_to_rest(model, -2.0 * l * math.cos(th_a), s1, mode, model=ENV_MODEL).duration
     steps = done_at or max_steps
     return StrokeRun(steps * model.params.control_dt, planned, slips, abs(v), steps)
