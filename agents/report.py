@@ -138,3 +138,37 @@ def side_by_side_gif(clips: list[list[np.ndarray]], path: str, stride: int = 2, 
     frames = [np.concatenate([c[min(i, len(c) - 1)] for c in clips], axis=1) for i in range(0, n, stride)]
     os.makedirs(os.path.dirname(path) or ".", exist_ok=True)
     imageio.mimsave(path, frames, duration=duration, loop=0)
+
+
+def read_episodes(path: str) -> dict[str, list[Episode]]:
+    """The episodes of an ``episodes.csv`` (:func:`write_csv`) by policy name; a name's
+    first row per task seed (the deterministic run where sampled rows share the name)."""
+    out: dict[str, dict[int, Episode]] = {}
+    with open(path, newline="") as fh:
+        for row in csv.DictReader(fh):
+            ep = Episode(row["policy"], int(row["seed"]), row["success"] == "True", float(row["distance"]),
+                         float(row["time"]), int(row["steps"]), int(row["switches"]), int(row["slip_events"]),
+                         float(row["effort"]), float(row["goal_distance"]), int(row.get("goal_direction") or 0))
+            out.setdefault(ep.policy, {}).setdefault(ep.seed, ep)
+    return {name: list(eps.values()) for name, eps in out.items()}
+
+
+def relative_table(reference: list[Episode], policies: dict[str, list[Episode]]) -> str:
+    """Per policy group (a name's part before ':seed', sampled rows apart): success, time-to-goal, time
+    relative to ``reference`` on the tasks both solve (matched by task seed), slip
+    events and mode switches per episode."""
+    ref = {e.seed: e for e in reference}
+    groups: dict[str, list[Episode]] = {}
+    for name, eps in policies.items():
+        group = name.split(":seed")[0] + (" (sampled)" if name.endswith("(sampled)") else "")
+        groups.setdefault(group, []).extend(eps)
+    lines = ["| policy | episodes | success | time-to-goal [s] | time / reference | slip events / ep | "
+             "mode switches / ep |", "|---|---|---|---|---|---|---|"]
+    for g, eps in {reference[0].policy: reference, **groups}.items():
+        ok = [e for e in eps if e.success]
+        ratios = [e.time / ref[e.seed].time for e in ok if e.seed in ref and ref[e.seed].success]
+        time_cell = f"{np.mean([e.time for e in ok]):.1f}" if ok else "–"
+        ratio_cell = f"{np.mean(ratios):.2f}" if ratios else "–"
+        lines.append(f"| {g} | {len(eps)} | {100 * len(ok) / len(eps):.1f} % | {time_cell} | {ratio_cell} | "
+                     f"{np.mean([e.slip_events for e in eps]):.2f} | {np.mean([e.switches for e in eps]):.1f} |")
+    return "\n".join(lines)

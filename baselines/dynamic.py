@@ -9,12 +9,17 @@ Pieces, from the bottom up:
   rest-to-rest durations (:func:`baselines.dynamics.phase_plane`, the integration of
   :func:`baselines.dynamics.profile`) and the smallest torques that realise an s''
   with CONE_SLACK of friction-cone slack.
-* :class:`StrokeControl`: one contact stroke under the zero-order hold of an env
-  step: full acceleration while the next step's state stays below the braking
+* :class:`StrokeControl`: one contact-ended stroke under the zero-order hold of an
+  env step: full acceleration while the next step's state stays below the braking
   curve (PLAN_BRAKE of the braking bound), else the constant s'' that lands the next
   step on it; the last millimetres by two-step deadbeat feedback where the bounds
   allow it. Every s'' is inside the bounds, so the force keeps the cone margin.
   The leaf speed is read from the sliders (heavy, they do not ring with the links).
+* :func:`lift_control`: a brake-ended stroke: accelerate, press a step without
+  traction, lift the foot straight up while the sliders coast, and let the brakes
+  stop them (:class:`Travel`: R1/R2's stabiliser brakes once the foot is CONTACT_GAP
+  up; R3's oracle brakes from the next step). The braking half of the stroke goes;
+  the stopping point is steered over a receding horizon of steps.
 * :class:`SwingPath`: a FREE swing: one smooth foot path (vertical lift-off,
   SWING_HEIGHT in the middle, vertical descent) time-scaled by a bang-bang profile
   whose inverse-dynamics torques use SWING_TORQUE of tau_max, then a hover, a slow
@@ -26,8 +31,10 @@ Pieces, from the bottom up:
   otherwise slides the foot.
 * :class:`DynamicPlanner`: chooses strokes for time: each mode's share of the goal
   (R3: every decomposition into two of LOCOMOTION, MANIPULATION, LOCO_MANIP, both
-  orders), the first stroke from where the foot is or after a swing, the others
-  placed on their side where they are fastest, the number of swings that is fastest.
+  orders, with and without lifting off between the two), the first stroke from where
+  the foot is or after a swing, the others placed on their side where they are
+  fastest, the number of swings that is fastest; strokes end on the brakes except
+  before a mode switch in contact.
 * :class:`DynamicExecutor`: one env's state machine (stroke, swing), re-planning
   from the measured state after every stroke and swing, and landing again when a
   stroke loses its foot.

@@ -66,7 +66,7 @@ def summarise(env_id: str, method: str, results: list[dict]) -> str:
         strokes = np.mean([r["stroke_plan"] for r in ok])
         swings = np.mean([r["swing_plan"] for r in ok])
         ratio = np.mean([r["time"] / (r["stroke_plan"] + r["swing_plan"]) for r in ok])
-        rows += ["", "| planned strokes (rest_to_rest) [s] | planned swings, lift-off and touch-down [s] | "
+        rows += ["", "| planned strokes (brake-ended or rest_to_rest) [s] | planned swings, lift-off and touch-down [s] | "
                  "time / planned | strokes / ep | swings / ep | episodes using LOCO_MANIP |",
                  "|---|---|---|---|---|---|",
                  f"| {strokes:.2f} | {swings:.2f} | {ratio:.3f} | {np.mean([r['strokes'] for r in ok]):.2f} | "

@@ -395,3 +395,27 @@ def test_trace_episode_prints_the_agent_next_to_the_oracle_label():
     bad = subprocess.run([sys.executable, script, "--env", "LMRobot-R3-v0", "--policy", "random"],
                          capture_output=True, text=True, timeout=600, env=dict(os.environ, PYTHONPATH=ROOT))
     assert bad.returncode != 0 and "one learned agent" in bad.stderr
+
+
+def test_relative_table_matches_tasks_by_seed(tmp_path):
+    """agents.report.read_episodes + relative_table: rows matched by task seed, the
+    first row per (policy, seed) kept (deterministic before sampled), ratios only on
+    tasks both solve, groups pooled over ':seedK'."""
+    from agents.evaluation import Episode
+    from agents.report import read_episodes, relative_table, write_csv
+
+    def ep(policy, seed, ok, t):
+        return Episode(policy, seed, ok, 0.0, t, int(t * 10), 1, 0, 0.5, 1.0, 1)
+
+    ref = [ep("oracle:dynamic", s, True, t) for s, t in ((0, 2.0), (1, 4.0), (2, 5.0))]
+    groups = {"ppo": [[ep("ppo:seed0", 0, True, 3.0), ep("ppo:seed0", 1, True, 2.0), ep("ppo:seed0", 2, False, 9.0)],
+                      [ep("ppo:seed1", 0, True, 4.0), ep("ppo:seed1", 1, False, 9.0), ep("ppo:seed1", 2, True, 5.0)]],
+              "sampled": [[ep("ppo:seed0", 0, True, 99.0)]]}          # same name, later rows: ignored
+    path = tmp_path / "episodes.csv"
+    write_csv(groups, str(path))
+    read = read_episodes(str(path))
+    assert sorted(read) == ["ppo:seed0", "ppo:seed1"] and read["ppo:seed0"][0].time == 3.0
+    table = relative_table(ref, read)
+    row = next(line for line in table.splitlines() if line.startswith("| ppo |"))
+    # ratios 3/2, 2/4 (seed0) and 4/2, 5/5 (seed1): mean 1.25; time over successes 3.5
+    assert row == "| ppo | 6 | 66.7 % | 3.5 | 1.25 | 0.00 | 1.0 |"
