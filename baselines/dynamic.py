@@ -84,10 +84,11 @@ SETTLE_PRESS = 2.0        # [preloads] normal force of the release and settle st
 RELEASE_STEPS = 1         # env steps of that press before a lift-off ...
 SETTLE_STEPS = 1          # ... and after a touch-down
 LIFT_ACCEL = 0.5          # [m/s^2] the lift-off: one step up at this, one braking (~5 mm, at rest)
-LIFT_UP = 3.0             # [m/s^2] vertical foot acceleration of a brake-ended stroke's lift-off
+LIFT_UP = 8.0             # [m/s^2] vertical foot acceleration of a brake-ended stroke's lift-off
 LIFT_SLACK = 2.0e-3       # [m] a brake-ended stroke lifts off when its stop is this close to s1
 LIFT_HORIZON = 60         # [steps] the look-ahead of a brake-ended stroke's lift-off
-STOP_STEPS = 2            # env steps that stop the arm in the air after a brake-ended stroke
+STOP_STEPS = 2            # env steps that stop the arm in the air after a brake-ended stroke ...
+STOP_HEIGHT = 0.015       # [m] ... with the foot this high
 UNLOAD_STEPS = 1          # env steps of pressing without traction before that lift-off (a torque step slides the foot)
 RAMP = 0.5                # share of s'' in a stroke's first step (the same)
 SWING_SETTLE = 0.4        # [s] the planner's allowance for release, lift-off and settle ...
@@ -974,9 +975,12 @@ class DynamicExecutor:
         return f["contact"] < 0.5 and f["foot_height"] > LOST_HEIGHT
 
     def _lift_torques(self, f: Mapping[str, float], accel: float) -> tuple[float, float]:
-        """Computed torques for a vertical foot acceleration ``accel`` [m/s^2] and none
-        sideways (the shoulder taken as unaccelerated): q'' = J^-1 ((0, accel) - J' q'),
-        tau = M q'' + h."""
+        """Computed torques for a vertical foot acceleration ``accel`` [m/s^2], none sideways."""
+        return self._foot_torques(f, 0.0, accel)
+
+    def _foot_torques(self, f: Mapping[str, float], ax: float, ay: float) -> tuple[float, float]:
+        """Computed torques for a foot acceleration (ax, ay) [m/s^2] relative to the
+        shoulder (taken as unaccelerated): q'' = J^-1 ((ax, ay) - J' q'), tau = M q'' + h."""
         th1, th2, w1, w2 = f["theta1"], f["theta2"], f["theta1_dot"], f["theta2_dot"]
         l = self.model.params.l
         jx1, jx2, jy1, jy2 = self.model.jacobian(th1, th2)
@@ -984,7 +988,7 @@ class DynamicExecutor:
         # J' q': the foot's acceleration at q'' = 0 (centripetal)
         cx = -l * math.cos(th1) * w1 * w1 - l * math.cos(th1 + th2) * w12 * w12
         cy = -l * math.sin(th1) * w1 * w1 - l * math.sin(th1 + th2) * w12 * w12
-        bx, by = -cx, accel - cy
+        bx, by = ax - cx, ay - cy
         det = jx1 * jy2 - jx2 * jy1
         qdd = np.array([(jy2 * bx - jx2 * by) / det, (jx1 * by - jy1 * bx) / det])
         big_m, h = arm_dynamics(self.model, th1, th2, w1, w2)
@@ -998,13 +1002,17 @@ class DynamicExecutor:
         return self._action(t1, t2, mode)
 
     def _stop(self, f: Mapping[str, float]) -> np.ndarray:
-        """In the air, sliders braked: torques that bring the joint rates to 0 in a step
-        (still rising while the foot is within SWING_HEIGHT / 4 of the surface)."""
+        """In the air, sliders braked: operational-space torques that stop the foot and
+        take it to STOP_HEIGHT (two-step deadbeat on its height; stopping the joint rates
+        alone let the foot fall back and slide along the surface)."""
         th1, th2, w1, w2 = f["theta1"], f["theta2"], f["theta1_dot"], f["theta2_dot"]
-        big_m, h = arm_dynamics(self.model, th1, th2, w1, w2)
-        tau = big_m @ (-np.array([w1, w2]) / self.dt) + h
-        t_max = self.model.params.tau_max
-        return self._action(float(np.clip(tau[0], -t_max, t_max)), float(np.clip(tau[1], -t_max, t_max)), None)
+        jx1, jx2, jy1, jy2 = self.model.jacobian(th1, th2)
+        vx, vy = jx1 * w1 + jx2 * w2, jy1 * w1 + jy2 * w2
+        T = self.dt
+        ax = -vx / T
+        ay = (STOP_HEIGHT - f["foot_height"]) / (T * T) - 1.5 * vy / T
+        t1, t2 = self._foot_torques(f, ax, ay)
+        return self._action(t1, t2, None)
 
     def _hold(self, f: Mapping[str, float]) -> np.ndarray:
         """Nothing left to do: in the air stop the arm, on the surface press the foot
