@@ -197,8 +197,8 @@ def test_dynamic_oracle_is_batched():
 @pytest.mark.slow
 @pytest.mark.parametrize("robot", ["R1", "R2", "R3"])
 def test_dynamic_oracle_500_tasks(robot):
-    """Issue acceptance on the 500 seeded default tasks: success >= 99 % and time-to-goal
-    <= 0.75 x the stroke oracle's README figure, within 1.15 x its own plan."""
+    """On the 500 seeded default tasks: success >= 99 % and time-to-goal <= 0.75 x the
+    stroke oracle's README figure, within 1.15 x its own plan."""
     from agents.evaluation import run_episodes
 
     stroke_time = {"R1": 7.9, "R2": 7.7, "R3": 23.5}[robot]
@@ -215,3 +215,6 @@ def test_dynamic_oracle_500_tasks(robot):
     assert ok >= 495
     assert np.mean([e.time for e in eps if e.success]) <= 0.75 * stroke_time
     assert np.mean(times) <= 1.15
+    # not the issue's 99 % slip-free episodes (README: open); a regression bound on what
+    # the 240 Hz contact losses leave (measured 0.35-0.7 events per episode)
+    assert np.mean([e.slip_events for e in eps]) <= 1.0
