@@ -477,8 +477,9 @@ class LMRobotEnv(gym.Env):
         from lm_envs.rendering import Renderer
         if self._renderer is None:
             self._renderer = Renderer(self.model, self.render_mode)
+        mode = self._last_info.get("mode", self._ctl.mode) if self._last_info else self._ctl.mode
         return self._renderer.draw(self._scene.read(), dict(zip(self.sliders, self._goal)),
-                                   self._ctl.mode, self._last_info, self.params.control_hz)
+                                   mode, self._last_info, self.params.control_hz)
 
     def close(self) -> None:
         if self._scene is not None:
