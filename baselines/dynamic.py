@@ -155,10 +155,42 @@ class LeafTable:
         (f_y - preload - |f_x| / mu_eff) is CONE_SLACK, or the largest slack there is;
         u is first clipped into the bounds."""
         row = self._row(s)
-        a = row[0:2]
         u = min(max(u, row[9]), row[10])
-        t = self.tau_max
-        # the line a . tau = u - c: tau = p + lam * n
+        p, n, lam_lo, lam_hi = self._torque_line(row, u)
+
+        def slack(lam: float) -> float:
+            tau = p + lam * n
+            fx = row[3] * tau[0] + row[4] * tau[1] + row[5]
+            fy = row[6] * tau[0] + row[7] * tau[1] + row[8]
+            return fy - self.preload - abs(fx) / self.mu_eff
+
+        # slack is concave along the line: its maximum is at an end or where f_x = 0
+        cands = [lam_lo, lam_hi]
+        fxn = row[3] * n[0] + row[4] * n[1]
+        if abs(fxn) > 1e-12:
+            lam0 = -(row[3] * p[0] + row[4] * p[1] + row[5]) / fxn
+            if lam_lo < lam0 < lam_hi:
+                cands.append(lam0)
+        lam = max(cands, key=slack)
+        if slack(lam) > CONE_SLACK:
+            # toward the line's minimum-norm point (lam = 0) while the slack stays >= CONE_SLACK
+            inside, outside = lam, min(max(0.0, lam_lo), lam_hi)
+            if slack(outside) >= CONE_SLACK:
+                inside = outside
+            for _ in range(40 if inside != outside else 0):
+                mid = 0.5 * (inside + outside)
+                if slack(mid) >= CONE_SLACK:
+                    inside = mid
+                else:
+                    outside = mid
+            lam = inside
+        tau = np.clip(p + lam * n, -self.tau_max, self.tau_max)
+        return float(tau[0]), float(tau[1]), float(u)
+
+    def _torque_line(self, row: np.ndarray, u: float) -> tuple[np.ndarray, np.ndarray, float, float]:
+        """The torques with s'' = u inside the torque box: tau = p + lam n for lam in
+        [lam_lo, lam_hi] (p the minimum-norm point, n the unit direction)."""
+        a, t = row[0:2], self.tau_max
         nn = float(a @ a)
         p = a * (u - row[2]) / nn
         n = np.array([-a[1], a[0]]) / math.sqrt(nn)
@@ -171,36 +203,7 @@ class LeafTable:
                 lam_lo, lam_hi = 1.0, 0.0
         if lam_lo > lam_hi:                       # rounding at a vertex: take the bound's torques
             lam_lo = lam_hi = 0.5 * (lam_lo + lam_hi)
-
-        def slack(lam: float) -> float:
-            tau = p + lam * n
-            fx = row[3] * tau[0] + row[4] * tau[1] + row[5]
-            fy = row[6] * tau[0] + row[7] * tau[1] + row[8]
-            return fy - self.preload - abs(fx) / self.mu_eff
-
-        cands = [lam_lo, lam_hi]
-        fxn = row[3] * n[0] + row[4] * n[1]
-        if abs(fxn) > 1e-12:
-            lam0 = -(row[3] * p[0] + row[4] * p[1] + row[5]) / fxn
-            if lam_lo < lam0 < lam_hi:
-                cands.append(lam0)
-        lam = max(cands, key=slack)
-        if slack(lam) > CONE_SLACK:
-            # the smallest torques (nearest lam = 0, the line's minimum-norm point) keeping CONE_SLACK
-            lam0 = min(max(0.0, lam_lo), lam_hi)
-            if slack(lam0) >= CONE_SLACK:
-                lam = lam0
-            else:
-                inside, outside = lam, lam0
-                for _ in range(40):
-                    mid = 0.5 * (inside + outside)
-                    if slack(mid) >= CONE_SLACK:
-                        inside = mid
-                    else:
-                        outside = mid
-                lam = inside
-        tau = p + lam * n
-        return float(np.clip(tau[0], -t, t)), float(np.clip(tau[1], -t, t)), float(u)
+        return p, n, lam_lo, lam_hi
 
     def _magnitudes(self, s0: float, s1: float, points: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         grid = np.linspace(s0, s1, points)
@@ -769,6 +772,9 @@ class DynamicPlanner:
 
 
 # ============================================================ the executor
+HOLD = "hold"                 # an executor segment: nothing to do, no re-plan (fly_stroke's end)
+
+
 @dataclass
 class DynamicReport:
     """What one episode's executor did: planned stroke and swing times [s], planning
@@ -887,7 +893,7 @@ class DynamicExecutor:
             return self._act_swing(f)
         if isinstance(seg, Stroke):
             return self._act_stroke(f, seg)
-        return self._hold(f)
+        return self._hold(f)              # an empty plan, or HOLD
 
     def _stroke_target(self, f: Mapping[str, float], seg: Stroke) -> float:
         """s at the end of the stroke from the remaining delta change (so that slip and
@@ -1029,16 +1035,17 @@ class DynamicExecutor:
 # ===================================================== one stroke, for checks
 @dataclass
 class StrokeRun:
-    """One contact stroke flown in the physics (:func:`fly_stroke`): ``duration`` [s]
-    until the stroke is within END_TOL of its end and slower than ``speed_tol``,
-    ``planned`` the rest-to-rest duration of ``rest_to_rest(model="env")``, the slip
-    events and the final leaf speed |s_dot| [m/s]."""
+    """One stroke flown in the physics (:func:`fly_stroke`): ``duration`` [s] until it
+    is done, ``planned`` its expected duration [s], the slip events, the final leaf
+    speed |s_dot| [m/s] and, for a brake-ended stroke, the error of delta at rest
+    ``stop_error`` [m] (0 for a contact-ended one, which ends within END_TOL)."""
 
     duration: float
     planned: float
     slip_events: int
     final_speed: float
     steps: int
+    stop_error: float = 0.0
 
 
 def fly_stroke(env: Any, mode: Mode | int | str, th_a: float, th_b: float, speed_tol: float = 0.01,
@@ -1048,8 +1055,7 @@ def fly_stroke(env: Any, mode: Mode | int | str, th_a: float, th_b: float, speed
     (the executor's own code path, the stroke its last segment). Contact-ended: done
     within END_TOL of th_b slower than ``speed_tol``, ``planned`` is
     rest_to_rest(model="env"); ``brake_end``: done when the sliders are slower than
-    ``speed_tol`` after the lift-off, ``planned`` the planner's estimate, and
-    ``final_speed`` is then the error of delta at rest [m]."""
+    ``speed_tol`` after the lift-off, ``planned`` the planner's estimate."""
     from baselines.dynamics import rest_to_rest
     from lm_envs.observation import decode_observation
 
@@ -1069,7 +1075,7 @@ def fly_stroke(env: Any, mode: Mode | int | str, th_a: float, th_b: float, speed
     ex.segment, ex.final, ex.target_delta, ex.ramp = seg, True, ex._delta(f) + d_delta, True
     l = model.params.l
     s1 = -2.0 * l * math.cos(th_b)
-    slips, done_at, lifted = 0, None, False
+    slips, done_at, lifted, err, v = 0, None, False, 0.0, 0.0
     for k in range(max_steps):
         obs, _, _, _, info = u.step(ex.act(f))
         f = {k2: float(v) for k2, v in decode_observation(model, obs).items()}
@@ -1078,10 +1084,10 @@ def fly_stroke(env: Any, mode: Mode | int | str, th_a: float, th_b: float, speed
             lifted = lifted or ex.segment is None
             speed = max(abs(f.get(k2 + "_dot", 0.0)) for k2 in model.sliders)
             if lifted and speed < speed_tol:
-                done_at, v = k + 1, ex._delta(f) - d_delta
+                done_at, err, v = k + 1, ex._delta(f) - d_delta, ex._leaf_speed(f)
                 break
             if lifted:
-                ex.segment = DynamicPlan()            # nothing to re-plan: hold in the air
+                ex.segment = HOLD             # nothing to re-plan: hold in the air
             continue
         s = -2.0 * l * math.cos(f["theta1"])
         v = ex._leaf_speed(f)
@@ -1093,4 +1099,4 @@ def fly_stroke(env: Any, mode: Mode | int | str, th_a: float, th_b: float, speed
     else:
         planned = rest_to_rest(model, -2.0 * l * math.cos(th_a), s1, mode, model=ENV_MODEL).duration
     steps = done_at or max_steps
-    return StrokeRun(steps * model.params.control_dt, planned, slips, abs(v), steps)
+    return StrokeRun(steps * model.params.control_dt, planned, slips, abs(v), steps, abs(err))

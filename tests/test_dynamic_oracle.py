@@ -82,7 +82,7 @@ def test_a_brake_ended_stroke_stops_where_planned(robot, mode):
     env = gym.make(f"LMRobot-{robot}-v0", control="torque")
     for th_a, th_b in ((0.45, 1.25), (2.75, 1.85)):
         run = DY.fly_stroke(env, mode, th_a, th_b, brake_end=True)
-        assert run.final_speed < 0.01, run                       # here: the error of delta at rest [m]
+        assert run.stop_error < 0.01, run
         assert run.duration <= 1.2 * run.planned, run
         assert run.slip_events <= 1
 
