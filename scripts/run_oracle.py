@@ -14,6 +14,7 @@ planning time per (re)plan.
 from __future__ import annotations
 
 import argparse
+import json
 import multiprocessing as mp
 import os
 import sys
@@ -22,10 +23,12 @@ import time
 import numpy as np
 
 from baselines import ORACLE_METHODS
+from lm_envs.params import RobotParams
 
 def run_episode(env_id: str, method: str, seed: int, max_steps: int | None = None,
-                frames: list | None = None) -> dict:
-    """One oracle episode on reset(seed=seed) (agents.evaluation.run_episodes)."""
+                frames: list | None = None, params: dict | None = None) -> dict:
+    """One oracle episode on reset(seed=seed) (agents.evaluation.run_episodes);
+    ``params``: RobotParams overrides of the env (the oracle uses the env's)."""
     import gymnasium as gym
 
     import lm_envs  # noqa: F401
@@ -34,9 +37,11 @@ def run_episode(env_id: str, method: str, seed: int, max_steps: int | None = Non
 
     kwargs = {"render_mode": "rgb_array"} if frames is not None else {}
     kwargs.update(oracle_env_kwargs(method))
+    if params:
+        kwargs["params"] = params
     if max_steps is not None:
         kwargs["max_episode_steps"] = max_steps
-    policy = make_oracle(env_id, method)
+    policy = make_oracle(gym.make(env_id, **kwargs), method)
     ep, = run_episodes(lambda: gym.make(env_id, **kwargs), policy, method, seeds=[seed], frames=frames)
     out = {"seed": seed, "success": ep.success, "time": ep.time, "steps": ep.steps, "switches": ep.switches,
            "slip_events": ep.slip_events, "distance": ep.distance, "plan_times": policy.plan_times}
@@ -96,12 +101,21 @@ def main() -> None:
     ap.add_argument("--video", default=None, help="save episode seed0 as .gif or .mp4")
     ap.add_argument("--render", action="store_true", help="show episode seed0 in a window")
     ap.add_argument("--quiet", action="store_true", help="no per-episode lines")
+    ap.add_argument("--params", default=None, metavar="JSON",
+                    help='RobotParams overrides of the env, e.g. \'{"physics_hz": 480}\'')
     args = ap.parse_args()
+    params = None
+    if args.params:
+        try:
+            params = json.loads(args.params)
+            RobotParams.from_any(params)
+        except ValueError as err:          # bad JSON or an unknown / invalid field
+            ap.error(f"--params: {err}")
 
     t0 = time.perf_counter()
     if args.video or args.render:
         frames: list = []
-        first = run_episode(args.env, args.method, args.seed0, args.max_steps, frames)
+        first = run_episode(args.env, args.method, args.seed0, args.max_steps, frames, params)
         if args.video:
             save_video(frames, args.video, fps=10)
             print(f"saved {len(frames)} frames to {args.video}")
@@ -109,7 +123,8 @@ def main() -> None:
             import gymnasium as gym
             import lm_envs  # noqa: F401
             from baselines import make_oracle, oracle_env_kwargs
-            env = gym.make(args.env, render_mode="human", **oracle_env_kwargs(args.method))
+            env = gym.make(args.env, render_mode="human", **oracle_env_kwargs(args.method),
+                           **({"params": params} if params else {}))
             pol = make_oracle(env, args.method)
             obs, _ = env.reset(seed=args.seed0)
             done = False
@@ -122,7 +137,7 @@ def main() -> None:
     else:
         seeds = range(args.seed0, args.seed0 + args.episodes)
         results = []
-    jobs = [(args.env, args.method, s, args.max_steps) for s in seeds]
+    jobs = [(args.env, args.method, s, args.max_steps, None, params) for s in seeds]
     if args.workers > 1:
         with mp.get_context("spawn").Pool(args.workers) as pool:
             iterator = pool.imap(_worker, jobs)
