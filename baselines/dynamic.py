@@ -54,7 +54,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from baselines.dynamics import arm_dynamics, env_dynamics, extreme, phase_plane, s_limits
+from baselines.dynamics import arm_dynamics, arm_terms, env_dynamics, extreme, phase_plane, s_limits
 from baselines.planner import KinematicPlanner
 from lm_envs.controller import CONTACT_GAP
 from lm_envs.robot import Mode, RobotModel, wrap_angle
@@ -326,24 +326,6 @@ class StrokeControl:
 
 
 # ====================================================== the free arm's motion
-def arm_terms(model: RobotModel, th1: float, th2: float, w1: float, w2: float
-              ) -> tuple[float, float, float, float, float]:
-    """(M11, M12, M22, h1, h2) of :func:`baselines.dynamics.arm_dynamics` in closed
-    form on floats (the swing's predictor and timing call it thousands of times)."""
-    p = model.params
-    l, m, g = p.l, p.link_mass, p.gravity
-    inertia = m * l * l / 12.0
-    c2 = math.cos(th2)
-    m22 = 0.25 * m * l * l + inertia
-    m12 = m * l * l * (0.25 + 0.5 * c2) + inertia
-    m11 = m * l * l * (1.5 + c2) + 2.0 * inertia
-    k = 0.5 * m * l * l * math.sin(th2)
-    c1, c12 = math.cos(th1), math.cos(th1 + th2)
-    h1 = -k * (2.0 * w1 * w2 + w2 * w2) + m * g * l * (1.5 * c1 + 0.5 * c12)
-    h2 = k * w1 * w1 + 0.5 * m * g * l * c12
-    return m11, m12, m22, h1, h2
-
-
 def arm_accel(model: RobotModel, th1: float, th2: float, w1: float, w2: float,
               tau1: float, tau2: float) -> tuple[float, float]:
     """(theta1'', theta2'') of the arm with its shoulder held under joint torques."""
@@ -432,11 +414,10 @@ class SwingPath:
 
     def __init__(self, model: RobotModel, th_a: float, th2_a: float, th_b: float, points: int = SWING_POINTS):
         p = model.params
-        self.model, self.l = model, p.l
-        l = p.l
-        xa = l * math.cos(th_a) + l * math.cos(th_a + th2_a)
-        ya = max(0.0, l * math.sin(th_a) + l * math.sin(th_a + th2_a))
-        xb = 2.0 * l * math.cos(th_b)
+        self.model = model
+        xa, ya = model.foot(0.0, th_a, th2_a)
+        ya = max(0.0, ya)
+        xb = -model.leaf_s(th_b)
         self.side = _side(model, th_b)
         sig = np.linspace(0.0, 1.0, points)
         # one smooth path: the height a bump (4 H sigma (1 - sigma)) that starts and ends
@@ -456,15 +437,7 @@ class SwingPath:
         self.duration = self._duration(p.tau_max * SWING_TORQUE, points)
 
     def _ik(self, x: float, y: float) -> tuple[float, float]:
-        """(theta1, theta2) putting the foot centre at (x, y) from the shoulder, on
-        S1's elbow branch of this side."""
-        l = self.l
-        d = min(math.hypot(x, y), 2.0 * l - 1e-9)
-        half = math.acos(d / (2.0 * l))
-        base = math.atan2(y, x)
-        if self.side == 0:
-            return base + half, -2.0 * half
-        return base - half, 2.0 * half
+        return self.model.foot_ik(x, y, behind=self.side == 1)
 
     def _duration(self, tau_lim: float, points: int) -> float:
         """Shortest bang-bang duration whose feed-forward torques stay within tau_lim
@@ -626,18 +599,16 @@ class DynamicPlanner:
         self.model = model
         self.kin = KinematicPlanner(model)
         self.tables = {m: LeafTable(model, m) for m in model.contact_modes}
-        lo, hi = s_limits(model, "env")
-        l = model.params.l
-        # the contact sides in theta1 (s = -2 l cos theta1): [acos(hi/2l), acos(lo/2l)] and mirrored
-        a, b = math.acos(hi / (2 * l)), math.acos(lo / (2 * l))
-        self.sides = ((a, b), (math.pi - b, math.pi - a))
+        # the contact sides in theta1: inside the edge guard, outside the fold band (the
+        # contact controller's limits, s_limits(model, "env") in s)
+        self.sides = model.contact_theta1_intervals()
         self.travels = {m: travel_of(model, m) for m in model.contact_modes}
         self._best: dict = {}
         self._swing: dict = {}
 
     # -------------------------------------------------------------- costs
     def s_of(self, th: float) -> float:
-        return -2.0 * self.model.params.l * math.cos(th)
+        return self.model.leaf_s(th)
 
     def stroke_time(self, mode: Mode, th_a: float, th_b: float, brake_end: bool = False) -> float:
         """Estimated duration [s] of a stroke (brake-ended if asked and possible)."""
@@ -832,9 +803,8 @@ class DynamicExecutor:
         """s_dot [m/s] in contact, from the sliders' speeds (delta_dot = (2 l sin th1 + r)
         th1_dot on the leaf): the heavy sliders do not ring with the light links, whose
         rates jump for a step when the torques switch."""
-        p = self.model.params
-        big = 2.0 * p.l * math.sin(f["theta1"])
-        return (f.get("xi_dot", 0.0) - f.get("alpha_dot", 0.0)) * big / (big + p.foot_radius)
+        rate = self.model.leaf_rate(f["theta1"])            # d delta / d theta1
+        return (f.get("xi_dot", 0.0) - f.get("alpha_dot", 0.0)) * (rate - self.model.params.foot_radius) / rate
 
     def _action(self, tau1: float, tau2: float, mode: Mode | None) -> np.ndarray:
         tm = self.model.params.tau_max
@@ -906,12 +876,11 @@ class DynamicExecutor:
         return pl.s_of(th_end)
 
     def _act_stroke(self, f: Mapping[str, float], seg: Stroke) -> np.ndarray:
-        l = self.model.params.l
         th1 = f["theta1"]
         if f["foot_height"] > LOST_HEIGHT:       # the foot left the surface: land again first
             self._land(f)
             return self.act(f)
-        s = -2.0 * l * math.cos(th1)
+        s = self.model.leaf_s(th1)
         v = self._leaf_speed(f)
         s1 = self._stroke_target(f, seg)
         if abs(s1 - s) < END_TOL and abs(v) < END_SPEED and not self.final:
@@ -988,12 +957,8 @@ class DynamicExecutor:
         """Computed torques for a foot acceleration (ax, ay) [m/s^2] relative to the
         shoulder (taken as unaccelerated): q'' = J^-1 ((ax, ay) - J' q'), tau = M q'' + h."""
         th1, th2, w1, w2 = f["theta1"], f["theta2"], f["theta1_dot"], f["theta2_dot"]
-        l = self.model.params.l
         jx1, jx2, jy1, jy2 = self.model.jacobian(th1, th2)
-        w12 = w1 + w2
-        # J' q': the foot's acceleration at q'' = 0 (centripetal)
-        cx = -l * math.cos(th1) * w1 * w1 - l * math.cos(th1 + th2) * w12 * w12
-        cy = -l * math.sin(th1) * w1 * w1 - l * math.sin(th1 + th2) * w12 * w12
+        cx, cy = self.model.foot_acceleration_bias(th1, th2, w1, w2)
         bx, by = ax - cx, ay - cy
         det = jx1 * jy2 - jx2 * jy1
         qdd = np.array([(jy2 * bx - jx2 * by) / det, (jx1 * by - jy1 * bx) / det])
@@ -1027,7 +992,7 @@ class DynamicExecutor:
             return self._stop(f)
         mode = self.model.contact_modes[0]
         table = self.planner.tables[mode]
-        s = -2.0 * self.model.params.l * math.cos(f["theta1"])
+        s = self.model.leaf_s(f["theta1"])
         t1, t2, _ = table.torques(table.clamp(s), 0.0)
         return self._action(t1, t2, None)
 
@@ -1073,8 +1038,7 @@ def fly_stroke(env: Any, mode: Mode | int | str, th_a: float, th_b: float, speed
     f = {k: float(v) for k, v in decode_observation(model, obs).items()}
     seg = Stroke(mode, th_a, th_b, d_delta, 0.0, brake_end and ex.planner.travels[mode] is not None)
     ex.segment, ex.final, ex.target_delta, ex.ramp = seg, True, ex._delta(f) + d_delta, True
-    l = model.params.l
-    s1 = -2.0 * l * math.cos(th_b)
+    s1 = model.leaf_s(th_b)
     slips, done_at, lifted, err, v = 0, None, False, 0.0, 0.0
     for k in range(max_steps):
         obs, _, _, _, info = u.step(ex.act(f))
@@ -1089,7 +1053,7 @@ def fly_stroke(env: Any, mode: Mode | int | str, th_a: float, th_b: float, speed
             if lifted:
                 ex.segment = HOLD             # nothing to re-plan: hold in the air
             continue
-        s = -2.0 * l * math.cos(f["theta1"])
+        s = model.leaf_s(f["theta1"])
         v = ex._leaf_speed(f)
         if abs(s - s1) < END_TOL and abs(v) < speed_tol:
             done_at = k + 1
@@ -1097,6 +1061,6 @@ def fly_stroke(env: Any, mode: Mode | int | str, th_a: float, th_b: float, speed
     if seg.brake_end:
         planned = ex.planner.stroke_time(mode, th_a, th_b, brake_end=True)
     else:
-        planned = rest_to_rest(model, -2.0 * l * math.cos(th_a), s1, mode, model=ENV_MODEL).duration
+        planned = rest_to_rest(model, model.leaf_s(th_a), s1, mode, model=ENV_MODEL).duration
     steps = done_at or max_steps
     return StrokeRun(steps * model.params.control_dt, planned, slips, abs(v), steps, abs(err))

@@ -145,19 +145,31 @@ def arm_mass_matrix(model: RobotModel, th1: float, th2: float) -> np.ndarray:
             + inertia * (np.outer(w1, w1) + np.outer(w2, w2)))
 
 
-def arm_dynamics(model: RobotModel, th1: float, th2: float, w1: float, w2: float
-                 ) -> tuple[np.ndarray, np.ndarray]:
-    """(M, h) of the arm with its shoulder held (sliders braked): M q'' + h = tau for
-    q = (theta1, theta2), tau the joint torques (tau1 shoulder, tau2 elbow); h holds the
-    Coriolis and centrifugal terms and the links' weight."""
+def arm_terms(model: RobotModel, th1: float, th2: float, w1: float, w2: float
+              ) -> tuple[float, float, float, float, float]:
+    """(M11, M12, M22, h1, h2) of the arm with its shoulder held, in closed form on
+    floats (the dynamic oracle's swing predictor calls it thousands of times a step):
+    M q'' + h = tau for q = (theta1, theta2 relative), h the Coriolis and centrifugal
+    terms and the links' weight; M is arm_mass_matrix's angle block (tested)."""
     p = model.params
     l, m, g = p.l, p.link_mass, p.gravity
-    big_m = arm_mass_matrix(model, th1, th2)[2:, 2:]
-    k = m * l * 0.5 * l * math.sin(th2)          # m l1 lc2 sin(theta2)
+    inertia = m * l * l / 12.0
+    c2 = math.cos(th2)
+    m22 = 0.25 * m * l * l + inertia
+    m12 = m * l * l * (0.25 + 0.5 * c2) + inertia
+    m11 = m * l * l * (1.5 + c2) + 2.0 * inertia
+    k = 0.5 * m * l * l * math.sin(th2)
     c1, c12 = math.cos(th1), math.cos(th1 + th2)
-    h = np.array([-k * (2.0 * w1 * w2 + w2 * w2) + m * g * (0.5 * l * c1 + l * c1 + 0.5 * l * c12),
-                  k * w1 * w1 + m * g * 0.5 * l * c12])
-    return big_m, h
+    h1 = -k * (2.0 * w1 * w2 + w2 * w2) + m * g * l * (1.5 * c1 + 0.5 * c12)
+    h2 = k * w1 * w1 + 0.5 * m * g * l * c12
+    return m11, m12, m22, h1, h2
+
+
+def arm_dynamics(model: RobotModel, th1: float, th2: float, w1: float, w2: float
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """(M, h) of :func:`arm_terms` as arrays: M q'' + h = tau."""
+    m11, m12, m22, h1, h2 = arm_terms(model, th1, th2, w1, w2)
+    return np.array([[m11, m12], [m12, m22]]), np.array([h1, h2])
 
 
 def env_dynamics(model: RobotModel, mode: Mode, s: float) -> LeafDynamics:

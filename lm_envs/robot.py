@@ -194,6 +194,29 @@ class RobotModel:
         s12, c12 = math.sin(th1 + th2), math.cos(th1 + th2)
         return (-l * s1 - l * s12, -l * s12, l * c1 + l * c12, l * c12)
 
+    def foot_acceleration_bias(self, th1: float, th2: float, w1: float, w2: float) -> tuple[float, float]:
+        """J' q': the foot centre's acceleration (x, y) [m/s^2] relative to the
+        shoulder at zero joint accelerations (the centripetal terms)."""
+        l = self.params.l
+        w12 = w1 + w2
+        return (-l * math.cos(th1) * w1 * w1 - l * math.cos(th1 + th2) * w12 * w12,
+                -l * math.sin(th1) * w1 * w1 - l * math.sin(th1 + th2) * w12 * w12)
+
+    def foot_ik(self, x: float, y: float, behind: bool) -> tuple[float, float]:
+        """(theta1, theta2) putting the foot centre at (x, y) from the shoulder on S1's
+        elbow branch: the foot ahead of the shoulder (theta1 < pi/2, ``behind`` False)
+        or behind it. Points beyond the reach 2 l are taken at the reach."""
+        l = self.params.l
+        d = min(math.hypot(x, y), 2.0 * l - 1e-9)
+        half = math.acos(d / (2.0 * l))
+        base = math.atan2(y, x)
+        return (base - half, 2.0 * half) if behind else (base + half, -2.0 * half)
+
+    def leaf_s(self, th1: float) -> float:
+        """s = -2 l cos(theta1) [m]: the shoulder relative to the contact point on S1,
+        the coordinate of the Sec. 5 bounds (accel_bounds)."""
+        return -2.0 * self.params.l * math.cos(th1)
+
     def foot_height(self, th1: float, th2: float) -> float:
         """Height of the foot centre above the contact line (0 on S1)."""
         l = self.params.l

@@ -21,15 +21,33 @@ def _fields(model, obs):
     return {k: float(v) for k, v in decode_observation(model, obs).items()}
 
 
-def test_arm_terms_equal_the_numpy_model():
-    """The swing's float closed form is arm_dynamics (one arm model)."""
+def test_arm_terms_equal_the_jacobian_model():
+    """The closed-form arm (arm_terms, the swing's model) is the links' mass matrix
+    built from their Jacobians (arm_mass_matrix, the one env_dynamics uses), and its
+    bias is the time derivative of that matrix's momentum (finite differences) plus the
+    links' weight: one arm model."""
+    from baselines.dynamics import arm_mass_matrix
+
     model = RobotModel("R1", RobotParams(gravity=9.81))
     rng = np.random.default_rng(0)
-    for th1, th2, w1, w2 in rng.uniform(-3, 3, (50, 4)):
+    for th1, th2, w1, w2 in rng.uniform(-3, 3, (20, 4)):
         m11, m12, m22, h1, h2 = DY.arm_terms(model, th1, th2, w1, w2)
-        big_m, h = arm_dynamics(model, th1, th2, w1, w2)
+        big_m = arm_mass_matrix(model, th1, th2)[2:, 2:]
         assert np.allclose([[m11, m12], [m12, m22]], big_m, rtol=1e-12, atol=1e-15)
-        assert np.allclose([h1, h2], h, rtol=1e-12, atol=1e-15)
+        # Lagrange: h = M' q' - dT/dq + G, by finite differences of the mass matrix
+        q, qd, eps = np.array([th1, th2]), np.array([w1, w2]), 1e-6
+        dm = [(arm_mass_matrix(model, *(q + eps * e))[2:, 2:] - arm_mass_matrix(model, *(q - eps * e))[2:, 2:])
+              / (2 * eps) for e in np.eye(2)]
+        mdot = dm[0] * w1 + dm[1] * w2
+        dtdq = np.array([0.5 * qd @ dm[i] @ qd for i in range(2)])
+        p = model.params
+
+        def potential(a: float, b: float) -> float:      # the links' centres at mid-length
+            return p.link_mass * p.gravity * (0.5 * p.l * np.sin(a) + p.l * np.sin(a) + 0.5 * p.l * np.sin(a + b))
+
+        grav = np.array([(potential(th1 + eps, th2) - potential(th1 - eps, th2)) / (2 * eps),
+                         (potential(th1, th2 + eps) - potential(th1, th2 - eps)) / (2 * eps)])
+        assert np.allclose([h1, h2], mdot @ qd - dtdq + grav, rtol=1e-6, atol=1e-8)
 
 
 def test_arm_prediction_matches_pymunk_in_free_flight():
@@ -218,3 +236,22 @@ def test_dynamic_oracle_500_tasks(robot):
     # not the issue's 99 % slip-free episodes (README: open); a regression bound on what
     # the 240 Hz contact losses leave (measured 0.35-0.7 events per episode)
     assert np.mean([e.slip_events for e in eps]) <= 1.0
+
+
+def test_robot_model_foot_ik_and_acceleration_bias():
+    """RobotModel.foot_ik inverts RobotModel.foot on S1's elbow branch (theta2 = -2 theta1
+    on the surface), and foot_acceleration_bias is d/dt (J q') at q'' = 0."""
+    model = RobotModel("R1", RobotParams())
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        behind = bool(rng.integers(2))
+        x, y = (-1 if behind else 1) * rng.uniform(0.2, 1.9), rng.uniform(0.0, 0.3)
+        th1, th2 = model.foot_ik(x, y, behind)
+        assert np.allclose(model.foot(0.0, th1, th2), (x, y), atol=1e-9)
+        assert model.in_free_space(th1, th2) or y == 0.0
+    th1 = 0.7
+    assert np.allclose(model.foot_ik(-model.leaf_s(th1), 0.0, False), (th1, -2 * th1), atol=1e-9)
+    th1, th2, w1, w2, dt = 0.9, -1.5, 0.7, -1.1, 1e-6
+    jac = lambda a, b: np.array(model.jacobian(a, b)).reshape(2, 2)  # noqa: E731
+    vel = lambda t: jac(th1 + w1 * t, th2 + w2 * t) @ np.array([w1, w2])  # noqa: E731
+    assert np.allclose(model.foot_acceleration_bias(th1, th2, w1, w2), (vel(dt) - vel(-dt)) / (2 * dt), atol=1e-6)
