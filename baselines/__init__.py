@@ -10,9 +10,9 @@
   or torques for ``method="dynamic"``).
 """
 from baselines.executor import Executor
-from baselines.oracle import (ORACLE_CONTROL, ORACLE_METHODS, DynamicOracle, OraclePolicy, make_oracle,
+from baselines.oracle import (ORACLE_CONTROL, ORACLE_METHODS, BatchedOracle, DynamicOracle, OraclePolicy, make_oracle,
                               oracle_env_kwargs)
 from baselines.planner import KinematicPlanner, Plan, Primitive
 
-__all__ = ["DynamicOracle", "Executor", "KinematicPlanner", "ORACLE_CONTROL", "ORACLE_METHODS", "OraclePolicy",
+__all__ = ["BatchedOracle", "DynamicOracle", "Executor", "KinematicPlanner", "ORACLE_CONTROL", "ORACLE_METHODS", "OraclePolicy",
            "Plan", "Primitive", "make_oracle", "oracle_env_kwargs"]

@@ -45,53 +45,37 @@ def oracle_env_kwargs(method: str) -> dict[str, str]:
     return {} if ORACLE_CONTROL[method] == "mode" else {"control": ORACLE_CONTROL[method]}
 
 
-class OraclePolicy:
+class BatchedOracle:
     """An SB3-style policy: ``predict(obs, state, episode_start, deterministic)``.
 
     Works from observations alone (via :func:`lm_envs.decode_observation`), for a
-    single observation or a batch from any vector env; one executor per batch entry.
-    Plans are re-made when an episode starts (``episode_start``) or the goal moves.
+    single observation or a batch from any vector env; one executor per batch entry
+    (``_executor``, the subclass's). An executor is reset when its episode starts
+    (``episode_start``) or its goal moves.
 
     Args:
         model: the robot model of the env it acts on (its params).
         method: one of ``ORACLE_METHODS``.
-        sizing: bracket loop sizing, ``"exact"`` or ``"philip_hall"`` (bracket only).
         tolerance: the env's success tolerance [m]; the executors hold within 0.4 of it.
     """
 
-    def __init__(self, model: RobotModel, method: str = "stroke", sizing: str = "exact",
-                 tolerance: float = DEFAULT_TOLERANCE):
-        if method not in ORACLE_METHODS or ORACLE_CONTROL[method] != "mode":
+    def __init__(self, model: RobotModel, method: str, tolerance: float = DEFAULT_TOLERANCE):
+        if method not in ORACLE_METHODS:
             raise ValueError(f"method={method!r} is not valid; choose one of {list(ORACLE_METHODS)}")
-        if sizing not in SIZINGS:
-            raise ValueError(f"sizing={sizing!r} is not valid; choose one of {list(SIZINGS)}")
         self.model = model
         self.method = method
-        self.sizing = sizing
-        self.planner = self._planner(method, sizing)
-        # the executors hold (stop correcting) within 0.4 of the task tolerance, at most 8 mm;
-        # the feedback law leaves a segment for another within 0.75 of it, at most 15 mm
+        # the executors hold (stop correcting) within 0.4 of the task tolerance, at most 8 mm
         self.hold_tolerance = min(HOLD_TOLERANCE, 0.4 * tolerance)
-        self.switch_tolerance = max(self.hold_tolerance, min(SWITCH_TOL, 0.75 * tolerance))
-        self.executors: list[Executor] = []
+        self.executors: list[Any] = []
         self._goals: list[tuple] = []
 
-    def _planner(self, method: str, sizing: str) -> Any:
-        return KinematicPlanner(self.model, "stroke" if method == "feedback" else method, sizing)
+    def _executor(self) -> Any:
+        raise NotImplementedError
 
     def reset(self) -> None:
         for ex in self.executors:
             ex.reset()
         self._goals = [None] * len(self.executors)
-
-    @property
-    def plan_times(self) -> list[float]:
-        return [t for ex in self.executors for t in ex.plan_times]
-
-    def _executor(self) -> Executor:
-        if self.method == "feedback":
-            return FeedbackExecutor(self.model, self.planner, self.hold_tolerance, self.switch_tolerance)
-        return Executor(self.model, self.planner, self.hold_tolerance)
 
     def predict(self, observation: Any, state: Any = None, episode_start: Any = None,
                 deterministic: bool = True) -> tuple[np.ndarray, Any]:
@@ -114,20 +98,45 @@ class OraclePolicy:
         return (out[0] if single else out), state
 
 
-class DynamicOracle(OraclePolicy):
+class OraclePolicy(BatchedOracle):
+    """The kinematic oracles (``stroke``, ``bracket``, ``feedback``) through contact-mode
+    actions; see :class:`BatchedOracle`. ``sizing``: bracket loop sizing, ``"exact"`` or
+    ``"philip_hall"`` (bracket only)."""
+
+    def __init__(self, model: RobotModel, method: str = "stroke", sizing: str = "exact",
+                 tolerance: float = DEFAULT_TOLERANCE):
+        super().__init__(model, method, tolerance)
+        if ORACLE_CONTROL[method] != "mode":
+            kinematic = [m for m, c in ORACLE_CONTROL.items() if c == "mode"]
+            raise ValueError(f"OraclePolicy takes the contact-mode oracles {kinematic}; method={method!r} is "
+                             f"DynamicOracle's (make_oracle builds either)")
+        if sizing not in SIZINGS:
+            raise ValueError(f"sizing={sizing!r} is not valid; choose one of {list(SIZINGS)}")
+        self.sizing = sizing
+        self.planner = KinematicPlanner(model, "stroke" if method == "feedback" else method, sizing)
+        # the feedback law leaves a segment for another within 0.75 of the tolerance, at most 15 mm
+        self.switch_tolerance = max(self.hold_tolerance, min(SWITCH_TOL, 0.75 * tolerance))
+
+    @property
+    def plan_times(self) -> list[float]:
+        return [t for ex in self.executors for t in ex.plan_times]
+
+    def _executor(self) -> Executor:
+        if self.method == "feedback":
+            return FeedbackExecutor(self.model, self.planner, self.hold_tolerance, self.switch_tolerance)
+        return Executor(self.model, self.planner, self.hold_tolerance)
+
+
+class DynamicOracle(BatchedOracle):
     """The torque-level oracle (``method="dynamic"``): one
     :class:`baselines.dynamic.DynamicExecutor` per batch entry, acting through the
-    env's torque actions (R3: with its brake scores). ``reports`` gives each
-    executor's :class:`baselines.dynamic.DynamicReport` of its current episode."""
+    env's torque actions (R3: with its brake scores); see :class:`BatchedOracle`.
+    ``reports`` gives each executor's :class:`baselines.dynamic.DynamicReport` of its
+    current episode."""
 
     def __init__(self, model: RobotModel, tolerance: float = DEFAULT_TOLERANCE):
-        self.model = model
-        self.method = "dynamic"
-        self.sizing = "exact"
-        self.hold_tolerance = min(HOLD_TOLERANCE, 0.4 * tolerance)
+        super().__init__(model, "dynamic", tolerance)
         self.planner = DynamicPlanner(model)
-        self.executors = []
-        self._goals = []
 
     def _executor(self) -> DynamicExecutor:
         return DynamicExecutor(self.planner, self.hold_tolerance)
@@ -169,7 +178,7 @@ def env_facts(env: Any) -> tuple[RobotModel, float, str, tuple]:
                      f"vector env or an SB3 VecEnv of LMRobot envs")
 
 
-def make_oracle(env: Any, method: str = "stroke", sizing: str = "exact") -> OraclePolicy:
+def make_oracle(env: Any, method: str = "stroke", sizing: str = "exact") -> BatchedOracle:
     """The oracle ``method`` (one of ``ORACLE_METHODS``) for an env id
     ('LMRobot-R3-v0', 'R3'), an env, a Gymnasium vector env or an SB3 VecEnv: it
     uses that env's ``RobotParams`` and success tolerance (an id: its registered
