@@ -216,10 +216,12 @@ def test_dynamic_oracle_is_batched():
 @pytest.mark.parametrize("robot", ["R1", "R2", "R3"])
 def test_dynamic_oracle_500_tasks(robot):
     """On the 500 seeded default tasks: success >= 99 % and time-to-goal <= 0.75 x the
-    stroke oracle's README figure, within 1.15 x its own plan."""
+    stroke oracle's on the same tasks, within 1.15 x its own plan."""
     from agents.evaluation import run_episodes
 
-    stroke_time = {"R1": 7.9, "R2": 7.7, "R3": 23.5}[robot]
+    stroke = run_episodes(lambda: gym.make(f"LMRobot-{robot}-v0"), make_oracle(f"LMRobot-{robot}-v0", "stroke"),
+                          "stroke", seeds=range(500))
+    stroke_time = np.mean([e.time for e in stroke if e.success])
     oracle = make_oracle(f"LMRobot-{robot}-v0", "dynamic")
     planned, times, ok = [], [], 0
     eps = run_episodes(lambda: gym.make(f"LMRobot-{robot}-v0", **oracle_env_kwargs("dynamic")), oracle,
