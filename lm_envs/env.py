@@ -82,6 +82,12 @@ class LMRobotEnv(gym.Env):
             raise ValueError(f"render_mode={render_mode!r} is not valid; choose None or one of {list(RENDER_MODES)}")
         self.params = RobotParams.from_any(params)
         self.model = RobotModel(self.robot, self.params)
+        # torque control's info["mode"]: the contact mode of each (base, platform) released pattern
+        # (a slider the robot lacks counts as released: it never brakes)
+        self._mode_by_release = {(rb or not self.model.has_base, rp or not self.model.has_platform): m
+                                 for m in self.model.contact_modes
+                                 for rb, rp in [self.model.released(m)]}
+        self._no_release_mode = Mode.FREE if self.robot == "R3" else self.model.contact_modes[0]
         self.control = control
         self.obs_format = obs_format
         self.render_mode = render_mode
@@ -407,11 +413,7 @@ class LMRobotEnv(gym.Env):
         if not touching:
             return Mode.FREE
         sc = self._scene
-        released = ((self.model.has_base and not sc.base_braked), (self.model.has_platform and not sc.platform_braked))
-        for mode in self.model.contact_modes:
-            if self.model.released(mode) == released:
-                return mode
-        return Mode.FREE if self.model.name == "R3" else self.model.contact_modes[0]
+        return self._mode_by_release.get((not sc.base_braked, not sc.platform_braked), self._no_release_mode)
 
     # ================================================================= state
     def get_state(self) -> dict[str, Any]:
