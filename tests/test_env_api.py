@@ -243,3 +243,20 @@ def test_reward_terms_in_info_sum_to_the_reward_and_weights_are_kwargs():
         assert info["slip_event"] == (info["slip"] > lm_envs.SLIP_EVENT)
     with pytest.raises(ValueError, match="slip_weight"):
         gym.make("LMRobot-R1-v0", slip_weight=-1.0)
+
+
+def test_torque_control_reports_the_realised_contact_mode():
+    """In torque control info['mode'] is the mode the physics is in: R3's brake scores
+    in contact select it (base released: LOCOMOTION, platform: MANIPULATION, both:
+    LOCO_MANIP, none: FREE), and R1 in contact is LOCOMOTION."""
+    from lm_envs.robot import Mode
+
+    env = gym.make("LMRobot-R3-v0", control="torque")
+    env.reset(seed=0)
+    for brakes, mode in (((-1, 1), Mode.LOCOMOTION), ((1, -1), Mode.MANIPULATION), ((-1, -1), Mode.LOCO_MANIP),
+                         ((1, 1), Mode.FREE)):
+        _, _, _, _, info = env.step(np.array([0.0, 0.0, *brakes], dtype=np.float32))
+        assert info["contact"] and info["mode"] == mode
+    r1 = gym.make("LMRobot-R1-v0", control="torque")
+    r1.reset(seed=0)
+    assert r1.step(np.zeros(2, np.float32))[4]["mode"] == Mode.LOCOMOTION
