@@ -83,7 +83,8 @@ LANDED_HEIGHT = 1.0e-4    # [m] a swing has landed when the foot centre is this 
 SETTLE_PRESS = 2.0        # [preloads] normal force of the release and settle steps
 RELEASE_STEPS = 1         # env steps of that press before a lift-off ...
 SETTLE_STEPS = 1          # ... and after a touch-down
-LIFT_ACCEL = 0.5          # [m/s^2] the lift-off: one step up at this, one braking (~5 mm, at rest)
+LIFT_ACCEL = 0.5          # [m/s^2] a swing's lift-off: one step up at this, one braking (~5 mm, at rest)
+LIFT_STEPS = 2            # env steps of that lift-off
 LIFT_UP = 8.0             # [m/s^2] vertical foot acceleration of a brake-ended stroke's lift-off
 LIFT_SLACK = 2.0e-3       # [m] a brake-ended stroke lifts off when its stop is this close to s1
 LIFT_HORIZON = 60         # [steps] the look-ahead of a brake-ended stroke's lift-off
@@ -818,38 +819,45 @@ class DynamicExecutor:
         return np.clip(np.array(a, dtype=np.float32), -1.0, 1.0)
 
     def _next(self, f: Mapping[str, float]) -> None:
+        """Re-plan from the measured state and begin the plan's first segment."""
         t0 = time.perf_counter()
         plan = self.planner.plan(f["theta1"], self._errors(f), airborne=self._airborne(f))
         self.report.plan_time += time.perf_counter() - t0
         self.report.plans += 1
-        self.segment = plan.segments[0] if plan.segments else None
-        self.final = len(plan.segments) == 1
-        if isinstance(self.segment, Stroke):
-            d = self.segment.d_delta
-            if self.final and not self.segment.brake_end:   # it stops inside the tolerance, not at the goal
+        self.begin(f, plan.segments[0] if plan.segments else None, final=len(plan.segments) == 1)
+
+    def begin(self, f: Mapping[str, float], segment: Any, final: bool = False) -> None:
+        """Start ``segment`` (a Stroke, a Swing, or None) from the state ``f``; a ``final``
+        stroke holds its end instead of handing over."""
+        self.segment, self.final = segment, final
+        if isinstance(segment, Stroke):
+            d = segment.d_delta
+            if final and not segment.brake_end:    # it stops inside the tolerance, not at the goal
                 d -= math.copysign(min(self.hold, 0.5 * abs(d)), d)
             self.target_delta = self._delta(f) + d
             self.report.strokes += 1
-            self.report.stroke_time += self.segment.duration
-            if self.last_mode != self.segment.mode:
-                self.report.modes.append(self.segment.mode.name)
-                self.last_mode = self.segment.mode
+            self.report.stroke_time += segment.duration
+            self._count_mode(segment.mode)
             self.settle = SETTLE_STEPS if self.landing else 0
             self.landing = False
             self.ramp = True
-        elif isinstance(self.segment, Swing):
+        elif isinstance(segment, Swing):
             self.landing = True
-            self.swing = SwingPath(self.model, f["theta1"], f["theta2"], self.segment.th_b)
+            self.swing = SwingPath(self.model, f["theta1"], f["theta2"], segment.th_b)
             self.t_swing = 0.0
-            self.release = RELEASE_STEPS if f["contact"] > 0.5 else 0
-            self.lift = 2 if f["contact"] > 0.5 else 0
+            in_contact = f["contact"] > 0.5
+            self.release = RELEASE_STEPS if in_contact else 0
+            self.lift = LIFT_STEPS if in_contact else 0
             self.rebuild = False
             self.report.swings += 1
             self.report.swing_time += (self.swing.duration + self.swing.touchdown_time
-                                       + (AIR_SETTLE if self.segment.airborne else SWING_SETTLE))
-            if self.last_mode != Mode.FREE:
-                self.report.modes.append("FREE")
-                self.last_mode = Mode.FREE
+                                       + (AIR_SETTLE if segment.airborne else SWING_SETTLE))
+            self._count_mode(Mode.FREE)
+
+    def _count_mode(self, mode: Mode) -> None:
+        if self.last_mode != mode:
+            self.report.modes.append(mode.name)
+            self.last_mode = mode
 
     # -------------------------------------------------------------------- act
     def act(self, f: Mapping[str, float]) -> np.ndarray:
@@ -935,7 +943,7 @@ class DynamicExecutor:
             return self._press(f, Mode.FREE)
         if self.lift > 0:             # lift the foot straight up, then plan the path from there
             self.lift -= 1
-            t1, t2 = self._lift_torques(f, LIFT_ACCEL if self.lift else -LIFT_ACCEL)
+            t1, t2 = self._lift_torques(f, LIFT_ACCEL if self.lift else -LIFT_ACCEL)   # up, then braking
             if not self.lift:
                 self.rebuild = True
             return self._action(t1, t2, Mode.FREE)
@@ -1037,7 +1045,7 @@ def fly_stroke(env: Any, mode: Mode | int | str, th_a: float, th_b: float, speed
     ex = DynamicExecutor(DynamicPlanner(model), 0.0)
     f = {k: float(v) for k, v in decode_observation(model, obs).items()}
     seg = Stroke(mode, th_a, th_b, d_delta, 0.0, brake_end and ex.planner.travels[mode] is not None)
-    ex.segment, ex.final, ex.target_delta, ex.ramp = seg, True, ex._delta(f) + d_delta, True
+    ex.begin(f, seg, final=True)
     s1 = model.leaf_s(th_b)
     slips, done_at, lifted, err, v = 0, None, False, 0.0, 0.0
     for k in range(max_steps):
