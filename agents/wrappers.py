@@ -99,7 +99,7 @@ class ContactCommand(gym.Wrapper):
         self.modes = tuple(base.modes)
         self.contact_speed = float(contact_speed)
         self.hysteresis = float(hysteresis)
-        names = obs_fields(self.model.name)
+        names = obs_fields(self.model.name, base.has_obstacles)
         self._i_theta1 = names.index("theta1")
         self._i_theta2 = names.index("theta2")
         self.action_space = spaces.Box(-1.0, 1.0, shape=(len(self.modes) + 1,), dtype=np.float32)
@@ -186,7 +186,7 @@ class MirrorSymmetry(gym.Wrapper):
     def __init__(self, env: gym.Env):
         super().__init__(env)
         base = _lm_env(env, "MirrorSymmetry", reads_flat_obs=True)
-        names = obs_fields(base.model.name)
+        names = obs_fields(base.model.name, base.has_obstacles)
         k = len(base.modes)
         n_act = int(np.prod(env.action_space.shape))
         if n_act not in (k + 1, k + 2):
@@ -196,6 +196,7 @@ class MirrorSymmetry(gym.Wrapper):
         sliders = base.sliders
         neg = [s for s in sliders] + [s + "_dot" for s in sliders] + ["theta2", "theta1_dot", "theta2_dot"]
         neg += [s + "_goal" for s in sliders] + [s + "_error" for s in sliders]
+        neg += [n for n in names if n.startswith("obstacle") and n.endswith("_dx")]   # x - xi of each circle
         self._sign = np.ones(len(names), dtype=np.float32)
         self._sign[[names.index(n) for n in neg]] = -1.0
         self._i_theta1 = names.index("theta1")
@@ -261,7 +262,7 @@ class RelativeObservation(gym.ObservationWrapper):
         if fine_scale is not None and not (isinstance(fine_scale, (int, float)) and math.isfinite(fine_scale)
                                            and fine_scale > 0):
             raise ValueError(f"fine_scale must be a length > 0 [m] or None, got {fine_scale!r}")
-        names = obs_fields(base.model.name)
+        names = obs_fields(base.model.name, base.has_obstacles)
         drop = set(base.sliders) | {s + "_goal" for s in base.sliders}
         kept = tuple(n for n in names if n not in drop)
         self._keep = np.array([names.index(n) for n in kept])

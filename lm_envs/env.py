@@ -10,6 +10,8 @@ from gymnasium import spaces
 
 from lm_envs.actions import encode_mode_action
 from lm_envs.controller import CONTACT_GAP, LowLevelController, Phase, StepStats, brakes_for
+from lm_envs.obstacles import (COLLISION_WEIGHT, MAX_OBSTACLES, OBSTACLE_FIELDS, ObstacleLayout, arm_clearance,
+                               check_obstacles, obstacle_features)
 from lm_envs.observation import obs_fields, state_fields
 from lm_envs.params import RobotParams
 from lm_envs.physics import Scene
@@ -30,9 +32,30 @@ DEFAULT_TOLERANCE = 0.02            # [m] success: every slider this close to it
 DEFAULT_VELOCITY_TOLERANCE = 0.01   # [m/s] ... and slower than this
 SLIP_EVENT = 1.0e-3      # [m] a step whose foot slip exceeds this is a slip event (info["slip_event"])
 
-REWARD_KWARGS = ("progress_weight", "success_bonus", "slip_weight", "effort_weight")
+REWARD_KWARGS = ("progress_weight", "success_bonus", "slip_weight", "effort_weight", "collision_weight")
 VALID_KWARGS = ("control", "obs_format", "params", "render_mode", "goal_range", "start_range",
-                "theta1_range", "tolerance", "velocity_tolerance") + REWARD_KWARGS
+                "theta1_range", "tolerance", "velocity_tolerance", "obstacles") + REWARD_KWARGS
+RESET_OPTIONS = ("start", "goal", "obstacles")
+
+
+def _obstacle_setting(obstacles: Any) -> tuple[ObstacleLayout | None, tuple | None]:
+    """(random layout, fixed circles) of the ``obstacles`` kwarg; (None, None) for None."""
+    if obstacles is None:
+        return None, None
+    if isinstance(obstacles, str):
+        if obstacles != "random":
+            raise ValueError(f"obstacles={obstacles!r} is not valid; choose None, 'random', an ObstacleLayout "
+                             f"or a list of (x, y, r) circles [m]")
+        return ObstacleLayout(), None
+    if isinstance(obstacles, ObstacleLayout):
+        return obstacles, None
+    if isinstance(obstacles, Mapping):
+        try:
+            return ObstacleLayout(**{k: tuple(v) if isinstance(v, list) else v for k, v in obstacles.items()}), None
+        except TypeError as e:
+            raise ValueError(f"obstacles={obstacles!r}: a dict gives ObstacleLayout fields "
+                             f"(count, radius, height, tries): {e}") from None
+    return None, check_obstacles(obstacles)
 
 
 def _finite_pair(value: Any, name: str) -> tuple[float, float]:
@@ -69,6 +92,8 @@ class LMRobotEnv(gym.Env):
         success_bonus: float = SUCCESS_BONUS,
         slip_weight: float = SLIP_WEIGHT,
         effort_weight: float = EFFORT_WEIGHT,
+        obstacles: Any = None,
+        collision_weight: float = COLLISION_WEIGHT,
         **unknown: Any,
     ):
         if unknown:
@@ -82,6 +107,9 @@ class LMRobotEnv(gym.Env):
             raise ValueError(f"render_mode={render_mode!r} is not valid; choose None or one of {list(RENDER_MODES)}")
         self.params = RobotParams.from_any(params)
         self.model = RobotModel(self.robot, self.params)
+        self._layout, self._fixed_obstacles = _obstacle_setting(obstacles)
+        self.has_obstacles = obstacles is not None
+        self.obstacles: tuple = ()
         # torque control's info["mode"]: the contact mode of each (base, platform) released pattern
         # (a slider the robot lacks counts as released: it never brakes)
         self._mode_by_release = {(rb or not self.model.has_base, rp or not self.model.has_platform): m
@@ -105,7 +133,7 @@ class LMRobotEnv(gym.Env):
         self.start_range = float(start_range)
         self.set_goal_range(goal_range)
         weights = dict(progress_weight=progress_weight, success_bonus=success_bonus, slip_weight=slip_weight,
-                       effort_weight=effort_weight)
+                       effort_weight=effort_weight, collision_weight=collision_weight)
         for name, v in weights.items():
             if isinstance(v, bool) or not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
                 raise ValueError(f"{name} must be a finite number >= 0, got {v!r}")
@@ -113,7 +141,8 @@ class LMRobotEnv(gym.Env):
         self._init_kwargs = dict(**self.reward_weights, control=control, obs_format=obs_format, params=self.params, render_mode=render_mode,
                                  goal_range=self.goal_range, start_range=self.start_range,
                                  theta1_range=self.theta1_range, tolerance=float(tolerance),
-                                 velocity_tolerance=float(velocity_tolerance))
+                                 velocity_tolerance=float(velocity_tolerance),
+                                 obstacles=self._layout or self._fixed_obstacles)
         self.tolerance = float(tolerance)
         self.velocity_tolerance = float(velocity_tolerance)
         self.metadata = dict(self.metadata, render_fps=self.params.control_hz)
@@ -126,13 +155,16 @@ class LMRobotEnv(gym.Env):
         else:
             n = 4 if self.robot == "R3" else 2
         self.action_space = spaces.Box(-1.0, 1.0, shape=(n,), dtype=np.float32)
-        flat_n = len(obs_fields(self.robot))
+        n_obst = len(OBSTACLE_FIELDS) * MAX_OBSTACLES if self.has_obstacles else 0
+        self.max_obstacles = MAX_OBSTACLES if self.has_obstacles else 0
+        flat_n = len(obs_fields(self.robot)) + n_obst
         if obs_format == "flat":
             self.observation_space = spaces.Box(-np.inf, np.inf, shape=(flat_n,), dtype=np.float32)
         else:
             k = len(self.sliders)
             self.observation_space = spaces.Dict({
-                "observation": spaces.Box(-np.inf, np.inf, shape=(len(state_fields(self.robot)),), dtype=np.float32),
+                "observation": spaces.Box(-np.inf, np.inf, shape=(len(state_fields(self.robot)) + n_obst,),
+                                          dtype=np.float32),
                 "achieved_goal": spaces.Box(-np.inf, np.inf, shape=(k,), dtype=np.float32),
                 "desired_goal": spaces.Box(-np.inf, np.inf, shape=(k,), dtype=np.float32),
             })
@@ -206,13 +238,13 @@ class LMRobotEnv(gym.Env):
     # ================================================================== reset
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
-        start, goal = self._task(options)
+        start, goal, circles = self._task(options)
         th1 = start["theta1"]
         state = {
             "xi": start.get("xi", 0.0), "alpha": start.get("alpha", 0.0),
             "theta1": th1, "theta2": self.model.s1_theta2(th1),
             "mode": int(self.model.contact_modes[0]), "phase": int(Phase.CONTACT),
-            "goal": goal, "elapsed_steps": 0,
+            "goal": goal, "elapsed_steps": 0, "obstacles": circles,
         }
         self._build(state)
         self._ctl.settle()
@@ -226,12 +258,18 @@ class LMRobotEnv(gym.Env):
         self._last_info = info
         return obs, info
 
-    def _task(self, options: dict[str, Any] | None) -> tuple[dict[str, float], dict[str, float]]:
+    def _task(self, options: dict[str, Any] | None) -> tuple[dict[str, float], dict[str, float], tuple]:
         rng = self.np_random
         options = dict(options or {})
-        unknown = sorted(set(options) - {"start", "goal"})
+        unknown = sorted(set(options) - set(RESET_OPTIONS))
         if unknown:
-            raise ValueError(f"unknown reset option(s) {unknown}; valid: ['start', 'goal']")
+            raise ValueError(f"unknown reset option(s) {unknown}; valid: {list(RESET_OPTIONS)}")
+        user_circles = None
+        if options.get("obstacles") is not None:
+            if not self.has_obstacles:
+                raise ValueError("options['obstacles'] needs an env made with obstacles (e.g. obstacles=[] or "
+                                 "'random', or an -Obstacles-v0 id): the observation has no obstacle slots")
+            user_circles = check_obstacles(options["obstacles"], "options['obstacles']")
         valid_start = self.sliders + ("theta1",)
         user_start = self._check_option(options.get("start"), "start", valid_start)
         user_goal = self._check_option(options.get("goal"), "goal", self.sliders)
@@ -244,7 +282,23 @@ class LMRobotEnv(gym.Env):
         goal = {s: start[s] + disp[s] for s in self.sliders}
         goal.update(user_goal)
         check_start(self.model, start, goal)
-        return start, goal
+        return start, goal, self._task_obstacles(user_circles, start, goal)
+
+    def _task_obstacles(self, user: tuple | None, start: dict[str, float], goal: dict[str, float]) -> tuple:
+        """This episode's circles: the reset option's, the fixed ones, or a random
+        layout (ObstacleLayout.sample); a circle overlapping the arm at the start raises."""
+        if user is not None:
+            circles = user
+        elif self._layout is not None:
+            return self._layout.sample(self.model, self.np_random, start, goal)
+        else:
+            circles = self._fixed_obstacles or ()
+        th1 = start["theta1"]
+        if circles and float(arm_clearance(self.model, start.get("xi", 0.0), th1,
+                                           self.model.s1_theta2(th1), circles)) <= 0.0:
+            raise ValueError(f"obstacles {list(circles)} overlap the robot at its start {start}: move the circles "
+                             f"or the start")
+        return circles
 
     def _theta1_parts(self) -> list[tuple[float, float]]:
         """theta1_range cut to where a contact stroke may rest (RobotModel.contact_theta1_intervals)."""
@@ -288,7 +342,8 @@ class LMRobotEnv(gym.Env):
         build_state["base_braked"], build_state["platform_braked"] = braked
         if self._scene is not None:
             self._scene.dispose()
-        self._scene = Scene(self.model, build_state)
+        self.obstacles = tuple(state.get("obstacles", ()))
+        self._scene = Scene(self.model, build_state, self.obstacles)
         self._ctl = LowLevelController(self._scene, mode, phase, state.get("touchdown_x"))
         if "physics" in state:
             self._scene.restore(state["physics"])
@@ -302,6 +357,7 @@ class LMRobotEnv(gym.Env):
             raise RuntimeError("call reset() before step()")
         a = self._check_action(action)
         ctl = self._ctl
+        touches = self._scene.obstacle_contacts
         if self.control == "mode":
             k = len(self.modes)
             scores = a[:k]
@@ -319,6 +375,9 @@ class LMRobotEnv(gym.Env):
         self._contact = self._scene.contact()
         obs = self._obs()
         info = self._info(stats)
+        if self.has_obstacles:
+            info["collision"] = self._scene.obstacle_contacts > touches
+            info["obstacle_clearance"] = self._clearance()
         dist = info["distance"]
         success = info["is_success"]
         w = self.reward_weights
@@ -326,11 +385,13 @@ class LMRobotEnv(gym.Env):
                  "reward_success": w["success_bonus"] if success else 0.0,
                  "reward_slip": -w["slip_weight"] * stats.slip,
                  "reward_effort": -w["effort_weight"] * stats.effort}
+        if self.has_obstacles:
+            terms["reward_collision"] = -w["collision_weight"] if info["collision"] else 0.0
         info.update(terms)
         if self.obs_format == "goal":
             reward = float(self._goal_reward(obs["achieved_goal"], obs["desired_goal"], info))
         else:
-            reward = terms["reward_progress"] + terms["reward_slip"] + terms["reward_effort"] + terms["reward_success"]
+            reward = sum(terms.values())
         self._prev_distance = dist
         self._last_info = info
         if self.render_mode == "human":
@@ -369,11 +430,12 @@ class LMRobotEnv(gym.Env):
         vals += [th1, th2, s["theta1_dot"], s["theta2_dot"], h, 1.0 if self._contact[0] else 0.0]
         mode = self._ctl.mode
         vals += [1.0 if md == mode else 0.0 for md in self.modes]
+        extra = obstacle_features(self.obstacles, s["xi"]) if self.has_obstacles else []
         if self.obs_format == "flat":
             vals += goal
             vals += [g - x for g, x in zip(goal, pos)]
-            return np.array(vals, dtype=np.float32)
-        return {"observation": np.array(vals, dtype=np.float32),
+            return np.array(vals + extra, dtype=np.float32)
+        return {"observation": np.array(vals + extra, dtype=np.float32),
                 "achieved_goal": np.array(pos, dtype=np.float32),
                 "desired_goal": np.array(goal, dtype=np.float32)}
 
@@ -405,6 +467,11 @@ class LMRobotEnv(gym.Env):
             "effort": stats.effort,
         }
 
+    def _clearance(self) -> float:
+        """Smallest robot-obstacle distance [m] now (lm_envs.obstacles.arm_clearance)."""
+        s = self._state_now
+        return float(arm_clearance(self.model, s["xi"], s["theta1"], s["theta2"], self.obstacles))
+
     def _torque_mode(self, touching: bool) -> Mode:
         """In torque control, the contact mode the physics realises (info["mode"]): FREE
         with the foot off the surface, else the contact mode whose released sliders
@@ -428,6 +495,8 @@ class LMRobotEnv(gym.Env):
         s.update(mode=self._ctl.mode, phase=int(self._ctl.phase), touchdown_x=self._ctl.touchdown_x,
                  goal={k: float(v) for k, v in zip(self.sliders, self._goal)},
                  brake_anchors=self._scene.brake_anchors(), elapsed_steps=self._elapsed)
+        if self.has_obstacles:
+            s["obstacles"] = [list(c) for c in self.obstacles]
         s["physics"] = dict(self._scene.snapshot(), fx_filtered=self._ctl.fx_filtered)
         return s
 
@@ -441,6 +510,9 @@ class LMRobotEnv(gym.Env):
         and the env is left as it was.
         """
         checked = check_state(self.model, state, {p.name: int(p) for p in Phase})
+        if checked["obstacles"] and not self.has_obstacles:
+            raise ValueError("state['obstacles'] needs an env made with obstacles (obstacles=[] or 'random', or an "
+                             "-Obstacles-v0 id)")
         self._build(checked)
         self._elapsed = checked["elapsed_steps"]
         self._contact = self._scene.contact()
@@ -481,7 +553,7 @@ class LMRobotEnv(gym.Env):
             self._renderer = Renderer(self.model, self.render_mode)
         mode = self._last_info.get("mode", self._ctl.mode) if self._last_info else self._ctl.mode
         return self._renderer.draw(self._scene.read(), dict(zip(self.sliders, self._goal)),
-                                   mode, self._last_info, self.params.control_hz)
+                                   mode, self._last_info, self.params.control_hz, self.obstacles)
 
     def close(self) -> None:
         if self._scene is not None:

@@ -19,6 +19,12 @@ a one-hot of the current mode; ``*_error`` = goal - position.
 In ``obs_format="goal"`` the Dict holds ``observation`` (the flat fields without
 the goal and error entries), ``achieved_goal`` (slider positions) and
 ``desired_goal`` (goal positions).
+
+Envs with obstacles (the ``-Obstacles-v0`` ids, or any ``obstacles`` kwarg) append
+``MAX_OBSTACLES`` = 3 slots to the flat vector and to ``observation``:
+``obstacle{i}_dx`` (circle x minus the shoulder's xi), ``obstacle{i}_y``,
+``obstacle{i}_r`` [m] and ``obstacle{i}_present`` (1.0, or 0.0 with zeros in an
+unused slot).
 """
 from __future__ import annotations
 
@@ -26,16 +32,19 @@ from typing import Any
 
 import numpy as np
 
+from lm_envs.obstacles import obstacle_field_names
 from lm_envs.robot import ROBOT_MODES, ROBOT_NAMES, ROBOT_SLIDERS, RobotModel
 
 _JOINTS = ("theta1", "theta2", "theta1_dot", "theta2_dot", "foot_height", "contact")
 
 
-def state_fields(robot: str) -> tuple[str, ...]:
-    """Fields of the ``observation`` part (no goal entries)."""
+def state_fields(robot: str, obstacles: bool = False) -> tuple[str, ...]:
+    """Fields of the ``observation`` part (no goal entries); ``obstacles``: with the
+    obstacle slots at the end."""
     sliders = ROBOT_SLIDERS[robot]
     return (sliders + tuple(s + "_dot" for s in sliders) + _JOINTS
-            + tuple("mode_" + m.name for m in ROBOT_MODES[robot]))
+            + tuple("mode_" + m.name for m in ROBOT_MODES[robot])
+            + (obstacle_field_names() if obstacles else ()))
 
 
 def goal_fields(robot: str) -> tuple[str, ...]:
@@ -43,9 +52,9 @@ def goal_fields(robot: str) -> tuple[str, ...]:
     return tuple(s + "_goal" for s in sliders) + tuple(s + "_error" for s in sliders)
 
 
-def obs_fields(robot: str) -> tuple[str, ...]:
-    """Fields of the flat observation, in order."""
-    return state_fields(robot) + goal_fields(robot)
+def obs_fields(robot: str, obstacles: bool = False) -> tuple[str, ...]:
+    """Fields of the flat observation, in order (``obstacles``: an env with obstacles)."""
+    return state_fields(robot) + goal_fields(robot) + (obstacle_field_names() if obstacles else ())
 
 
 def robot_name(env_id_or_robot: Any) -> str:
@@ -99,18 +108,20 @@ def decode_observation(env_id_or_robot: Any, obs: Any) -> dict[str, Any]:
         state = np.asarray(obs["observation"], dtype=np.float64)
         desired = np.asarray(obs["desired_goal"], dtype=np.float64)
         achieved = np.asarray(obs["achieved_goal"], dtype=np.float64)
-        names = state_fields(robot)
+        names = state_fields(robot, obstacles=state.shape[-1] == len(state_fields(robot, True)))
         if state.shape[-1] != len(names):
-            raise ValueError(f"{robot} observation has {len(names)} fields, got shape {state.shape}")
+            raise ValueError(f"{robot} observation has {len(names)} fields (with obstacles "
+                             f"{len(state_fields(robot, True))}), got shape {state.shape}")
         out = {n: state[..., i] for i, n in enumerate(names)}
         for i, s in enumerate(ROBOT_SLIDERS[robot]):
             out[s + "_goal"] = desired[..., i]
             out[s + "_error"] = desired[..., i] - achieved[..., i]
     else:
         arr = np.asarray(obs, dtype=np.float64)
-        names = obs_fields(robot)
+        names = obs_fields(robot, obstacles=arr.shape[-1:] == (len(obs_fields(robot, True)),))
         if arr.shape[-1:] != (len(names),):
-            raise ValueError(f"{robot} flat observation has {len(names)} fields, got shape {arr.shape}")
+            raise ValueError(f"{robot} flat observation has {len(names)} fields (with obstacles "
+                             f"{len(obs_fields(robot, True))}), got shape {arr.shape}")
         out = {n: arr[..., i] for i, n in enumerate(names)}
     onehot = np.stack([out["mode_" + m.name] for m in ROBOT_MODES[robot]], axis=-1)
     modes = np.array([int(m) for m in ROBOT_MODES[robot]])

@@ -35,10 +35,14 @@ from pymunk._chipmunk import ffi as _ffi
 from pymunk._chipmunk import lib as _cp
 
 from lm_envs import _chipmunk
+from lm_envs.obstacles import LINK_RADIUS
 from lm_envs.robot import RAIL_HALF_LENGTH, RobotModel, wrap_angle
 
 FOOT_CATEGORY = 0b01
 SURFACE_CATEGORY = 0b10
+LINK_CATEGORY = 0b100         # link segments: only built with obstacles, collide with nothing else
+OBSTACLE_CATEGORY = 0b1000
+OBSTACLE_TYPE = 1             # collision type of the obstacle circles (their contact counter)
 GROOVE_HALF_LENGTH = RAIL_HALF_LENGTH
 PLATFORM_THICKNESS = 0.1
 ARBITER_NORMAL = 1            # Chipmunk's CP_ARBITER_STATE_NORMAL (FIRST_COLLISION is 0)
@@ -112,9 +116,16 @@ def _replay_cache(cached: dict, names: dict, stamp0: int, persistence: int, spac
 
 
 class Scene:
-    """A Pymunk space holding one robot, built from a state dictionary."""
+    """A Pymunk space holding one robot, built from a state dictionary.
 
-    def __init__(self, model: RobotModel, state: dict[str, Any]):
+    ``obstacles``: static circles (x, y, r) [m] (validated by
+    :func:`lm_envs.obstacles.check_obstacles`). With any, the links get collision
+    segments of radius ``LINK_RADIUS`` and the foot collides with the circles too;
+    ``obstacle_contacts`` counts the substeps with a robot-obstacle contact. Without
+    obstacles the scene is exactly the obstacle-free one (no extra shapes).
+    """
+
+    def __init__(self, model: RobotModel, state: dict[str, Any], obstacles: tuple = ()):
         self.model = model
         p = model.params
         l, r = p.l, p.foot_radius
@@ -216,6 +227,10 @@ class Scene:
                                                      ("link2", link2), ("platform", self.platform))
                        if body is not None}
         self.shape_names = {foot: "foot", shape: "surface"}
+        self.obstacles = tuple(obstacles)
+        self.obstacle_contacts = 0
+        if self.obstacles:
+            self._add_obstacles(l)
         # contact pairs that separated but that Chipmunk still caches (see snapshot)
         self._separated: dict[tuple[str, str], Any] = {}
         space.on_collision(None, None, separate=_track_separation(self._separated, self.shape_names))
@@ -228,6 +243,28 @@ class Scene:
         self.c_base = base._body if model.has_base else None
         self.c_platform = self.platform._body if self.platform is not None else None
         self.c_motor1, self.c_motor2 = self.motor1._constraint, self.motor2._constraint
+
+    def _add_obstacles(self, l: float) -> None:
+        """Static obstacle circles, collision segments on the links, and the contact counter."""
+        space = self.space
+        mask = FOOT_CATEGORY | LINK_CATEGORY
+        for i, (x, y, r) in enumerate(self.obstacles):
+            c = pymunk.Circle(space.static_body, r, (x, y))
+            c.friction, c.elasticity, c.collision_type = 0.0, 0.0, OBSTACLE_TYPE
+            c.filter = pymunk.ShapeFilter(categories=OBSTACLE_CATEGORY, mask=mask)
+            space.add(c)
+            self.shape_names[c] = f"obstacle{i}"
+        for name, body in (("link1", self.link1), ("link2", self.link2)):
+            seg = pymunk.Segment(body, (-0.5 * l, 0.0), (0.5 * l, 0.0), LINK_RADIUS)
+            seg.friction, seg.elasticity = 0.0, 0.0
+            seg.filter = pymunk.ShapeFilter(categories=LINK_CATEGORY, mask=OBSTACLE_CATEGORY)
+            space.add(seg)
+            self.shape_names[seg] = name
+        self.foot.filter = pymunk.ShapeFilter(categories=FOOT_CATEGORY, mask=SURFACE_CATEGORY | OBSTACLE_CATEGORY)
+
+        def touched(arbiter: pymunk.Arbiter, sp: pymunk.Space, data: Any) -> None:
+            self.obstacle_contacts += 1
+        space.on_collision(OBSTACLE_TYPE, None, pre_solve=touched)
 
     def dispose(self) -> None:
         """Unlink every body, shape and constraint at the C level, the static body too.
@@ -245,6 +282,8 @@ class Scene:
         """
         space = self.space
         space.on_collision(None, None, pre_solve=pymunk.empty_callback, separate=pymunk.empty_callback)
+        if self.obstacles:
+            space.on_collision(OBSTACLE_TYPE, None, pre_solve=pymunk.empty_callback)
         space.remove(*space.constraints)
         space.remove(*space.shapes)
         space.remove(*space.bodies)
@@ -267,6 +306,8 @@ class Scene:
         arbiters = {}
         live = []
         self.link2.each_arbiter(lambda arb: live.append(arb._arbiter))
+        if self.obstacles:
+            self.link1.each_arbiter(lambda arb: live.append(arb._arbiter))
         candidates = live + [a for a in self._separated.values()]
         for arb in candidates:
             age = head.stamp - arb.stamp
@@ -371,12 +412,12 @@ class Scene:
         fx = fy = 0.0
         touching = False
         inv_dt = float(self.model.params.physics_hz)
-        foot = self.foot
+        foot, surface = self.foot, self.surface_shape
 
         def visit(arb: pymunk.Arbiter) -> None:
             nonlocal fx, fy, touching
             a, b = arb.shapes
-            if foot not in (a, b):
+            if foot not in (a, b) or surface not in (a, b):
                 return
             touching = True
             imp = arb.total_impulse

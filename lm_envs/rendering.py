@@ -15,7 +15,7 @@ SCALE = 70.0            # pixels per metre
 SHOULDER_ROW = 200      # pixel row of the contact line y = 0
 
 COLOURS = {
-    "bg": (250, 250, 247), "ground": (120, 110, 100), "platform": (200, 60, 60),
+    "bg": (250, 250, 247), "obstacle": (150, 150, 160), "obstacle_hit": (230, 120, 0), "ground": (120, 110, 100), "platform": (200, 60, 60),
     "mark": (255, 225, 225), "base": (40, 40, 40), "link1": (40, 90, 200),
     "link2": (60, 140, 230), "foot": (20, 20, 20), "goal_base": (40, 160, 60),
     "goal_platform": (220, 120, 30), "force": (150, 0, 150), "text": (20, 20, 20),
@@ -44,7 +44,7 @@ class Renderer:
         return int(WIDTH / 2 + (x - self.centre) * SCALE), int(SHOULDER_ROW - y * SCALE)
 
     def draw(self, s: dict[str, float], goal: dict[str, float], mode: Mode,
-             info: dict[str, Any], fps: int) -> np.ndarray | None:
+             info: dict[str, Any], fps: int, obstacles: tuple = ()) -> np.ndarray | None:
         pg, m, c = self.pg, self.model, COLOURS
         r = m.params.foot_radius
         xi, alpha = s["xi"], s["alpha"]
@@ -77,6 +77,9 @@ class Renderer:
             gx, gy = self._px(goal["xi"], 0.0)
             pg.draw.line(surf, c["goal_base"], (gx, gy - 40), (gx, gy + 6), 3)
             pg.draw.circle(surf, c["goal_base"], (gx, gy - 44), 5)
+        for ox, oy, orad in obstacles:
+            colour = c["obstacle_hit"] if info.get("collision") else c["obstacle"]
+            pg.draw.circle(surf, colour, self._px(ox, oy), max(2, int(orad * SCALE)))
         sx, sy = self._px(xi, 0.0)
         pg.draw.line(surf, (190, 190, 190), (0, sy), (WIDTH, sy), 1)
         pg.draw.rect(surf, c["base"], pg.Rect(sx - 18, sy - 10, 36, 20), border_radius=3)

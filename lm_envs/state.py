@@ -17,6 +17,7 @@ import math
 from numbers import Integral, Real
 from typing import Any, Mapping
 
+from lm_envs.obstacles import check_obstacles
 from lm_envs.robot import RobotModel, wrap_angle
 
 JOINT_FIELDS = ("theta1", "theta2", "theta1_dot", "theta2_dot")
@@ -36,7 +37,7 @@ def state_keys(model: RobotModel) -> tuple[set[str], set[str]]:
     sliders = set(model.sliders) | {s + "_dot" for s in model.sliders}
     required = {"theta1", "theta2", "mode", "goal"} | set(model.sliders)
     optional = (sliders | set(JOINT_FIELDS) | {"phase", "touchdown_x", "brake_anchors", "elapsed_steps",
-                                                "physics"}) - required
+                                                "physics", "obstacles"}) - required
     return required, optional
 
 
@@ -57,7 +58,7 @@ def check_state(model: RobotModel, state: Any, phases: Mapping[str, int]) -> dic
                          f"{sorted(required | optional)}")
     out: dict[str, Any] = {}
     for key in sorted((required | optional) - {"mode", "goal", "phase", "touchdown_x", "brake_anchors",
-                                                "elapsed_steps", "physics"}):
+                                                "elapsed_steps", "physics", "obstacles"}):
         if key in state:
             out[key] = finite(state[key], f"state[{key!r}]")
     for s in model.sliders:
@@ -82,6 +83,7 @@ def check_state(model: RobotModel, state: Any, phases: Mapping[str, int]) -> dic
     if isinstance(steps, bool) or not isinstance(steps, Integral) or steps < 0:
         raise ValueError(f"state['elapsed_steps'] must be an int >= 0, got {steps!r}")
     out["elapsed_steps"] = int(steps)
+    out["obstacles"] = check_obstacles(state.get("obstacles", ()), "state['obstacles']")
     if "physics" in state:
         out["physics"] = check_physics(model, state["physics"])
         check_agreement(model, out)

@@ -39,7 +39,7 @@ LMRobot-R1-v0: &defaults
 LMRobot-R2-v0:
   <<: *defaults
 
-LMRobot-R3-v0:
+LMRobot-R3-v0: &r3
   <<: *defaults
   # R3's expert decides at 1-2 cm of error (stop, switch LOCOMOTION <-> MANIPULATION);
   # the fine error channel tanh(error / 5 cm) resolves that scale (agents/wrappers.py)
@@ -47,6 +47,18 @@ LMRobot-R3-v0:
     - agents.wrappers.ContactCommand: {contact_speed: 0.5, hysteresis: 0.5}
     - agents.wrappers.MirrorSymmetry
     - agents.wrappers.RelativeObservation: {fine_scale: 0.05}
+
+# Obstacle tasks (obstacles="random": 1-3 circles per reset, lm_envs.obstacles). The
+# same agent interface: the obstacle slots (x relative to the shoulder, y, r, flag)
+# pass through RelativeObservation, and MirrorSymmetry mirrors their x.
+LMRobot-R1-Obstacles-v0:
+  <<: *defaults
+
+LMRobot-R2-Obstacles-v0:
+  <<: *defaults
+
+LMRobot-R3-Obstacles-v0:
+  <<: *r3
 
 # Torque control (env kwarg control="torque": the raw, non-decoupled problem; key
 # "<control>/<env id>", read by agents.config.load_hyperparams(env_id, control=...),
