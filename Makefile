@@ -4,7 +4,7 @@ PY ?= python3
 .PHONY: install demo test test-slow bench
 
 install:
-	$(PY) -m pip install --quiet -e ".[train,demos,dev,sweep]"
+	$(PY) -m pip install --quiet -e ".[train,demos,dev,sweep,plan]"
 
 demo: install
 	$(PY) scripts/demo.py --env LMRobot-R3-v0

@@ -53,9 +53,9 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from lm_envs.actions import FREE_SERVO_GAIN, encode_mode_action
+from lm_envs.actions import clearance_rate, encode_mode_action
 from lm_envs.observation import obs_fields
-from lm_envs.robot import Mode, wrap_angle
+from lm_envs.robot import Mode
 
 
 
@@ -141,18 +141,10 @@ class ContactCommand(gym.Wrapper):
         th1 = float(o[self._i_theta1])
         if mode == Mode.FREE:
             u1 = u * self._u_max
-            cmd = (u1, self._hold_clearance(th1, float(o[self._i_theta2]), u1))
+            cmd = (u1, clearance_rate(self.model, th1, float(o[self._i_theta2]), u1))
         else:
             cmd = (u * self.contact_speed / self.model.leaf_rate(th1), 0.0)
         return encode_mode_action(self.model, mode, cmd, out=self._out).copy()
-
-    def _hold_clearance(self, th1: float, th2: float, u1: float) -> float:
-        """theta2_dot that keeps the foot at the clearance height while theta1 turns at u1:
-        feed-forward along constant height plus a servo onto it."""
-        model = self.model
-        th2_star = model.theta2_at_height(th1, model.params.clearance)
-        u2 = model.theta2_rate_at_constant_height(th1, th2, u1) + FREE_SERVO_GAIN * wrap_angle(th2_star - th2)
-        return max(-self._u_max, min(self._u_max, u2))
 
     def agent_action(self, obs: Any, env_action: Any) -> np.ndarray:
         """Inverse of :meth:`env_action` for an env action with one-hot mode scores

@@ -21,7 +21,7 @@ from typing import Mapping
 import numpy as np
 
 from baselines.planner import STROKE_SHARE, KinematicPlanner, Plan, Primitive
-from lm_envs.actions import FREE_SERVO_GAIN, encode_mode_action
+from lm_envs.actions import FREE_SERVO_GAIN, clearance_rate, encode_mode_action
 from lm_envs.robot import Mode, RobotModel, wrap_angle
 
 FREE_TOL = 0.01          # [rad] a FREE leg ends within this of its theta1 target
@@ -39,6 +39,10 @@ TOUCH_SPEED = 0.6        # [rad/s] FeedbackExecutor: touch down only swinging sl
 HOLD_TOLERANCE = 0.008   # [m] default: executors stop correcting within this of every goal
 LIFT_ROOM = 0.03         # [m of delta] FeedbackExecutor: lift off with less room than this left ...
 LIFT_SPEED = 0.05        # [m/s] ... once the slider is slower than this
+GEOMETRIC_END_DEVIATION = 0.04   # [rad] (hold_clearance executors)
+GEOMETRIC_DELTA_DEVIATION = 0.01  # [m]
+CLEARANCE_SWING_SPEED = 0.5  # [rad/s] theta1 rate of FREE legs held at the clearance (hold_clearance)
+HEIGHT_TOL = 0.005       # [m] ... which end within this of the clearance height
 SWITCH_TOL = 0.015       # [m] FeedbackExecutor: a segment this close is left for a bigger one (R3)
 
 
@@ -50,10 +54,21 @@ def delta_rate(f: Mapping[str, float]) -> float:
 class Executor:
     """Executes plans of a :class:`KinematicPlanner` on one env, from observations."""
 
-    def __init__(self, model: RobotModel, planner: KinematicPlanner, hold_tolerance: float = HOLD_TOLERANCE):
+    def __init__(self, model: RobotModel, planner: KinematicPlanner, hold_tolerance: float = HOLD_TOLERANCE,
+                 hold_clearance: bool = False):
         self.model = model
         self.planner = planner
         self.hold_tolerance = hold_tolerance
+        # FREE legs at the clearance height (theta2 follows theta1 along it, at most
+        # CLEARANCE_SWING_SPEED, ending only back at the clearance) instead of a
+        # joint-space servo to the leg's end: the geometric oracle's swings, whose
+        # collision checks assume the arm near its S1 shape
+        self.hold_clearance = hold_clearance
+        # a leg ending farther than this from its planned theta1 [rad] / a contact leg
+        # farther than this from its delta target [m] forces a re-plan (with
+        # hold_clearance: the geometric plans' later legs assume the exact ends)
+        self.end_deviation = GEOMETRIC_END_DEVIATION if hold_clearance else END_DEVIATION
+        self.delta_deviation = GEOMETRIC_DELTA_DEVIATION if hold_clearance else math.inf
         self.plan_times: list[float] = []
         self.reset()
 
@@ -94,13 +109,15 @@ class Executor:
                       else self._contact(prim, f, mode_now, contact))
             if action is not None:
                 return action
-            self._next(float(f["theta1"]))
+            self._next(float(f["theta1"]), float(f.get("xi", 0.0)) - float(f.get("alpha", 0.0)))
         return encode_mode_action(m, mode_now if mode_now != Mode.FREE else Mode.FREE, (0.0, 0.0))
 
-    def _next(self, theta1: float | None = None) -> None:
+    def _next(self, theta1: float | None = None, delta: float | None = None) -> None:
         prim = self.plan.primitives[self.k]
-        if theta1 is not None and abs(theta1 - prim.theta1) > END_DEVIATION:
+        if theta1 is not None and abs(theta1 - prim.theta1) > self.end_deviation:
             self.plan = None        # the leg ended off plan: re-plan from the measured state
+        elif delta is not None and prim.delta is not None and abs(delta - prim.delta) > self.delta_deviation:
+            self.plan = None        # a contact leg stopped short (at its side's edge): re-plan
         self.k += 1
         self.leg_steps = 0
         self.best_rem = math.inf
@@ -120,6 +137,13 @@ class Executor:
 
     def _free(self, prim: Primitive, f: Mapping[str, float]) -> np.ndarray | None:
         th1, th2 = float(f["theta1"]), float(f["theta2"])
+        m = self.model
+        if self.hold_clearance:
+            h = m.foot_height(th1, th2)
+            if abs(prim.theta1 - th1) < FREE_TOL and abs(h - m.params.clearance) < HEIGHT_TOL:
+                return None
+            u1 = max(-CLEARANCE_SWING_SPEED, min(CLEARANCE_SWING_SPEED, FREE_SERVO_GAIN * (prim.theta1 - th1)))
+            return encode_mode_action(m, Mode.FREE, (u1, clearance_rate(m, th1, th2, u1)))
         if abs(prim.theta1 - th1) < FREE_TOL and abs(float(f["theta1_dot"])) < 0.3:
             return None
         umax = 0.75 * self.model.params.u_max

@@ -8,6 +8,10 @@
 * ``"feedback"``: the stroke oracle as a state-feedback law
   (:class:`baselines.executor.FeedbackExecutor`): every action a function of the
   observation alone, the expert that behaviour cloning and DAgger imitate.
+* ``"geometric"``: the geometric planner of Sec. 3 (:mod:`baselines.geometric`): an
+  OMPL path among the obstacle circles reduced to transit and transfer leaves, run by
+  the shared executor; for envs with obstacles (and without: then it plans the
+  stroke oracle's kind of plan through OMPL).
 * ``"dynamic"``: the torque-level oracle of Sec. 5 (:mod:`baselines.dynamic`):
   time-optimal contact strokes and torque-limited swings, for ``control="torque"``
   envs. On a mode-control env it raises: the mode controller's velocity loop, force
@@ -25,8 +29,10 @@ import numpy as np
 
 from baselines.dynamic import DynamicExecutor, DynamicPlanner, DynamicReport
 from baselines.executor import HOLD_TOLERANCE, SWITCH_TOL, Executor, FeedbackExecutor
+from baselines.geometric import GeometricPlanner
 from baselines.planner import SIZINGS, KinematicPlanner
 from lm_envs.env import DEFAULT_TOLERANCE
+from lm_envs.obstacles import obstacles_from_fields
 from lm_envs.observation import decode_observation, robot_name
 from lm_envs.params import RobotParams
 from lm_envs.robot import ROBOT_NAMES
@@ -34,8 +40,9 @@ from lm_envs.robot import RobotModel
 
 
 
-ORACLE_METHODS = ("stroke", "bracket", "feedback", "dynamic")
-ORACLE_CONTROL = {"stroke": "mode", "bracket": "mode", "feedback": "mode", "dynamic": "torque"}
+ORACLE_METHODS = ("stroke", "bracket", "feedback", "geometric", "dynamic")
+ORACLE_CONTROL = {"stroke": "mode", "bracket": "mode", "feedback": "mode", "geometric": "mode", "dynamic": "torque"}
+OBSTACLE_KEY_DIGITS = 3   # obstacle coordinates rounded to mm in an oracle's task key (the observation is float32)
 
 
 def oracle_env_kwargs(method: str) -> dict[str, str]:
@@ -72,6 +79,13 @@ class BatchedOracle:
     def _executor(self) -> Any:
         raise NotImplementedError
 
+    def _task_key(self, f: dict[str, float]) -> tuple:
+        """What identifies a task in decoded fields (a change resets the executor): the goals."""
+        return tuple(f[s + "_goal"] for s in self.model.sliders)
+
+    def _new_task(self, executor: Any, f: dict[str, float]) -> None:
+        """Hook: a new task starts for ``executor`` (fields ``f`` of its first observation)."""
+
     def reset(self) -> None:
         for ex in self.executors:
             ex.reset()
@@ -89,10 +103,11 @@ class BatchedOracle:
         actions = []
         for i in range(n):
             f = {k: float(v if single else v[i]) for k, v in fields.items()}
-            goal = tuple(f[s + "_goal"] for s in self.model.sliders)
-            if starts[i] or goal != self._goals[i]:
+            key = self._task_key(f)
+            if starts[i] or key != self._goals[i]:
                 self.executors[i].reset()
-                self._goals[i] = goal
+                self._goals[i] = key
+                self._new_task(self.executors[i], f)
             actions.append(self.executors[i].act(f))
         out = np.stack(actions)
         return (out[0] if single else out), state
@@ -106,10 +121,10 @@ class OraclePolicy(BatchedOracle):
     def __init__(self, model: RobotModel, method: str = "stroke", sizing: str = "exact",
                  tolerance: float = DEFAULT_TOLERANCE):
         super().__init__(model, method, tolerance)
-        if ORACLE_CONTROL[method] != "mode":
-            kinematic = [m for m, c in ORACLE_CONTROL.items() if c == "mode"]
+        if ORACLE_CONTROL[method] != "mode" or method == "geometric":
+            kinematic = [m for m, c in ORACLE_CONTROL.items() if c == "mode" and m != "geometric"]
             raise ValueError(f"OraclePolicy takes the contact-mode oracles {kinematic}; method={method!r} is "
-                             f"DynamicOracle's (make_oracle builds either)")
+                             f"another class's (make_oracle builds every oracle)")
         if sizing not in SIZINGS:
             raise ValueError(f"sizing={sizing!r} is not valid; choose one of {list(SIZINGS)}")
         self.sizing = sizing
@@ -125,6 +140,42 @@ class OraclePolicy(BatchedOracle):
         if self.method == "feedback":
             return FeedbackExecutor(self.model, self.planner, self.hold_tolerance, self.switch_tolerance)
         return Executor(self.model, self.planner, self.hold_tolerance)
+
+
+class GeometricOracle(BatchedOracle):
+    """The geometric oracle (``method="geometric"``): per batch entry an
+    :class:`Executor` (FREE legs at the clearance height) of its own
+    :class:`baselines.geometric.GeometricPlanner`, given that env's circles from the
+    observation's obstacle slots at each new task; see :class:`BatchedOracle`.
+    ``reports`` gives per entry the planning of its current episode."""
+
+    def __init__(self, model: RobotModel, tolerance: float = DEFAULT_TOLERANCE, seed: int = 0):
+        super().__init__(model, "geometric", tolerance)
+        self.seed = int(seed)
+
+    def _executor(self) -> Executor:
+        planner = GeometricPlanner(self.model, seed=self.seed + 1000 * len(self.executors))
+        return Executor(self.model, planner, self.hold_tolerance, hold_clearance=True)
+
+    def _task_key(self, f: dict[str, float]) -> tuple:
+        circles = obstacles_from_fields(f, f.get("xi", 0.0))
+        return super()._task_key(f) + tuple(round(v, OBSTACLE_KEY_DIGITS) for c in circles for v in c)
+
+    def _new_task(self, executor: Executor, f: dict[str, float]) -> None:
+        executor.planner.obstacles = tuple(obstacles_from_fields(f, f.get("xi", 0.0)))
+        executor.plan_times.clear()
+        executor.planner.failures = executor.planner.fallbacks = 0
+
+    @property
+    def plan_times(self) -> list[float]:
+        return [t for ex in self.executors for t in ex.plan_times]
+
+    @property
+    def reports(self) -> list[dict[str, Any]]:
+        """Per batch entry: plans made this episode, their times [s], how many found no
+        plan and how many reduced the grid path instead of OMPL's."""
+        return [{"plans": len(ex.plan_times), "plan_times": list(ex.plan_times),
+                 "failures": ex.planner.failures, "fallbacks": ex.planner.fallbacks} for ex in self.executors]
 
 
 class DynamicOracle(BatchedOracle):
@@ -200,6 +251,8 @@ def make_oracle(env: Any, method: str = "stroke", sizing: str = "exact") -> Batc
         raise ValueError(f"the oracle acts through the env's own contact-mode actions of shape "
                          f"{(len(model.modes) + 2,)}, but this env takes {tuple(shape)} (an agent wrapper?): "
                          f"give it the unwrapped env or its id")
+    if method == "geometric":
+        return GeometricOracle(model, tolerance)
     return OraclePolicy(model, method, sizing, tolerance)
 
 

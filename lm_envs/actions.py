@@ -5,7 +5,7 @@ from typing import Sequence
 
 import numpy as np
 
-from lm_envs.robot import Mode, RobotModel
+from lm_envs.robot import Mode, RobotModel, wrap_angle
 
 # [1/s] joint-angle servo gain of FREE commands toward a configuration (the oracles'
 # FREE legs, and the agent interface's theta2 servo onto the clearance height)
@@ -30,3 +30,13 @@ def encode_mode_action(model: RobotModel, mode: Mode | int | str, u: Sequence[fl
     a[model.modes.index(mode)] = 1.0
     a[-2:] = np.clip(u / model.params.u_max, -1.0, 1.0)
     return a
+
+
+def clearance_rate(model: RobotModel, th1: float, th2: float, u1: float) -> float:
+    """theta2_dot [rad/s] that keeps the foot at the FREE clearance height while theta1
+    turns at u1: feed-forward along constant height plus a servo onto it (the agent
+    interface's FREE command and the geometric oracle's swings), within +-u_max."""
+    u_max = model.params.u_max
+    th2_star = model.theta2_at_height(th1, model.params.clearance)
+    u2 = model.theta2_rate_at_constant_height(th1, th2, u1) + FREE_SERVO_GAIN * wrap_angle(th2_star - th2)
+    return max(-u_max, min(u_max, u2))

@@ -54,7 +54,7 @@ def _obstacle_setting(obstacles: Any) -> tuple[ObstacleLayout | None, tuple | No
             return ObstacleLayout(**{k: tuple(v) if isinstance(v, list) else v for k, v in obstacles.items()}), None
         except TypeError as e:
             raise ValueError(f"obstacles={obstacles!r}: a dict gives ObstacleLayout fields "
-                             f"(count, radius, height, tries): {e}") from None
+                             f"(count, radius, along, tries): {e}") from None
     return None, check_obstacles(obstacles)
 
 

@@ -2,7 +2,8 @@
 
 The core (``lm_envs``, ``baselines``) needs only gymnasium, pymunk, numpy and pygame.
 Training and evaluation (``agents``) need the ``train`` extra, demonstrations the
-``demos`` extra, videos the ``video`` extra, sweeps the ``sweep`` extra (see pyproject.toml).
+``demos`` extra, videos the ``video`` extra, sweeps the ``sweep`` extra, the geometric
+planner (OMPL) the ``plan`` extra (see pyproject.toml).
 """
 from __future__ import annotations
 
@@ -10,7 +11,7 @@ import importlib
 from types import ModuleType
 
 EXTRAS = {"train": ("torch", "stable_baselines3", "yaml", "matplotlib"),
-          "demos": ("minari",), "video": ("imageio",), "sweep": ("ray", "optuna")}
+          "demos": ("minari",), "video": ("imageio",), "sweep": ("ray", "optuna"), "plan": ("ompl",)}
 
 
 def require(module: str, extra: str, what: str) -> ModuleType:

@@ -11,15 +11,16 @@ Everything here is geometry of :class:`lm_envs.robot.RobotModel` (the shoulder a
 configurations with numpy so that the environment, the layout check and the
 geometric planner (:mod:`baselines.geometric`) share one collision model.
 
-Random layouts (:class:`ObstacleLayout`) put 1-3 circles across the way between
+Random layouts (:class:`ObstacleLayout`) put 1-3 circles on the arm's way between
 the start and the goal and keep only layouts that :func:`solvable` accepts: a
-flood fill of the free configurations on a grid over (shoulder x, theta1) with the
-moves the contact controller can make (see :func:`solvable`). Rejected layouts are
-resampled from the same generator.
+breadth-first search of the free configurations on a grid over (shoulder x,
+theta1) with the moves the contact controller can make (:func:`grid_path`).
+Rejected layouts are resampled from the same generator.
 """
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass
 from typing import Any, Sequence
 
@@ -40,7 +41,9 @@ NO_OBSTACLE = 1.0e3         # [m] obstacle_clearance reported when there are no 
 # most |d xi| + 2 l |d theta1|; half of it is the margin)
 GRID_DX = 0.04              # [m]
 GRID_DTH = 0.03             # [rad]
+GRID_OVERSHOOT = 0.5        # [m] the grid spans the shoulder's way plus this on both sides
 MIN_STROKE_SPAN = 0.15      # [m of delta] a usable contact stroke moves the slider at least this
+SOLVABLE_CLEARANCE = 0.03   # [m] clearance beyond the grid's own margin (the geometric planner's PLAN_MARGIN)
 
 
 def check_obstacles(circles: Any, name: str = "obstacles") -> tuple[tuple[float, float, float], ...]:
@@ -96,6 +99,31 @@ def arm_clearance(model: RobotModel, xi: Any, th1: Any, th2: Any, circles: Seque
     return out
 
 
+def clearance_at(model: RobotModel, xi: float, th1: float, th2: float,
+                 circles: Sequence[tuple[float, float, float]]) -> float:
+    """:func:`arm_clearance` of one configuration in plain floats (the planners'
+    per-state validity check, where numpy's per-call overhead would dominate)."""
+    if not circles:
+        return NO_OBSTACLE
+    l, rf = model.params.l, model.params.foot_radius
+    ex, ey = xi + l * math.cos(th1), l * math.sin(th1)
+    fx, fy = ex + l * math.cos(th1 + th2), ey + l * math.sin(th1 + th2)
+    best = math.inf
+    for cx, cy, r in circles:
+        d = min(_point_segment(cx, cy, xi, 0.0, ex, ey) - LINK_RADIUS,
+                _point_segment(cx, cy, ex, ey, fx, fy) - LINK_RADIUS,
+                math.hypot(cx - fx, cy - fy) - rf) - r
+        best = min(best, d)
+    return best
+
+
+def _point_segment(px: float, py: float, ax: float, ay: float, bx: float, by: float) -> float:
+    dx, dy = bx - ax, by - ay
+    den = dx * dx + dy * dy
+    t = 0.0 if den <= 0.0 else min(1.0, max(0.0, ((px - ax) * dx + (py - ay) * dy) / den))
+    return math.hypot(px - (ax + t * dx), py - (ay + t * dy))
+
+
 def s1_clearance(model: RobotModel, xi: Any, th1: Any, circles: Sequence[tuple[float, float, float]]) -> np.ndarray:
     """:func:`arm_clearance` with the foot on the contact line (S1: theta2 = -2 theta1)."""
     th1 = np.asarray(th1, float)
@@ -103,58 +131,96 @@ def s1_clearance(model: RobotModel, xi: Any, th1: Any, circles: Sequence[tuple[f
 
 
 def _contact_rows(model: RobotModel, th: np.ndarray) -> np.ndarray:
-    return np.array([model.contact_theta1_ok(float(t)) for t in th])
+    """Rows where a contact stroke may go with two rows to spare on each side (the
+    planners keep their strokes inside the guards by a few hundredths of a radian)."""
+    return np.array([all(model.contact_theta1_ok(float(t) + k * GRID_DTH) for k in (-2, -1, 0, 1, 2)) for t in th])
+
+
+def free_grid(model: RobotModel, circles: Sequence[tuple[float, float, float]], x_lo: float, x_hi: float,
+              margin: float | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(xs, th, free, contact): a grid over shoulder x in [x_lo, x_hi] (one column at
+    0 for R2) and theta1 in [edge_guard, pi - edge_guard]; ``free[i, j]`` where the arm
+    on S1 at (xs[j], th[i]) keeps ``margin`` (default :func:`grid_margin`) from every
+    circle, outside the fold band; ``contact[i]`` where a contact stroke may go
+    (RobotModel.contact_theta1_ok).
+
+    The fold band (RobotModel.fold_limits) is not free: a stroke brakes before it, and
+    a swing across it near the surface cannot keep the clearance (at theta1 = pi/2 the
+    S1 arm has the foot under the shoulder; measured: the FREE servo stalls there, or
+    swings the foot 2 m up over the shoulder), so a task stays on its start's side."""
+    p = model.params
+    if margin is None:
+        margin = grid_margin(model)
+    th = np.arange(p.edge_guard, math.pi - p.edge_guard + 1e-9, GRID_DTH)
+    xs = np.arange(x_lo, x_hi + GRID_DX, GRID_DX) if model.has_base else np.array([0.0])
+    lo, hi = model.fold_limits()
+    sides = (th <= lo) | (th >= hi)
+    free = (s1_clearance(model, xs[None, :], th[:, None], circles) > margin) & sides[:, None]
+    return xs, th, free, _contact_rows(model, th)
+
+
+def grid_margin(model: RobotModel) -> float:
+    """The solvability check's margin [m]: half the largest arm-point move between
+    adjacent grid cells (|d xi| + 2 l |d theta1|), plus SOLVABLE_CLEARANCE."""
+    return 0.5 * (GRID_DX + 2.0 * model.params.l * GRID_DTH) + SOLVABLE_CLEARANCE
+
+
+def grid_path(model: RobotModel, circles: Sequence[tuple[float, float, float]], start: dict[str, float],
+              goal: dict[str, float], margin: float | None = None) -> list[tuple[float, float]] | None:
+    """A shortest path (breadth first) of free cells (shoulder x, theta1) from the start
+    to the goal's shoulder position with the moves the contact controller can make:
+    theta1 alone (a swing in FREE, or a manipulation stroke: the shoulder stays),
+    theta1 with the shoulder (a locomotion stroke) only between contact rows.
+    None if the goal's column is not reached (R2: its one column, any contact row)."""
+    p = model.params
+    x0 = float(start.get("xi", 0.0))
+    x1 = float(goal.get("xi", x0))
+    xs, th, free, contact = free_grid(model, circles, min(x0, x1) - GRID_OVERSHOOT, max(x0, x1) + GRID_OVERSHOOT,
+                                      margin)
+    i0, j0 = int(np.argmin(np.abs(th - float(start["theta1"])))), int(np.argmin(np.abs(xs - x0)))
+    j1 = int(np.argmin(np.abs(xs - x1)))
+    if not free[i0, j0]:
+        return None
+    rows, cols = free.shape
+    parent = {(i0, j0): None}
+    queue = deque([(i0, j0)])
+    end = None
+    while queue:
+        i, j = queue.popleft()
+        if j == j1 and contact[i]:
+            end = (i, j)
+            break
+        moves = [(i + 1, j), (i - 1, j)]
+        if contact[i]:
+            moves += [(i + di, j + dj) for dj in (-1, 1) for di in (-1, 0, 1)]
+        for a, b in moves:
+            if 0 <= a < rows and 0 <= b < cols and free[a, b] and (b == j or contact[a]) and (a, b) not in parent:
+                parent[(a, b)] = (i, j)
+                queue.append((a, b))
+    if end is None:
+        return None
+    cells = []
+    while end is not None:
+        cells.append(end)
+        end = parent[end]
+    return [(float(xs[j]), float(th[i])) for i, j in reversed(cells)]
 
 
 def solvable(model: RobotModel, circles: Sequence[tuple[float, float, float]], start: dict[str, float],
              goal: dict[str, float], margin: float | None = None) -> bool:
-    """Whether the task can be done without touching the circles, by a flood fill on
-    a grid over (shoulder x, theta1) of the configurations on S1 that keep
-    ``margin`` (default: half the largest arm-point move between adjacent cells) from
-    every circle. Moves: theta1 alone anywhere in [edge_guard, pi - edge_guard]
-    (a swing in FREE, or R2/R3's manipulation: the shoulder stays), and theta1 with
-    the shoulder (a locomotion stroke) only where a contact stroke may go
-    (RobotModel.contact_theta1_ok). Solvable when a cell of the goal's shoulder
-    position is reached (R1, R3) and, if the platform must move (R2, R3), the
-    reached cells include a manipulation stroke of at least MIN_STROKE_SPAN.
-    """
-    p = model.params
-    if margin is None:
-        margin = 0.5 * (GRID_DX + 2.0 * p.l * GRID_DTH)
-    th = np.arange(p.edge_guard, math.pi - p.edge_guard + 1e-9, GRID_DTH)
-    contact = _contact_rows(model, th)
+    """Whether the task can be done without touching the circles: :func:`grid_path`
+    reaches the goal's shoulder position (R1, R3) and, if the platform must move (R2,
+    R3), the free contact cells of some shoulder position on that path hold a
+    manipulation stroke of at least MIN_STROKE_SPAN."""
+    path = grid_path(model, circles, start, goal, margin)
+    if path is None:
+        return False
+    if not model.has_platform:
+        return True
     x0 = float(start.get("xi", 0.0))
-    if model.has_base:
-        x1 = float(goal["xi"])
-        lo, hi = min(x0, x1) - 2.0 * p.l, max(x0, x1) + 2.0 * p.l
-        xs = np.arange(lo, hi + GRID_DX, GRID_DX)
-    else:
-        xs = np.array([0.0])
-    free = s1_clearance(model, xs[None, :], th[:, None], circles) > margin      # (rows, cols)
-    i0 = int(np.argmin(np.abs(th - float(start["theta1"]))))
-    j0 = int(np.argmin(np.abs(xs - x0)))
-    if not free[i0, j0]:
-        return False
-    reach = np.zeros_like(free)
-    reach[i0, j0] = True
-    horiz = free & contact[:, None]
-    while True:
-        grown = reach.copy()
-        grown[1:] |= reach[:-1]
-        grown[:-1] |= reach[1:]
-        side = np.zeros_like(reach)
-        side[:, 1:] |= reach[:, :-1] & horiz[:, :-1]
-        side[:, :-1] |= reach[:, 1:] & horiz[:, 1:]
-        grown |= side & horiz
-        grown &= free
-        if (grown == reach).all():
-            break
-        reach = grown
-    if model.has_base and not reach[:, int(np.argmin(np.abs(xs - float(goal["xi"]))))].any():
-        return False
-    if model.has_platform and not _has_manipulation_stroke(model, reach & contact[:, None], th):
-        return False
-    return True
+    lo = min(x for x, _ in path)
+    xs, th, free, contact = free_grid(model, circles, lo, max(x for x, _ in path), margin)
+    return _has_manipulation_stroke(model, free & contact[:, None], th)
 
 
 def _has_manipulation_stroke(model: RobotModel, cells: np.ndarray, th: np.ndarray) -> bool:
@@ -174,26 +240,29 @@ def _has_manipulation_stroke(model: RobotModel, cells: np.ndarray, th: np.ndarra
 
 @dataclass(frozen=True)
 class ObstacleLayout:
-    """Random circles across the way between start and goal (the ``-Obstacles-v0`` ids).
+    """Random circles in the way of the arm (the ``-Obstacles-v0`` ids).
 
     Args:
         count: (min, max) number of circles, inclusive (at most MAX_OBSTACLES).
         radius: (min, max) radius [m].
-        height: (min, max) height of the circle's centre above the contact line [m];
-            a circle whose lowest point falls below MIN_GROUND_GAP is raised to it.
+        along: (min, max) position of a circle's centre along the link it is put on,
+            as a fraction of the link from its lower end (the shoulder or the foot).
         tries: layouts drawn before giving up (ValueError naming the task).
 
-    Circles are placed along the way the arm sweeps: R1 and R3 with x uniform
-    between the start's and the goal's shoulder position (plus 0.5 m ahead of the
-    goal), R2 (the shoulder is fixed) within the arm's reach |x| <= 1.6 m. A layout
-    is kept when no circle overlaps another or comes within START_MARGIN of the
-    arm at the start, and :func:`solvable` accepts the task; otherwise it is
-    redrawn.
+    Each circle is centred on the arm of a configuration the task passes through
+    when the arm keeps its start posture: the shoulder uniform between its start and
+    its goal (R2: fixed), theta1 uniform on the start's side of the fold within the
+    contact range, on link 1 or link 2 (equally likely) at a fraction ``along`` of
+    it, raised to MIN_GROUND_GAP above the contact line if lower. So the arm must
+    fold under, reach around or straddle the circles. A layout is kept when no
+    circle overlaps another or comes within START_MARGIN of the arm at the start,
+    and :func:`solvable` accepts the task; otherwise it is redrawn (seeded: the
+    env's generator).
     """
 
     count: tuple[int, int] = (1, 3)
     radius: tuple[float, float] = (0.06, 0.18)
-    height: tuple[float, float] = (0.25, 1.0)
+    along: tuple[float, float] = (0.3, 1.0)
     tries: int = 200
 
     def __post_init__(self) -> None:
@@ -201,12 +270,14 @@ class ObstacleLayout:
         if not (isinstance(lo, int) and isinstance(hi, int) and 1 <= lo <= hi <= MAX_OBSTACLES):
             raise ValueError(f"ObstacleLayout.count must be integers 1 <= min <= max <= {MAX_OBSTACLES}, "
                              f"got {self.count!r}")
-        for name in ("radius", "height"):
-            a, b = getattr(self, name)
-            if not (math.isfinite(a) and math.isfinite(b) and 0.0 < a <= b):
-                raise ValueError(f"ObstacleLayout.{name} must be finite with 0 < min <= max, got {(a, b)!r}")
-        if self.tries < 1:
-            raise ValueError(f"ObstacleLayout.tries must be >= 1, got {self.tries!r}")
+        a, b = self.radius
+        if not (math.isfinite(a) and math.isfinite(b) and 0.0 < a <= b):
+            raise ValueError(f"ObstacleLayout.radius must be finite with 0 < min <= max [m], got {self.radius!r}")
+        a, b = self.along
+        if not (0.0 <= a <= b <= 1.0):
+            raise ValueError(f"ObstacleLayout.along must be fractions 0 <= min <= max <= 1, got {self.along!r}")
+        if not (isinstance(self.tries, int) and self.tries >= 1):
+            raise ValueError(f"ObstacleLayout.tries must be an int >= 1, got {self.tries!r}")
 
     def sample(self, model: RobotModel, rng: np.random.Generator, start: dict[str, float],
                goal: dict[str, float]) -> tuple[tuple[float, float, float], ...]:
@@ -221,23 +292,26 @@ class ObstacleLayout:
     def _draw(self, model: RobotModel, rng: np.random.Generator, start: dict[str, float],
               goal: dict[str, float]) -> tuple[tuple[float, float, float], ...] | None:
         n = int(rng.integers(self.count[0], self.count[1] + 1))
-        if model.has_base:
-            x0, x1 = float(start["xi"]), float(goal["xi"])
-            ahead = 0.5 if x1 >= x0 else -0.5
-            lo, hi = sorted((x0, x1 + ahead))
-        else:
-            lo, hi = -1.6, 1.6
+        th0 = float(start["theta1"])
+        side = next(iv for iv in model.contact_theta1_intervals() if iv[0] - 1e-9 <= th0 <= iv[1] + 1e-9)
+        x0 = float(start.get("xi", 0.0))
+        x1 = float(goal["xi"]) if model.has_base else x0
+        l = model.params.l
         circles: list[tuple[float, float, float]] = []
         for _ in range(n):
             r = float(rng.uniform(*self.radius))
-            y = max(float(rng.uniform(*self.height)), r + MIN_GROUND_GAP)
-            circles.append((float(rng.uniform(lo, hi)), y, r))
+            xs, th = float(rng.uniform(min(x0, x1), max(x0, x1))), float(rng.uniform(*side))
+            t = float(rng.uniform(*self.along)) * l
+            if rng.random() < 0.5:                       # link 1, from the shoulder
+                x, y = xs + t * math.cos(th), t * math.sin(th)
+            else:                                        # link 2, from the foot
+                x, y = xs + 2.0 * l * math.cos(th) - t * math.cos(th), t * math.sin(th)
+            circles.append((x, max(y, r + MIN_GROUND_GAP), r))
         for i, (xa, ya, ra) in enumerate(circles):
             for xb, yb, rb in circles[:i]:
                 if math.hypot(xa - xb, ya - yb) < ra + rb:
                     return None
-        th1 = float(start["theta1"])
-        if float(s1_clearance(model, start.get("xi", 0.0), th1, circles)) < START_MARGIN:
+        if float(s1_clearance(model, x0, th0, circles)) < START_MARGIN:
             return None
         return tuple(sorted(circles))
 

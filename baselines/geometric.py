@@ -1,0 +1,601 @@
+"""The geometric planner of paper Sec. 3: a collision-free path in S1 ∩ cl(S0), turned
+into transit and transfer leaves by the reduction property (Prop. 1).
+
+Configuration space. On S1 ∩ cl(S0) the arm has the S1 shape (theta2 = -2 theta1,
+the foot on its surface) or hovers just above it, so a configuration is
+``q = (xi, theta1)`` for R1, ``(alpha, theta1)`` for R2 and ``(xi, alpha, theta1)``
+for R3 (:class:`CSpace`). The circles collide with the links and the foot only,
+never with the platform, so whether q is free depends on the shoulder position
+and theta1 alone: R2's C-obstacles are bands of theta1, R3's are cylinders along
+alpha. A configuration is valid when the arm on S1, and the arm lifted to the FREE
+clearance, keep ``PLAN_MARGIN`` from every circle, with theta1 inside the edge
+guard (the corrected C_free of ERRATA: 0 < theta1 < pi, foot above the line).
+
+The two foliations (Sec. 3.2). A *transit* leaf keeps xi and alpha and moves
+theta1 (a swing in FREE). A *transfer* leaf keeps the contact point: delta =
+xi - alpha moves with U(theta1) = -2 l cos theta1 + r theta1 (RobotModel.delta_change),
+split between xi and alpha by the mode (RobotModel.split: LOCOMOTION moves xi,
+MANIPULATION alpha, LOCO_MANIP both), and only where a contact stroke may go (one
+side of the fold, inside the edge guard: KinematicPlanner.sides).
+
+The planner (:class:`GeometricPlanner`):
+
+1. OMPL (RRTConnect, then its path simplifier) searches the valid configurations
+   from the start to the goal's slider positions (:func:`search`).
+2. The reduction property, constructively (:func:`staircase`): from the current
+   configuration, the farthest waypoint of the path that one *connector* reaches is
+   taken next. A connector realises a change of the sliders by, per contact mode
+   that must move, a transit to a stroke start theta_a (possibly none) and one
+   transfer from theta_a to theta_b; both legs are checked densely
+   (``DENSE_STEP``). Near the path these connectors stay in the free tube around it,
+   which is what Prop. 1 asserts exists; the greedy choice of the farthest waypoint
+   is what keeps the number of leaves (mode switches) small.
+3. Consecutive leaves of one family are merged (two transits at the same sliders,
+   two transfers of one mode on the same leaf): the plan alternates families.
+
+The plan is a :class:`baselines.planner.Plan` (FREE primitives for transit leaves,
+contact primitives with delta targets for transfer leaves), executed by the shared
+:class:`baselines.executor.Executor` with its FREE legs at the clearance height,
+and re-planned from the measured state as every kinematic plan is.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Mapping, Sequence
+
+import numpy as np
+
+from baselines.planner import KinematicPlanner, Plan, Primitive
+from lm_envs.obstacles import arm_clearance, clearance_at, grid_path
+from lm_envs.robot import Mode, RobotModel
+
+PLAN_MARGIN = 0.03        # [m] clearance every planned configuration keeps (the executor's tracking error)
+SEARCH_TIME = 0.25        # [s] OMPL time limit per search
+WAYPOINT_STEP = 0.05      # spacing of the path's waypoints (C-space units: m and rad)
+DENSE_STEP = 0.005        # [rad] theta1 spacing of the dense collision checks of a leaf
+COARSE_SAMPLES = 16       # samples per leaf when screening stroke starts
+TABLE_DX, TABLE_DTH = 0.02, 0.01   # [m], [rad] cells of the clearance table the screening reads
+CANDIDATES = 40           # stroke-start theta1 candidates per side
+TUBE = 0.25               # radius of the tube around the path the leaves keep to (m and rad)
+SCAN_STRIDE = 8           # waypoints skipped per coarse connection attempt
+MAX_CONNECTS = 400        # connector attempts before a reduction gives up
+GOAL_STATES = 12          # goal configurations given to OMPL (the goal leaves theta1 free)
+MOTION_RESOLUTION = 0.002  # OMPL's motion-check step, as a fraction of the space's extent
+
+COORDS = {"R1": ("xi", "theta1"), "R2": ("alpha", "theta1"), "R3": ("xi", "alpha", "theta1")}
+
+
+@dataclass(frozen=True)
+class Leg:
+    """One leaf of a plan: a transit (mode FREE: theta1 moves, xi and alpha stay) or a
+    transfer (a contact mode: delta moves with U(theta1), split by the mode).
+    ``start`` and ``end`` are (xi, alpha, theta1)."""
+
+    mode: Mode
+    start: tuple[float, float, float]
+    end: tuple[float, float, float]
+
+
+@dataclass
+class GeometricPlan(Plan):
+    """A :class:`Plan` with its leaves, the OMPL path it follows (C-space
+    coordinates of :data:`COORDS`) and the planning time [s]."""
+
+    legs: list[Leg] = field(default_factory=list)
+    path: list[tuple[float, ...]] = field(default_factory=list)
+    plan_time: float = 0.0
+    solved: bool = True
+    fallback: bool = False     # the grid path was reduced (OMPL's could not be)
+
+
+class CSpace:
+    """S1 ∩ cl(S0) of one robot among circles: coordinates, validity, C-obstacles.
+
+    Args:
+        model: the robot model.
+        circles: obstacle circles (x, y, r) [m].
+        margin: clearance [m] a valid configuration keeps from every circle.
+    """
+
+    def __init__(self, model: RobotModel, circles: Sequence[tuple[float, float, float]],
+                 margin: float = PLAN_MARGIN):
+        self.model = model
+        self.circles = tuple(tuple(float(v) for v in c) for c in circles)
+        self.margin = float(margin)
+        self.coords = COORDS[model.name]
+        p = model.params
+        self.theta_range = (p.edge_guard, math.pi - p.edge_guard)
+        self._fold = model.fold_limits()
+        self._lift = p.clearance
+
+    def config(self, q: Sequence[float]) -> tuple[float, float, float]:
+        """(xi, alpha, theta1) of C-space coordinates q."""
+        d = dict(zip(self.coords, q))
+        return float(d.get("xi", 0.0)), float(d.get("alpha", 0.0)), float(d["theta1"])
+
+    def coordinates(self, xi: float, alpha: float, th1: float) -> tuple[float, ...]:
+        d = {"xi": xi, "alpha": alpha, "theta1": th1}
+        return tuple(d[c] for c in self.coords)
+
+    def clearance(self, xi, th1) -> np.ndarray:
+        """Smallest distance [m] to the circles of the arm on S1 and of the arm lifted
+        to the FREE clearance, at shoulder xi and theta1 (arrays broadcast); -inf in the
+        fold band, which neither strokes nor swings cross (lm_envs.obstacles.free_grid)."""
+        m = self.model
+        th1 = np.asarray(th1, float)
+        on = arm_clearance(m, xi, th1, -2.0 * th1, self.circles)
+        up = arm_clearance(m, xi, th1, self._lifted_theta2(th1), self.circles)
+        fold = (th1 > self._fold[0]) & (th1 < self._fold[1])
+        return np.where(fold, -np.inf, np.minimum(on, up))
+
+    def _lifted_theta2(self, th1: np.ndarray) -> np.ndarray:
+        l, h = self.model.params.l, self._lift
+        s = np.clip(h / l - np.sin(th1), -1.0, 1.0)
+        th12 = np.where(np.cos(th1) >= 0.0, np.arcsin(s), -math.pi - np.arcsin(s))
+        return np.mod(th12 - th1 + math.pi, 2.0 * math.pi) - math.pi
+
+    def valid(self, xi: float, th1: float) -> bool:
+        """One configuration (plain floats: OMPL's state validity checker)."""
+        lo, hi = self.theta_range
+        if not lo <= th1 <= hi or self._fold[0] < th1 < self._fold[1]:
+            return False
+        m = self.model
+        if not self.circles:
+            return True
+        return (clearance_at(m, xi, th1, -2.0 * th1, self.circles) > self.margin
+                and clearance_at(m, xi, th1, m.theta2_at_height(th1, self._lift), self.circles) > self.margin)
+
+    def obstacle_region(self, xi: np.ndarray, th1: np.ndarray) -> np.ndarray:
+        """C-obstacle on a grid: True where the arm on S1 at (xi, theta1) overlaps a
+        circle (no margin). xi, th1 broadcast (e.g. xi[None, :], th1[:, None])."""
+        th1 = np.asarray(th1, float)
+        return arm_clearance(self.model, xi, th1, -2.0 * th1, self.circles) < 0.0
+
+
+def point_cobstacle(model: RobotModel, px: float, py: float, th1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The C-obstacle of a point (px, py), py > 0, on S1, in closed form: the shoulder
+    positions xi at which link 1 or link 2 passes through the point, per theta1
+    (NaN where that link cannot reach it). Link 1 from (xi, 0) at angle theta1:
+    xi = px - py / tan theta1 with py / sin theta1 <= l. Link 2 from the foot
+    (xi + 2 l cos theta1, 0) at angle pi - theta1: xi = px - 2 l cos theta1 + py / tan theta1."""
+    th1 = np.asarray(th1, float)
+    l = model.params.l
+    reach = py / np.sin(th1) <= l
+    x1 = np.where(reach, px - py / np.tan(th1), np.nan)
+    x2 = np.where(reach, px - 2.0 * l * np.cos(th1) + py / np.tan(th1), np.nan)
+    return x1, x2
+
+
+# ---------------------------------------------------------------------- search
+def search(cspace: CSpace, start: Sequence[float], goals: Sequence[Sequence[float]],
+           time_limit: float = SEARCH_TIME, seed: int = 0) -> list[tuple[float, ...]]:
+    """A collision-free path in C-space coordinates from start to any of ``goals``
+    (OMPL RRTConnect on ``GoalStates``, plus its path simplifier); [] if none was
+    found in ``time_limit``."""
+    from lm_envs.extras import require
+
+    ompl_base = require("ompl.base", "plan", "the geometric planner")
+    from ompl import geometric as og
+    from ompl import util as ou
+
+    ou.setLogLevel(ou.LOG_NONE)
+    ou.RNG.setSeed(int(seed) + 1)            # OMPL's seed must be > 0
+    dim = len(cspace.coords)
+    space = ompl_base.RealVectorStateSpace(dim)
+    bounds = ompl_base.RealVectorBounds(dim)
+    for i, name in enumerate(cspace.coords):
+        if name == "theta1":
+            lo, hi = cspace.theta_range
+        else:
+            lo = min(start[i], goals[0][i]) - 2.0 * cspace.model.params.l
+            hi = max(start[i], goals[0][i]) + 2.0 * cspace.model.params.l
+        bounds.setLow(i, lo)
+        bounds.setHigh(i, hi)
+    space.setBounds(bounds)
+    ss = og.SimpleSetup(space)
+    i_xi = cspace.coords.index("xi") if "xi" in cspace.coords else None
+    i_th = dim - 1
+
+    def valid(s) -> bool:
+        return cspace.valid(s[i_xi] if i_xi is not None else 0.0, s[i_th])
+
+    ss.setStateValidityChecker(valid)
+    ss.getSpaceInformation().setStateValidityCheckingResolution(MOTION_RESOLUTION)
+    si = ss.getSpaceInformation()
+    a = space.allocState()
+    for i in range(dim):
+        a[i] = float(start[i])
+    ss.setStartState(a)
+    targets = ompl_base.GoalStates(si)
+    for g in goals:
+        b = space.allocState()
+        for i in range(dim):
+            b[i] = float(g[i])
+        targets.addState(b)
+    ss.setGoal(targets)
+    ss.setPlanner(og.RRTConnect(ss.getSpaceInformation()))
+    if not ss.solve(time_limit) or not ss.haveExactSolutionPath():
+        return []
+    ss.simplifySolution(0.05)
+    path = ss.getSolutionPath()
+    return [tuple(path.getState(k)[i] for i in range(dim)) for k in range(path.getStateCount())]
+
+
+def waypoints(path: Sequence[Sequence[float]], step: float = WAYPOINT_STEP) -> list[tuple[float, ...]]:
+    """The path resampled so that consecutive points are at most ``step`` apart."""
+    out = [tuple(path[0])]
+    for a, b in zip(path, path[1:]):
+        n = max(1, math.ceil(math.dist(a, b) / step))
+        out += [tuple(ai + (bi - ai) * k / n for ai, bi in zip(a, b)) for k in range(1, n + 1)]
+    return out
+
+
+# ------------------------------------------------------------------ staircase
+class Staircase:
+    """Connectors and the greedy reduction of a path into leaves (module docstring).
+
+    Args:
+        cspace: the configuration space (robot, circles, margin).
+        planner: the kinematic planner whose leaf geometry (U, sides) the leaves use.
+    """
+
+    def __init__(self, cspace: CSpace, planner: KinematicPlanner):
+        self.cs = cspace
+        self.P = planner
+        self.model = cspace.model
+        grid = [np.linspace(lo, hi, 400) for lo, hi in planner.sides]
+        self._tables = [(g, np.array([planner.U(t) for t in g])) for g in grid]
+        self._starts = np.concatenate([np.linspace(lo, hi, CANDIDATES) for lo, hi in planner.sides])
+        self._tube: np.ndarray | None = None
+        self._table: tuple | None = None
+        self._tube_radius = TUBE
+        self._span = (0, 0)
+
+    # ---------------------------------------------------------------- legs
+    def leg_free(self, leg: Leg, step: float = DENSE_STEP) -> bool:
+        """Dense check of one leaf: every sample keeps the margin (and lies in the
+        path's tube while :meth:`reduce` runs)."""
+        xi, th = self.samples(leg, step)
+        return bool(np.all(self.cs.clearance(xi, th) > self.cs.margin) and np.all(self._in_tube(xi, th)))
+
+    def _in_tube(self, xi: np.ndarray, th: np.ndarray) -> np.ndarray:
+        """Whether points (xi, theta1) lie within the tube radius of a waypoint of the
+        connection's stretch of the path (xi and theta1 in m and rad; alpha does not
+        move the arm). All True without a tube."""
+        if self._tube is None:
+            return np.ones(np.shape(xi), bool)
+        i, j = self._span
+        tube = self._tube[i:j + 1]
+        d = (xi[..., None] - tube[:, 0]) ** 2 + (th[..., None] - tube[:, 1]) ** 2
+        return d.min(axis=-1) <= self._tube_radius ** 2
+
+    def samples(self, leg: Leg, step: float) -> tuple[np.ndarray, np.ndarray]:
+        """(xi, theta1) along a leaf, theta1 every ``step`` at most."""
+        (x0, _, t0), (_, _, t1) = leg.start, leg.end
+        n = max(2, math.ceil(abs(t1 - t0) / step) + 1)
+        th = np.linspace(t0, t1, n)
+        if leg.mode == Mode.FREE:
+            return np.full(n, x0), th
+        sx, _ = self.model.split(leg.mode)
+        u = -2.0 * self.model.params.l * np.cos(th) + self.model.params.foot_radius * th
+        return x0 + sx * (u - u[0]), th
+
+    def transfer(self, mode: Mode, c: tuple[float, float, float], th_to: float) -> Leg:
+        """The transfer leaf of ``mode`` from configuration c to theta1 = th_to."""
+        xi, alpha, th = c
+        dd = self.P.U(th_to) - self.P.U(th)
+        sx, sa = self.model.split(mode)
+        return Leg(mode, c, (xi + sx * dd, alpha + sa * dd, th_to))
+
+    # ----------------------------------------------------------- connectors
+    def stroke(self, c: tuple[float, float, float], mode: Mode, d: float,
+               side: tuple[float, float] | None = None) -> list[Leg] | None:
+        """Transit (if needed) to a stroke start, then one transfer of ``mode`` that
+        changes delta by d; the start with the shortest transit whose leaves are free,
+        on ``side`` (default: the side of c; swings do not cross the fold)."""
+        xi, alpha, th = c
+        cands = np.concatenate([[th], self._starts])
+        ends = np.full(cands.shape, np.nan)
+        side = side or self.P.nearest_side(th)       # a swing does not cross the fold
+        for (g, u), sd in zip(self._tables, self.P.sides):
+            if sd != side:
+                continue
+            inside = (cands >= g[0] - 1e-12) & (cands <= g[-1] + 1e-12)
+            ua = np.interp(cands, g, u) + d
+            ok = inside & (ua >= u[0]) & (ua <= u[-1])
+            ends = np.where(ok, np.interp(ua, u, g), ends)
+        keep = np.isfinite(ends)
+        cands, ends = cands[keep], ends[keep]
+        if not len(cands):
+            return None
+        order = np.argsort(np.abs(cands - th), kind="stable")
+        cands, ends = cands[order], ends[order]
+        coarse = self._coarse_free(xi, th, cands, ends, mode)
+        for a in cands[coarse]:
+            lo, hi = self.P.side_of(float(a))
+            b = self.P.U_inv(self.P.U(float(a)) + d, lo, hi)
+            legs = [] if abs(a - th) < 1e-12 else [Leg(Mode.FREE, c, (xi, alpha, float(a)))]
+            legs.append(self.transfer(mode, (xi, alpha, float(a)), b))
+            if all(self.leg_free(leg) for leg in legs):
+                return legs
+        return None
+
+    def _coarse_free(self, xi: float, th: float, starts: np.ndarray, ends: np.ndarray, mode: Mode) -> np.ndarray:
+        """Screen stroke starts with COARSE_SAMPLES per leaf on the clearance table (the
+        dense check follows)."""
+        k = np.linspace(0.0, 1.0, COARSE_SAMPLES)[None, :]
+        tr = th + (starts[:, None] - th) * k
+        xs = np.full(tr.shape, xi)
+        ok = np.all(self._table_free(xs, tr) & self._in_tube(xs, tr), axis=1)
+        tf = starts[:, None] + (ends - starts)[:, None] * k
+        sx, _ = self.model.split(mode)
+        p = self.model.params
+        u = -2.0 * p.l * np.cos(tf) + p.foot_radius * tf
+        xf = xi + sx * (u - u[:, :1])
+        ok &= np.all(self._table_free(xf, tf) & self._in_tube(xf, tf), axis=1)
+        return ok
+
+    def build_table(self, x_lo: float, x_hi: float) -> None:
+        """Tabulate the clearance over shoulder x in [x_lo, x_hi] (TABLE_DX) and theta1
+        (TABLE_DTH) for the screening, at the cell centres: optimistic by at most half
+        a cell's arm-point move (|d xi| + 2 l |d theta1|) / 2; the dense check of the
+        chosen leaves is exact."""
+        lo, hi = self.cs.theta_range
+        xs = np.arange(x_lo, x_hi + TABLE_DX, TABLE_DX) if self.model.has_base else np.array([0.0])
+        th = np.arange(lo, hi + TABLE_DTH, TABLE_DTH)
+        self._table = (xs[0], th[0], self.cs.clearance(xs[None, :], th[:, None]) > self.cs.margin)
+
+    def _table_free(self, xi: np.ndarray, th: np.ndarray) -> np.ndarray:
+        if self._table is None:
+            return self.cs.clearance(xi, th) > self.cs.margin
+        x0, t0, free = self._table
+        i = np.clip(np.rint((th - t0) / TABLE_DTH).astype(int), 0, free.shape[0] - 1)
+        j = np.clip(np.rint((xi - x0) / TABLE_DX).astype(int), 0, free.shape[1] - 1) if free.shape[1] > 1 else 0
+        inside = (xi >= x0 - 0.5 * TABLE_DX) & (xi <= x0 + (free.shape[1] - 0.5) * TABLE_DX) | (free.shape[1] == 1)
+        return free[i, j] & inside
+
+    def _close(self, end: tuple[float, float, float], target: tuple[float, float, float],
+               legs: list[Leg]) -> list[Leg] | None:
+        """In a tube: a connector ends within the tube radius of its target; else a
+        transit to the target's theta1 (if free) closes it, or it is rejected."""
+        x, a, th = end
+        if (x - target[0]) ** 2 + (th - target[2]) ** 2 <= self._tube_radius ** 2:
+            return legs
+        if abs(x - target[0]) > self._tube_radius:
+            return None
+        leg = Leg(Mode.FREE, end, (x, a, target[2]))
+        return legs + [leg] if self.leg_free(leg) else None
+
+    def segments(self, c: tuple[float, float, float], target: tuple[float, float, float]
+                 ) -> list[list[tuple[Mode, float]]]:
+        """Orders of (contact mode, change of delta) that take c's sliders to target's."""
+        dx, da = target[0] - c[0], target[1] - c[1]
+        name = self.model.name
+        if name == "R1":
+            return [[(Mode.LOCOMOTION, dx)]]
+        if name == "R2":
+            return [[(Mode.MANIPULATION, -da)]]
+        loco, manip = (Mode.LOCOMOTION, dx), (Mode.MANIPULATION, -da)
+        return [[loco, manip], [manip, loco]]
+
+    def connect(self, c: tuple[float, float, float], target: tuple[float, float, float],
+                side: tuple[float, float] | None = None) -> list[Leg] | None:
+        """Leaves from c to target's slider positions (theta1 free), fewest first;
+        ``side``: the strokes' side (None: either)."""
+        best = None
+        for order in self.segments(c, target):
+            legs, cur = [], c
+            for mode, d in order:
+                if abs(d) < 1e-12:
+                    continue
+                part = self.stroke(cur, mode, d, side)
+                if part is None:
+                    legs = None
+                    break
+                legs += part
+                cur = part[-1].end
+            if legs is not None and self._tube is not None:
+                legs = self._close(legs[-1].end if legs else c, target, legs)
+            if legs is not None and (best is None or len(legs) < len(best)):
+                best = legs
+        return best
+
+    # -------------------------------------------------------------- the path
+    def reduce(self, start: tuple[float, float, float], points: Sequence[tuple[float, float, float]]
+               ) -> list[Leg] | None:
+        """:meth:`reduce_in` without a tube first (fewest leaves), then in the tube."""
+        for tube in (None, TUBE):
+            legs = self.reduce_in(start, points, tube)
+            if legs is not None:
+                return legs
+        return None
+
+    def reduce_in(self, start: tuple[float, float, float], points: Sequence[tuple[float, float, float]],
+                  tube: float | None) -> list[Leg] | None:
+        """Greedy reduction with backtracking: from the current configuration, connect
+        to the farthest waypoint a connector reaches inside the tube of radius TUBE
+        around the path (Prop. 1's tube: the leaves follow the path's way around the
+        obstacles); at a dead end, step back and take a nearer waypoint. None when
+        every choice is exhausted (or after MAX_CONNECTS connector attempts).
+        ``tube``: its radius, or None for no tube."""
+        span = max(self.P.span(side) for side in self.P.sides)
+        if self._table is None:
+            xs = [p[0] for p in points] + [start[0]]
+            self.build_table(min(xs) - 2.0 * self.model.params.l, max(xs) + 2.0 * self.model.params.l)
+        self._tube = None if tube is None else np.array([(p[0], p[2]) for p in points])
+        self._tube_radius = tube
+        stack: list[tuple[int, tuple, list[Leg], int]] = [(0, start, [], len(points))]   # (i, config, legs, next j bound)
+        self._tries = 0
+        while stack:
+            i, cur, legs, bound = stack.pop()
+            if i == len(points) - 1:
+                return merge(legs)
+            found = self._farthest(i, cur, points, bound, span)
+            if found is None:
+                continue
+            j, part = found
+            stack.append((i, cur, legs, j))                       # where to resume if this leads nowhere
+            stack.append((j, part[-1].end if part else cur, legs + part, len(points)))
+            if self._tries > MAX_CONNECTS:
+                return None
+        return None
+
+
+    def _farthest(self, i: int, cur: tuple, points: Sequence[tuple], bound: int, span: float
+                  ) -> tuple[int, list[Leg]] | None:
+        """(j, connector) for the farthest waypoint j < bound after i that a connector
+        reaches: waypoints are tried every SCAN_STRIDE from the far end, then the ones
+        between the first hit and the last miss (the farthest of those that connect)."""
+        def attempt(j: int) -> list[Leg] | None:
+            t = points[j]
+            if max(abs(t[0] - cur[0]), abs(t[1] - cur[1])) > span:
+                return None
+            self._tries += 1
+            self._span = (i, j)
+            return self.connect(cur, t)
+
+        coarse = list(range(bound - 1, i, -SCAN_STRIDE))
+        for n, j in enumerate(coarse):
+            part = attempt(j)
+            if part is None:
+                continue
+            upper = coarse[n - 1] if n else j + 1
+            for k in range(upper - 1, j, -1):       # the farthest between this hit and the miss before it
+                finer = attempt(k)
+                if finer is not None:
+                    return k, finer
+            return j, part
+        for j in range(min(bound - 1, coarse[-1] - 1 if coarse else i), i, -1):
+            part = attempt(j)
+            if part is not None:
+                return j, part
+        return None
+
+
+def merge(legs: Sequence[Leg]) -> list[Leg]:
+    """Consecutive leaves of one family as one: transits at the same sliders, transfers
+    of one mode (contiguous, so on one leaf). A merged leaf sweeps a subset of the
+    union of the leaves it replaces, so it stays collision-free."""
+    out: list[Leg] = []
+    for leg in legs:
+        if out and out[-1].mode == leg.mode and out[-1].end == leg.start:
+            out[-1] = Leg(leg.mode, out[-1].start, leg.end)
+            if leg.mode == Mode.FREE and abs(out[-1].end[2] - out[-1].start[2]) < 1e-12:
+                out.pop()
+            continue
+        out.append(leg)
+    return out
+
+
+# -------------------------------------------------------------------- planner
+class GeometricPlanner(KinematicPlanner):
+    """Plans among circles (``obstacles``, set before :meth:`plan`) with OMPL and the
+    reduction property; same ``plan(state, goal, in_contact)`` as the kinematic
+    planners, so the shared executor runs and re-plans it.
+
+    Args:
+        model: the robot model.
+        margin: clearance [m] every planned configuration keeps (PLAN_MARGIN).
+        seed: OMPL's seed (each search adds its count, so re-plans differ).
+        time_limit: OMPL's time limit per search [s].
+    """
+
+    def __init__(self, model: RobotModel, margin: float = PLAN_MARGIN, seed: int = 0,
+                 time_limit: float = SEARCH_TIME):
+        super().__init__(model, "stroke")
+        if not (math.isfinite(margin) and margin >= 0.0):
+            raise ValueError(f"margin must be a clearance >= 0 [m], got {margin!r}")
+        self.margin = float(margin)
+        self.seed = int(seed)
+        self.time_limit = float(time_limit)
+        self.obstacles: tuple = ()
+        self.searches = 0
+        self.failures = 0          # plans that found no leaves (counted for the oracle's report)
+        self.fallbacks = 0         # plans that reduced the grid path (OMPL's could not be reduced)
+        self.last: GeometricPlan | None = None
+
+    def plan(self, state: Mapping[str, float], goal: Mapping[str, float], in_contact: bool = True) -> GeometricPlan:
+        t0 = time.perf_counter()
+        cs = CSpace(self.model, self.obstacles, self.margin)
+        stairs = Staircase(cs, self)
+        start = (float(state.get("xi", 0.0)), float(state.get("alpha", 0.0)), float(state["theta1"]))
+        target = (float(goal.get("xi", start[0])), float(goal.get("alpha", start[1])))
+        out = GeometricPlan(method="geometric")
+        first: list[Leg] = []
+        if not cs.valid(start[0], start[2]):        # drifted into the margin: back out first
+            back = self._nearest_valid(cs, start)
+            if back is not None:
+                first, start = [Leg(Mode.FREE, start, back)], back
+        path = self._path(cs, start, target)
+        legs = stairs.reduce(start, [cs.config(q) for q in waypoints(path)]) if path else None
+        out.fallback = legs is None
+        if legs is None:       # OMPL's path crosses the fold band where no stroke follows it
+            path = self._grid_path(start, target)
+            legs = stairs.reduce(start, [cs.config(q) for q in waypoints(path)]) if path else None
+        if legs is not None:
+            legs = merge(first + legs)
+        self.fallbacks += out.fallback
+        if legs is None:
+            out.solved = False
+            self.failures += 1
+        else:
+            out.legs, out.path = legs, path
+            out.primitives = self._primitives(legs)
+        out.plan_time = time.perf_counter() - t0
+        self.last = out
+        return out
+
+    def _path(self, cs: CSpace, start: tuple, target: tuple) -> list[tuple[float, ...]]:
+        """OMPL's path from the start to the goal's sliders at the free goal theta1
+        nearest to the start's; [] if the start is not valid or none is found."""
+        goals = [cs.coordinates(target[0], target[1], th) for th in self._goal_theta1(cs, target[0], start[2])]
+        if not goals or not cs.valid(start[0], start[2]):
+            return []
+        self.searches += 1
+        return search(cs, cs.coordinates(*start), goals, self.time_limit, self.seed + self.searches)
+
+    def _grid_path(self, start: tuple, target: tuple) -> list[tuple[float, ...]]:
+        """The fallback path: lm_envs.obstacles.grid_path (breadth first over cells, with
+        locomotion moves only between contact rows), from the exact start to the exact
+        goal, alpha (R3) spread evenly along it."""
+        cells = grid_path(self.model, self.obstacles, {"xi": start[0], "theta1": start[2]}, {"xi": target[0]})
+        if cells is None:
+            return []
+        n = len(cells)
+        pts = [(x, start[1] + (target[1] - start[1]) * k / max(1, n - 1), th) for k, (x, th) in enumerate(cells)]
+        pts[0] = start
+        pts[-1] = (target[0], target[1], pts[-1][2])
+        cs = CSpace(self.model, self.obstacles)
+        return [cs.coordinates(*p) for p in pts]
+
+    def _goal_theta1(self, cs: CSpace, xi_goal: float, th_now: float) -> list[float]:
+        """Goal theta1 values: GOAL_STATES spread over the free contact theta1 of the
+        current side at the goal's shoulder position (the goal fixes the sliders only)."""
+        lo, hi = self.nearest_side(th_now)
+        th = np.linspace(lo, hi, CANDIDATES)
+        th = th[cs.clearance(np.full(th.shape, xi_goal), th) > cs.margin]
+        if len(th) > GOAL_STATES:
+            th = th[np.linspace(0, len(th) - 1, GOAL_STATES).round().astype(int)]
+        return [float(t) for t in th]
+
+    def _nearest_valid(self, cs: CSpace, c: tuple) -> tuple | None:
+        """The measured state inside the margin (the physics drifted): the nearest
+        valid theta1 on its side at the same sliders, which the path then starts from."""
+        g = self.model.params.edge_guard
+        f_lo, f_hi = self.model.fold_limits()
+        lo, hi = (g, f_lo) if c[2] < 0.5 * math.pi else (f_hi, math.pi - g)
+        th = np.linspace(lo, hi, 200)
+        ok = cs.clearance(np.full(th.shape, c[0]), th) > cs.margin
+        if not ok.any():
+            return None
+        th = th[ok]
+        return c[0], c[1], float(th[np.argmin(np.abs(th - c[2]))])
+
+    def _primitives(self, legs: Sequence[Leg]) -> list[Primitive]:
+        out = []
+        for leg in legs:
+            xi, alpha, th = leg.end
+            out.append(Primitive(leg.mode, th, None if leg.mode == Mode.FREE else xi - alpha))
+        return out
