@@ -41,6 +41,7 @@ LIFT_ROOM = 0.03         # [m of delta] FeedbackExecutor: lift off with less roo
 LIFT_SPEED = 0.05        # [m/s] ... once the slider is slower than this
 GEOMETRIC_END_DEVIATION = 0.04   # [rad] (hold_clearance executors)
 GEOMETRIC_DELTA_DEVIATION = 0.01  # [m]
+GEOMETRIC_START_DEVIATION = 0.03  # [rad]
 CLEARANCE_SWING_SPEED = 0.5  # [rad/s] theta1 rate of FREE legs held at the clearance (hold_clearance)
 HEIGHT_TOL = 0.005       # [m] ... which end within this of the clearance height
 SWITCH_TOL = 0.015       # [m] FeedbackExecutor: a segment this close is left for a bigger one (R3)
@@ -69,11 +70,15 @@ class Executor:
         # hold_clearance: the geometric plans' later legs assume the exact ends)
         self.end_deviation = GEOMETRIC_END_DEVIATION if hold_clearance else END_DEVIATION
         self.delta_deviation = GEOMETRIC_DELTA_DEVIATION if hold_clearance else math.inf
+        # ... and a contact leg starting (after its touch-down) this far from its planned theta1
+        self.start_deviation = GEOMETRIC_START_DEVIATION if hold_clearance else math.inf
         self.plan_times: list[float] = []
         self.reset()
 
     def reset(self) -> None:
         self.plan: Plan | None = None
+        self.plan_theta1 = 0.0
+        self.started = False
         self.k = 0
         self.leg_steps = 0
         self.best_rem = math.inf
@@ -112,13 +117,19 @@ class Executor:
             self._next(float(f["theta1"]), float(f.get("xi", 0.0)) - float(f.get("alpha", 0.0)))
         return encode_mode_action(m, mode_now if mode_now != Mode.FREE else Mode.FREE, (0.0, 0.0))
 
+    def _leg_start(self) -> float:
+        """theta1 where the current leg starts in the plan."""
+        return self.plan.primitives[self.k - 1].theta1 if self.k else self.plan_theta1
+
     def _next(self, theta1: float | None = None, delta: float | None = None) -> None:
         prim = self.plan.primitives[self.k]
-        if theta1 is not None and abs(theta1 - prim.theta1) > self.end_deviation:
+        aimed = self.hold_clearance and prim.mode == Mode.FREE   # checked at its touch-down instead
+        if theta1 is not None and not aimed and abs(theta1 - prim.theta1) > self.end_deviation:
             self.plan = None        # the leg ended off plan: re-plan from the measured state
         elif delta is not None and prim.delta is not None and abs(delta - prim.delta) > self.delta_deviation:
             self.plan = None        # a contact leg stopped short (at its side's edge): re-plan
         self.k += 1
+        self.started = False
         self.leg_steps = 0
         self.best_rem = math.inf
 
@@ -127,6 +138,8 @@ class Executor:
         state["theta1"] = float(f["theta1"])
         t0 = time.perf_counter()
         self.plan = self.planner.plan(state, goal, in_contact=in_contact)
+        self.plan_theta1 = state["theta1"]
+        self.started = False
         self.plan_times.append(time.perf_counter() - t0)
         self.replans += 1
         self.k = 0
@@ -139,10 +152,14 @@ class Executor:
         th1, th2 = float(f["theta1"]), float(f["theta2"])
         m = self.model
         if self.hold_clearance:
+            # aim where the foot hovers over its S1 point at prim.theta1, so that the
+            # vertical touch-down lands on the planned leaf
+            fx, _ = m.foot(0.0, prim.theta1, m.s1_theta2(prim.theta1))
+            aim, _ = m.foot_ik(fx, m.params.clearance, behind=prim.theta1 > 0.5 * math.pi)
             h = m.foot_height(th1, th2)
-            if abs(prim.theta1 - th1) < FREE_TOL and abs(h - m.params.clearance) < HEIGHT_TOL:
+            if abs(aim - th1) < FREE_TOL and abs(h - m.params.clearance) < HEIGHT_TOL:
                 return None
-            u1 = max(-CLEARANCE_SWING_SPEED, min(CLEARANCE_SWING_SPEED, FREE_SERVO_GAIN * (prim.theta1 - th1)))
+            u1 = max(-CLEARANCE_SWING_SPEED, min(CLEARANCE_SWING_SPEED, FREE_SERVO_GAIN * (aim - th1)))
             return encode_mode_action(m, Mode.FREE, (u1, clearance_rate(m, th1, th2, u1)))
         if abs(prim.theta1 - th1) < FREE_TOL and abs(float(f["theta1_dot"])) < 0.3:
             return None
@@ -156,6 +173,11 @@ class Executor:
         m = self.model
         if not contact or mode_now != prim.mode:
             return encode_mode_action(m, prim.mode, (0.0, 0.0))   # touch-down / brake switch
+        if not self.started:
+            self.started = True
+            if abs(float(f["theta1"]) - self._leg_start()) > self.start_deviation:
+                self.plan = None      # landed off the planned leaf: re-plan from this contact state
+                return encode_mode_action(m, prim.mode, (0.0, 0.0))
         delta = float(f.get("xi", 0.0)) - float(f.get("alpha", 0.0))
         ddelta = delta_rate(f)
         rem = prim.delta - delta

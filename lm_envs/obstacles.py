@@ -177,7 +177,10 @@ def grid_path(model: RobotModel, circles: Sequence[tuple[float, float, float]], 
     x1 = float(goal.get("xi", x0))
     xs, th, free, contact = free_grid(model, circles, min(x0, x1) - GRID_OVERSHOOT, max(x0, x1) + GRID_OVERSHOOT,
                                       margin)
-    i0, j0 = int(np.argmin(np.abs(th - float(start["theta1"])))), int(np.argmin(np.abs(xs - x0)))
+    th0 = float(start["theta1"])
+    side = (th <= th0 + 0.5 * GRID_DTH) if th0 < 0.5 * math.pi else (th >= th0 - 0.5 * GRID_DTH)
+    i0 = int(np.argmin(np.where(side & free.any(axis=1), np.abs(th - th0), np.inf)))   # a row of its side
+    j0 = int(np.argmin(np.abs(xs - x0)))
     j1 = int(np.argmin(np.abs(xs - x1)))
     if not free[i0, j0]:
         return None
