@@ -3,7 +3,8 @@
 Every policy (oracle, random, PPO, BC) runs the same tasks: episode k of task seed
 s is ``env.reset(seed=s * 100_000 + k)``. Metrics per episode: success,
 final distance, time-to-goal (simulated s), mode switches, slip events (steps with
-``info["slip_event"]``: more than ``lm_envs.SLIP_EVENT`` = 1 mm of foot slip), effort (mean normalised squared torque), and the task's initial goal
+``info["slip_event"]``: more than ``lm_envs.SLIP_EVENT`` = 1 mm of foot slip), effort (mean normalised squared torque),
+collisions (steps with ``info["collision"]`` on obstacle tasks), and the task's initial goal
 distance and direction (sign of the summed slider error). Across training seeds:
 the interquartile mean with a 95 % stratified bootstrap confidence interval
 (Agarwal et al. 2021, as `rliable`; `tests/test_agents.py` checks that this numpy
@@ -35,6 +36,7 @@ class Episode:
     effort: float
     goal_distance: float
     goal_direction: int  # sign of the summed initial slider error (goal - start): +1 or -1
+    collisions: int = 0  # steps with a robot-obstacle contact (info["collision"], obstacle envs)
 
     def row(self) -> dict[str, Any]:
         return asdict(self)
@@ -66,7 +68,7 @@ def run_episodes(make_env: Callable[[], gym.Env], policy: Any, name: str, n_task
         d0 = info["distance"]
         state = env.unwrapped.get_state()
         direction = 1 if sum(g - state[s] for s, g in state["goal"].items()) >= 0.0 else -1
-        mode, switches, slips, effort, steps = info["mode"], 0, 0, 0.0, 0
+        mode, switches, slips, effort, steps, hits = info["mode"], 0, 0, 0.0, 0, 0
         start = True
         if frames is not None and k == 0:
             frames.append(env.render())
@@ -78,13 +80,14 @@ def run_episodes(make_env: Callable[[], gym.Env], policy: Any, name: str, n_task
             switches += info["mode"] != mode
             mode = info["mode"]
             slips += bool(info["slip_event"])
+            hits += bool(info.get("collision", False))
             effort += info["effort"]
             if frames is not None and k == 0:
                 frames.append(env.render())
             if term or trunc:
                 break
         ep = Episode(name, seed, bool(term), float(info["distance"]), steps * env.unwrapped.params.control_dt,
-                     steps, switches, slips, effort / steps, float(d0), direction)
+                     steps, switches, slips, effort / steps, float(d0), direction, hits)
         out.append(ep)
         if on_episode:
             on_episode(ep)
@@ -151,4 +154,6 @@ def summarise(episodes: Iterable[Episode]) -> dict[str, float]:
         "switches": float(np.mean([e.switches for e in eps])),
         "slip_events": float(np.mean([e.slip_events for e in eps])),
         "effort": float(np.mean([e.effort for e in eps])),
+        "collisions": float(np.mean([e.collisions for e in eps])),
+        "collision_free": float(np.mean([e.collisions == 0 for e in eps])),
     }

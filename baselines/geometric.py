@@ -120,21 +120,29 @@ class CSpace:
         return tuple(d[c] for c in self.coords)
 
     def clearance(self, xi, th1) -> np.ndarray:
-        """Smallest distance [m] to the circles of the arm on S1 and of the arm lifted
-        to the FREE clearance, at shoulder xi and theta1 (arrays broadcast); -inf in the
-        fold band, which neither strokes nor swings cross (lm_envs.obstacles.free_grid)."""
+        """Smallest distance [m] to the circles of the arm on S1 and of the arm with its
+        foot lifted straight up from there to half and to the full FREE clearance (the
+        lift-off and touch-down, and the swings, which hold the clearance), at shoulder
+        xi and theta1 of the S1 point (arrays broadcast); -inf in the fold band, which
+        neither strokes nor swings cross (lm_envs.obstacles.free_grid)."""
         m = self.model
         th1 = np.asarray(th1, float)
-        on = arm_clearance(m, xi, th1, -2.0 * th1, self.circles)
-        up = arm_clearance(m, xi, th1, self._lifted_theta2(th1), self.circles)
+        out = arm_clearance(m, xi, th1, -2.0 * th1, self.circles)
+        for h in (0.5 * self._lift, self._lift):
+            a, b = self._lifted(th1, h)
+            out = np.minimum(out, arm_clearance(m, xi, a, b, self.circles))
         fold = (th1 > self._fold[0]) & (th1 < self._fold[1])
-        return np.where(fold, -np.inf, np.minimum(on, up))
+        return np.where(fold, -np.inf, out)
 
-    def _lifted_theta2(self, th1: np.ndarray) -> np.ndarray:
-        l, h = self.model.params.l, self._lift
-        s = np.clip(h / l - np.sin(th1), -1.0, 1.0)
-        th12 = np.where(np.cos(th1) >= 0.0, np.arcsin(s), -math.pi - np.arcsin(s))
-        return np.mod(th12 - th1 + math.pi, 2.0 * math.pi) - math.pi
+    def _lifted(self, th1: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
+        """(theta1, theta2) with the foot ``h`` straight above its S1 point at th1, on the
+        same elbow branch (RobotModel.foot_ik, vectorised)."""
+        l = self.model.params.l
+        x = 2.0 * l * np.cos(th1)
+        half = np.arccos(np.minimum(np.hypot(x, h), 2.0 * l - 1e-9) / (2.0 * l))
+        base = np.arctan2(h, x)
+        ahead = th1 < 0.5 * math.pi
+        return np.where(ahead, base + half, base - half), np.where(ahead, -2.0 * half, 2.0 * half)
 
     def valid(self, xi: float, th1: float) -> bool:
         """One configuration (plain floats: OMPL's state validity checker)."""
@@ -144,8 +152,14 @@ class CSpace:
         m = self.model
         if not self.circles:
             return True
-        return (clearance_at(m, xi, th1, -2.0 * th1, self.circles) > self.margin
-                and clearance_at(m, xi, th1, m.theta2_at_height(th1, self._lift), self.circles) > self.margin)
+        if clearance_at(m, xi, th1, -2.0 * th1, self.circles) <= self.margin:
+            return False
+        x = 2.0 * m.params.l * math.cos(th1)
+        for h in (0.5 * self._lift, self._lift):
+            a, b = m.foot_ik(x, h, behind=th1 > 0.5 * math.pi)
+            if clearance_at(m, xi, a, b, self.circles) <= self.margin:
+                return False
+        return True
 
     def obstacle_region(self, xi: np.ndarray, th1: np.ndarray) -> np.ndarray:
         """C-obstacle on a grid: True where the arm on S1 at (xi, theta1) overlaps a
@@ -406,6 +420,8 @@ class Staircase:
     def reduce(self, start: tuple[float, float, float], points: Sequence[tuple[float, float, float]]
                ) -> list[Leg] | None:
         """:meth:`reduce_in` without a tube first (fewest leaves), then in the tube."""
+        xs = [p[0] for p in points] + [start[0]]
+        self.build_table(min(xs) - 2.0 * self.model.params.l, max(xs) + 2.0 * self.model.params.l)
         for tube in (None, TUBE):
             legs = self.reduce_in(start, points, tube)
             if legs is not None:
@@ -421,9 +437,6 @@ class Staircase:
         every choice is exhausted (or after MAX_CONNECTS connector attempts).
         ``tube``: its radius, or None for no tube."""
         span = max(self.P.span(side) for side in self.P.sides)
-        if self._table is None:
-            xs = [p[0] for p in points] + [start[0]]
-            self.build_table(min(xs) - 2.0 * self.model.params.l, max(xs) + 2.0 * self.model.params.l)
         self._tube = None if tube is None else np.array([(p[0], p[2]) for p in points])
         self._tube_radius = tube
         stack: list[tuple[int, tuple, list[Leg], int]] = [(0, start, [], len(points))]   # (i, config, legs, next j bound)

@@ -8,8 +8,11 @@
 Episode k uses reset(seed=seed0 + k). Prints one line per episode and a Markdown
 summary: success rate, time-to-goal (simulated s; mean and p95 over successes),
 mode switches, slip events (info["slip_event"]: steps whose foot slip exceeds
-lm_envs.SLIP_EVENT = 1 mm) and the median
+lm_envs.SLIP_EVENT = 1 mm), robot-obstacle collisions (obstacle ids: steps with
+info["collision"], and the share of episodes without any) and the median and p95
 planning time per (re)plan.
+
+    python scripts/run_oracle.py --env LMRobot-R1-Obstacles-v0 --method geometric --episodes 200 --workers 2
 """
 from __future__ import annotations
 
@@ -44,8 +47,11 @@ def run_episode(env_id: str, method: str, seed: int, max_steps: int | None = Non
     policy = make_oracle(gym.make(env_id, **kwargs), method)
     ep, = run_episodes(lambda: gym.make(env_id, **kwargs), policy, method, seeds=[seed], frames=frames)
     out = {"seed": seed, "success": ep.success, "time": ep.time, "steps": ep.steps, "switches": ep.switches,
-           "slip_events": ep.slip_events, "distance": ep.distance, "plan_times": policy.plan_times}
+           "slip_events": ep.slip_events, "distance": ep.distance, "plan_times": policy.plan_times,
+           "collisions": ep.collisions}
     for report in getattr(policy, "reports", [])[:1]:      # the dynamic oracle's planned breakdown
+        if not hasattr(report, "stroke_time"):
+            continue
         out.update(stroke_plan=report.stroke_time, swing_plan=report.swing_time, swings=report.swings,
                    strokes=report.strokes, loco_manip="LOCO_MANIP" in report.modes)
     return out
@@ -59,13 +65,16 @@ def summarise(env_id: str, method: str, results: list[dict]) -> str:
     ok = [r for r in results if r["success"]]
     times = np.array([r["time"] for r in ok]) if ok else np.array([np.nan])
     plan = np.array([t for r in results for t in r["plan_times"]]) * 1e3
+    hits = np.array([r.get("collisions", 0) for r in results])
     rows = [
-        "| env | method | episodes | success | time-to-goal mean [s] | p95 [s] | mode switches | slip events / ep | median plan [ms] |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| env | method | episodes | success | time-to-goal mean [s] | p95 [s] | mode switches | slip events / ep | "
+        "collision steps / ep | collision-free episodes | median plan [ms] | p95 plan [ms] |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
         f"| {env_id} | {method} | {len(results)} | {100.0 * len(ok) / len(results):.1f} % | "
         f"{np.mean(times):.1f} | {np.percentile(times, 95):.1f} | "
         f"{np.mean([r['switches'] for r in results]):.1f} | "
-        f"{np.mean([r['slip_events'] for r in results]):.2f} | {f'{np.median(plan):.3f}' if len(plan) else '–'} |",
+        f"{np.mean([r['slip_events'] for r in results]):.2f} | {np.mean(hits):.2f} | {100.0 * np.mean(hits == 0):.1f} % | "
+        f"{f'{np.median(plan):.3f}' if len(plan) else '–'} | {f'{np.percentile(plan, 95):.1f}' if len(plan) else '–'} |",
     ]
     if ok and "stroke_plan" in ok[0]:
         strokes = np.mean([r["stroke_plan"] for r in ok])
