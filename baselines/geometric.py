@@ -47,7 +47,7 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-from baselines.planner import KinematicPlanner, Plan, Primitive
+from baselines.planner import STROKE_SHARE, KinematicPlanner, Plan, Primitive
 from lm_envs.obstacles import arm_clearance, clearance_at, grid_path
 from lm_envs.robot import Mode, RobotModel
 
@@ -62,7 +62,7 @@ TUBE = 0.25               # radius of the tube around the path the leaves keep t
 SCAN_STRIDE = 8           # waypoints skipped per coarse connection attempt
 MAX_CONNECTS = 400        # connector attempts before a reduction gives up
 GOAL_STATES = 12          # goal configurations given to OMPL (the goal leaves theta1 free)
-MOTION_RESOLUTION = 0.002  # OMPL's motion-check step, as a fraction of the space's extent
+MOTION_RESOLUTION = 0.003  # OMPL's motion-check step, as a fraction of the space's extent
 
 COORDS = {"R1": ("xi", "theta1"), "R2": ("alpha", "theta1"), "R3": ("xi", "alpha", "theta1")}
 
@@ -105,10 +105,28 @@ class CSpace:
         self.circles = tuple(tuple(float(v) for v in c) for c in circles)
         self.margin = float(margin)
         self.coords = COORDS[model.name]
+        # the search runs where the circles are: R3's C-obstacle is a cylinder along
+        # alpha (the platform never touches them), so its path is found in (xi, theta1)
+        # and lifted to (xi, alpha, theta1) with alpha spread along it (lift)
+        self.search_coords = tuple(c for c in self.coords if not (c == "alpha" and model.has_base))
         p = model.params
         self.theta_range = (p.edge_guard, math.pi - p.edge_guard)
         self._fold = model.fold_limits()
         self._lift = p.clearance
+
+    def lift(self, path: Sequence[Sequence[float]], alpha0: float, alpha1: float) -> list[tuple[float, ...]]:
+        """A path in ``search_coords`` as C-space coordinates: alpha from alpha0 to
+        alpha1 in proportion to the path's length (R3; other robots: unchanged)."""
+        if self.search_coords == self.coords:
+            return [tuple(q) for q in path]
+        seg = [math.dist(a, b) for a, b in zip(path, path[1:])]
+        total = sum(seg) or 1.0
+        out, run = [], 0.0
+        for k, q in enumerate(path):
+            run += seg[k - 1] if k else 0.0
+            d = dict(zip(self.search_coords, q), alpha=alpha0 + (alpha1 - alpha0) * run / total)
+            out.append(tuple(d[c] for c in self.coords))
+        return out
 
     def config(self, q: Sequence[float]) -> tuple[float, float, float]:
         """(xi, alpha, theta1) of C-space coordinates q."""
@@ -185,9 +203,9 @@ def point_cobstacle(model: RobotModel, px: float, py: float, th1: np.ndarray) ->
 # ---------------------------------------------------------------------- search
 def search(cspace: CSpace, start: Sequence[float], goals: Sequence[Sequence[float]],
            time_limit: float = SEARCH_TIME, seed: int = 0) -> list[tuple[float, ...]]:
-    """A collision-free path in C-space coordinates from start to any of ``goals``
-    (OMPL RRTConnect on ``GoalStates``, plus its path simplifier); [] if none was
-    found in ``time_limit``."""
+    """A collision-free path in the ``search_coords`` of ``cspace`` from start to any
+    of ``goals`` (given in those coordinates; OMPL RRTConnect on ``GoalStates``, plus
+    its path simplifier); [] if none was found in ``time_limit``."""
     from lm_envs.extras import require
 
     ompl_base = require("ompl.base", "plan", "the geometric planner")
@@ -196,10 +214,11 @@ def search(cspace: CSpace, start: Sequence[float], goals: Sequence[Sequence[floa
 
     ou.setLogLevel(ou.LOG_NONE)
     ou.RNG.setSeed(int(seed) + 1)            # OMPL's seed must be > 0
-    dim = len(cspace.coords)
+    coords = cspace.search_coords
+    dim = len(coords)
     space = ompl_base.RealVectorStateSpace(dim)
     bounds = ompl_base.RealVectorBounds(dim)
-    for i, name in enumerate(cspace.coords):
+    for i, name in enumerate(coords):
         if name == "theta1":
             lo, hi = cspace.theta_range
         else:
@@ -209,7 +228,7 @@ def search(cspace: CSpace, start: Sequence[float], goals: Sequence[Sequence[floa
         bounds.setHigh(i, hi)
     space.setBounds(bounds)
     ss = og.SimpleSetup(space)
-    i_xi = cspace.coords.index("xi") if "xi" in cspace.coords else None
+    i_xi = coords.index("xi") if "xi" in coords else None
     i_th = dim - 1
 
     def valid(s) -> bool:
@@ -404,12 +423,16 @@ class Staircase:
             for mode, d in order:
                 if abs(d) < 1e-12:
                     continue
-                part = self.stroke(cur, mode, d, side)
-                if part is None:
-                    legs = None
+                n = max(1, math.ceil(abs(d) / (STROKE_SHARE * self.P.span(self.P.nearest_side(cur[2])))))
+                for _ in range(n):                  # longer than a stroke: n equal strokes
+                    part = self.stroke(cur, mode, d / n, side)
+                    if part is None:
+                        legs = None
+                        break
+                    legs += part
+                    cur = part[-1].end
+                if legs is None:
                     break
-                legs += part
-                cur = part[-1].end
             if legs is not None and self._tube is not None:
                 legs = self._close(legs[-1].end if legs else c, target, legs)
             if legs is not None and (best is None or len(legs) < len(best)):
@@ -417,26 +440,26 @@ class Staircase:
         return best
 
     # -------------------------------------------------------------- the path
-    def reduce(self, start: tuple[float, float, float], points: Sequence[tuple[float, float, float]]
-               ) -> list[Leg] | None:
-        """:meth:`reduce_in` without a tube first (fewest leaves), then in the tube."""
+    def reduce(self, start: tuple[float, float, float], points: Sequence[tuple[float, float, float]],
+               budget: int = MAX_CONNECTS) -> list[Leg] | None:
+        """:meth:`reduce_in` without a tube first (fewest leaves), then in the tube;
+        ``budget``: connector attempts of each."""
         xs = [p[0] for p in points] + [start[0]]
         self.build_table(min(xs) - 2.0 * self.model.params.l, max(xs) + 2.0 * self.model.params.l)
         for tube in (None, TUBE):
-            legs = self.reduce_in(start, points, tube)
+            legs = self.reduce_in(start, points, tube, budget)
             if legs is not None:
                 return legs
         return None
 
     def reduce_in(self, start: tuple[float, float, float], points: Sequence[tuple[float, float, float]],
-                  tube: float | None) -> list[Leg] | None:
+                  tube: float | None, budget: int = MAX_CONNECTS) -> list[Leg] | None:
         """Greedy reduction with backtracking: from the current configuration, connect
         to the farthest waypoint a connector reaches inside the tube of radius TUBE
         around the path (Prop. 1's tube: the leaves follow the path's way around the
         obstacles); at a dead end, step back and take a nearer waypoint. None when
-        every choice is exhausted (or after MAX_CONNECTS connector attempts).
+        every choice is exhausted (or after ``budget`` connector attempts).
         ``tube``: its radius, or None for no tube."""
-        span = max(self.P.span(side) for side in self.P.sides)
         self._tube = None if tube is None else np.array([(p[0], p[2]) for p in points])
         self._tube_radius = tube
         stack: list[tuple[int, tuple, list[Leg], int]] = [(0, start, [], len(points))]   # (i, config, legs, next j bound)
@@ -445,26 +468,23 @@ class Staircase:
             i, cur, legs, bound = stack.pop()
             if i == len(points) - 1:
                 return merge(legs)
-            found = self._farthest(i, cur, points, bound, span)
+            found = self._farthest(i, cur, points, bound)
             if found is None:
                 continue
             j, part = found
             stack.append((i, cur, legs, j))                       # where to resume if this leads nowhere
             stack.append((j, part[-1].end if part else cur, legs + part, len(points)))
-            if self._tries > MAX_CONNECTS:
+            if self._tries > budget:
                 return None
         return None
 
 
-    def _farthest(self, i: int, cur: tuple, points: Sequence[tuple], bound: int, span: float
-                  ) -> tuple[int, list[Leg]] | None:
+    def _farthest(self, i: int, cur: tuple, points: Sequence[tuple], bound: int) -> tuple[int, list[Leg]] | None:
         """(j, connector) for the farthest waypoint j < bound after i that a connector
         reaches: waypoints are tried every SCAN_STRIDE from the far end, then the ones
         between the first hit and the last miss (the farthest of those that connect)."""
         def attempt(j: int) -> list[Leg] | None:
             t = points[j]
-            if max(abs(t[0] - cur[0]), abs(t[1] - cur[1])) > span:
-                return None
             self._tries += 1
             self._span = (i, j)
             return self.connect(cur, t)
@@ -542,11 +562,11 @@ class GeometricPlanner(KinematicPlanner):
             if back is not None:
                 first, start = [Leg(Mode.FREE, start, back)], back
         path = self._path(cs, start, target)
-        legs = stairs.reduce(start, [cs.config(q) for q in waypoints(path)]) if path else None
+        legs = self._reduce(stairs, cs, start, path)
         out.fallback = legs is None
         if legs is None:       # OMPL's path crosses the fold band where no stroke follows it
             path = self._grid_path(start, target)
-            legs = stairs.reduce(start, [cs.config(q) for q in waypoints(path)]) if path else None
+            legs = self._reduce(stairs, cs, start, path)
         if legs is not None:
             legs = merge(first + legs)
         self.fallbacks += out.fallback
@@ -563,11 +583,56 @@ class GeometricPlanner(KinematicPlanner):
     def _path(self, cs: CSpace, start: tuple, target: tuple) -> list[tuple[float, ...]]:
         """OMPL's path from the start to the goal's sliders at the free goal theta1
         nearest to the start's; [] if the start is not valid or none is found."""
+        pick = [cs.coords.index(c) for c in cs.search_coords]
         goals = [cs.coordinates(target[0], target[1], th) for th in self._goal_theta1(cs, target[0], start[2])]
         if not goals or not cs.valid(start[0], start[2]):
             return []
         self.searches += 1
-        return search(cs, cs.coordinates(*start), goals, self.time_limit, self.seed + self.searches)
+        q0 = cs.coordinates(*start)
+        path = search(cs, [q0[i] for i in pick], [[g[i] for i in pick] for g in goals], self.time_limit,
+                      self.seed + self.searches)
+        return cs.lift(path, start[1], target[1]) if path else []
+
+    def _reduce(self, stairs: Staircase, cs: CSpace, start: tuple, path: list) -> list[Leg] | None:
+        """The path's leaves. R3 first reduces the shoulder's path alone and makes the
+        platform's whole move in one place (:meth:`_platform_block`); otherwise alpha
+        follows the path."""
+        if not path:
+            return None
+        points = [cs.config(q) for q in waypoints(path)]
+        if self.model.has_base and self.model.has_platform:
+            legs = stairs.reduce(start, [(x, start[1], t) for x, _, t in points])
+            if legs is not None:
+                legs = self._platform_block(stairs, start, legs, points[-1][1] - start[1])
+                if legs is not None:
+                    return legs
+        return stairs.reduce(start, points)
+
+    def _platform_block(self, stairs: Staircase, start: tuple, legs: list[Leg], d_alpha: float) -> list[Leg] | None:
+        """Insert the manipulation strokes that move alpha by d_alpha into a plan of the
+        shoulder alone. The circles never touch the platform, so every leaf stays free
+        with alpha shifted; the block goes where its strokes (and, before the end, a
+        swing back to the junction's theta1) are free: at the end, at the start, or at
+        the first other junction that allows it."""
+        if abs(d_alpha) < 1e-12:
+            return legs
+        stairs._tube = None
+        junctions = [len(legs), 0] + list(range(1, len(legs)))
+        for k in junctions:
+            c = legs[k - 1].end if k else start
+            block = stairs.connect(c, (c[0], c[1] + d_alpha, c[2]))
+            if block is None:
+                continue
+            da = block[-1].end[1] - c[1] if block else 0.0      # d_alpha as the strokes realise it
+            if k < len(legs) and block:
+                back = Leg(Mode.FREE, block[-1].end, (c[0], c[1] + da, c[2]))
+                if not stairs.leg_free(back):
+                    continue
+                block = block + [back]
+            shift = [Leg(g.mode, (g.start[0], g.start[1] + da, g.start[2]),
+                         (g.end[0], g.end[1] + da, g.end[2])) for g in legs[k:]]
+            return merge(legs[:k] + block + shift)
+        return None
 
     def _grid_path(self, start: tuple, target: tuple) -> list[tuple[float, ...]]:
         """The fallback path: lm_envs.obstacles.grid_path (breadth first over cells, with

@@ -186,12 +186,14 @@ def test_staircase_of_a_hand_made_case_is_the_known_stroke():
     assert legs[0].start == start
     assert legs[0].end[0] == pytest.approx(0.3, abs=1e-12) and legs[0].end[2] == pytest.approx(th_b, abs=1e-12)
     # a goal beyond one side's span: two strokes with one swing back between them
-    # 2.5 m is beyond one side's span (1.53 m): a swing to the side's far end, the
-    # longest stroke, a swing back and the rest, as the farthest-waypoint rule gives
+    # 2.5 m is beyond one side's span (1.53 m): the farthest waypoint is the goal, in
+    # two equal strokes of 1.25 m, each after a swing back to where it fits
     legs = stairs.reduce(start, [(x, 0.0, t) for x, t in waypoints([(0.0, 1.0), (2.5, 1.0)])])
     assert [leg.mode for leg in legs] == [Mode.FREE, Mode.LOCOMOTION, Mode.FREE, Mode.LOCOMOTION]
-    assert legs[1].end[0] == pytest.approx(1.5, abs=1e-12)        # the farthest waypoint one stroke reaches
+    assert legs[1].end[0] == pytest.approx(1.25, abs=1e-12)
     assert legs[-1].end[0] == pytest.approx(2.5, abs=1e-12)
+    for leg in legs[1::2]:
+        assert planner.U(leg.end[2]) - planner.U(leg.start[2]) == pytest.approx(1.25, abs=1e-12)
 
 
 def test_merge_joins_leaves_of_one_family():
