@@ -22,17 +22,20 @@ def _rate(eps: Iterable[Episode]) -> float:
     return float(np.mean([e.success for e in eps]))
 
 
-def results_table(groups: Groups) -> str:
+def results_table(groups: Groups, obstacles: bool = False) -> str:
     """Success IQM over training seeds with a 95 % stratified-bootstrap CI, the same
-    for the oracle-normalised score, and the episode metrics; then success by goal
-    direction (a learner that learned one way only shows there)."""
+    for the oracle-normalised score, and the episode metrics (``obstacles``: also
+    robot-obstacle collision steps per episode and the share of episodes without
+    any); then success by goal direction (a learner that learned one way only shows
+    there)."""
     oracle_name = next((g for g in groups if g.startswith("oracle")), None)
     oracle_eps = groups[oracle_name][0] if oracle_name else None
     oracle_rate = _rate(oracle_eps) if oracle_eps is not None else float("nan")
     random_rate = _rate(groups["random"][0]) if "random" in groups else 0.0
     lines = ["| policy | seeds | success IQM [95 % CI] | oracle-normalised IQM [95 % CI] | final distance [m] | "
-             "time-to-goal [s] | time / oracle | mode switches | slip events | effort |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+             "time-to-goal [s] | time / oracle | mode switches | slip events | effort |"
+             + (" collision steps / ep | collision-free episodes |" if obstacles else ""),
+             "|---|---|---|---|---|---|---|---|---|---|" + ("---|---|" if obstacles else "")]
     for g, per_seed in groups.items():
         rates = np.array([[_rate(eps)] for eps in per_seed])
         point, lo, hi = stratified_bootstrap_ci(rates)
@@ -46,7 +49,8 @@ def results_table(groups: Groups) -> str:
                 norm = f"{n_point:.2f} [{n_lo:.2f}, {n_hi:.2f}]"
         lines.append(f"| {g} | {len(per_seed)} | {100 * point:.1f} % [{100 * lo:.1f}, {100 * hi:.1f}] | {norm} | "
                      f"{s['final_distance']:.3f} | {s['time_to_goal']:.1f} | {ratio} | {s['switches']:.1f} | "
-                     f"{s['slip_events']:.2f} | {s['effort']:.3f} |")
+                     f"{s['slip_events']:.2f} | {s['effort']:.3f} |"
+                     + (f" {s['collisions']:.1f} | {100 * s['collision_free']:.0f} % |" if obstacles else ""))
     table = "\n".join(lines)
     if oracle_eps is not None:
         table += (f"\n\noracle-normalised: (success - random) / (oracle - random), per training seed, with "
@@ -148,7 +152,8 @@ def read_episodes(path: str) -> dict[str, list[Episode]]:
         for row in csv.DictReader(fh):
             ep = Episode(row["policy"], int(row["seed"]), row["success"] == "True", float(row["distance"]),
                          float(row["time"]), int(row["steps"]), int(row["switches"]), int(row["slip_events"]),
-                         float(row["effort"]), float(row["goal_distance"]), int(row.get("goal_direction") or 0))
+                         float(row["effort"]), float(row["goal_distance"]), int(row.get("goal_direction") or 0),
+                         int(row.get("collisions") or 0))
             out.setdefault(ep.policy, {}).setdefault(ep.seed, ep)
     return {name: list(eps.values()) for name, eps in out.items()}
 

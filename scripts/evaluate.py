@@ -4,7 +4,7 @@
     python scripts/evaluate.py --env LMRobot-R1-v0 --policies oracle:stroke random \
         "agent:runs/LMRobot-R1-v0/ppo/seed*" --tasks 100 --out results/R1
 
-Policy specs (agents.policies): oracle:<stroke|bracket|feedback>, random, and
+Policy specs (agents.policies): oracle:<method> (baselines.ORACLE_METHODS), random, and
 agent:<path or glob> for saved agents and training run directories (ppo:/bc: check
 the recorded algo); each directory a glob matches is one training seed of its
 group. Every spec is loaded and checked before any episode runs. Every policy runs
@@ -22,6 +22,8 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+
+import gymnasium as gym
 
 import lm_envs  # noqa: F401
 from agents.config import episode_limit
@@ -63,7 +65,7 @@ def main() -> None:
             frames.setdefault(group, fr)
             if entry.agent is not None and os.path.isfile(os.path.join(entry.agent.path, "model.zip")) and not sampled:
                 run_dirs.setdefault(group, []).append(entry.agent.path)
-    table = results_table(groups)
+    table = results_table(groups, obstacles=bool(gym.spec(args.env).kwargs.get("obstacles") is not None))
     print(table)
     with open(os.path.join(args.out, "results.md"), "w") as fh:
         fh.write(f"{args.env}, {args.tasks} tasks (task set {args.task_set}), episode limit {limit}\n\n{table}\n")

@@ -2,7 +2,7 @@
 """Configuration-space figures of paper Sec. 3 with obstacles, as PNG.
 
     python scripts/plot_cspace.py --out docs
-    python scripts/plot_cspace.py --out docs --seed 3 --r3-seed 5
+    python scripts/plot_cspace.py --out docs --seed 3 --r3-seed 2
 
 Writes to --out:
 
@@ -159,8 +159,9 @@ def r3(seed: int, path: str, plt) -> None:
     xs, th = np.linspace(lo - 1.0, hi + 1.0, 120), np.linspace(0.3, math.pi - 0.3, 100)
     blocked = cs.obstacle_region(xs[None, :], th[:, None])
     ii, jj = np.nonzero(blocked)
-    for a in np.linspace(alo - 0.5, ahi + 0.5, 6):        # the cylinder along alpha
-        ax.scatter(xs[jj], np.full(len(jj), a), th[ii], s=1, color="tab:orange", alpha=0.08)
+    for a in np.linspace(alo - 0.5, ahi + 0.5, 4):        # the cylinder along alpha
+        ax.scatter(xs[jj][::3], np.full(len(jj), a)[::3], th[ii][::3], s=4, color="tab:orange", alpha=0.35, lw=0,
+                   depthshade=False)
     for leg in plan.legs:
         x, a, t = _leg_samples(model, planner, leg)
         ax.plot(x, a, t, color=LEG_COLOURS[leg.mode], lw=2)
@@ -179,7 +180,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--out", default="docs")
     ap.add_argument("--seed", type=int, default=3, help="the LMRobot-R1-Obstacles-v0 task of the staircase figure")
-    ap.add_argument("--r3-seed", type=int, default=5, help="the LMRobot-R3-Obstacles-v0 task of the R3 figure")
+    ap.add_argument("--r3-seed", type=int, default=2, help="the LMRobot-R3-Obstacles-v0 task of the R3 figure")
     args = ap.parse_args()
     matplotlib = require("matplotlib", "train", "plotting")
     matplotlib.use("Agg")
