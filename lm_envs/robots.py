@@ -11,7 +11,8 @@ _COMMON_ARGS = """
     gym.make("LMRobot-{r}-v0", control="mode", obs_format="flat", params=None,
              render_mode=None, goal_range=(0.05, 2.0), start_range=1.0,
              theta1_range=(0.6, pi - 0.6), tolerance=0.02, velocity_tolerance=0.01,
-             progress_weight=10.0, success_bonus=10.0, slip_weight=100.0, effort_weight=0.005)
+             progress_weight=10.0, success_bonus=10.0, slip_weight=100.0, effort_weight=0.005,
+             obstacles=None, collision_weight=1.0)
     ```
 
     * `control`: `"mode"` (contact-mode actions, default) or `"torque"` (raw joint
@@ -28,8 +29,16 @@ _COMMON_ARGS = """
     * `theta1_range`: start theta1, uniform [rad] on its part inside the edge
       guard and outside the fold band, with the foot on the surface.
     * `tolerance` [m], `velocity_tolerance` [m/s]: success thresholds.
-    * `progress_weight`, `success_bonus`, `slip_weight`, `effort_weight`: the
-      reward's weights (see Rewards).
+    * `progress_weight`, `success_bonus`, `slip_weight`, `effort_weight`,
+      `collision_weight`: the reward's weights (see Rewards).
+    * `obstacles`: `None` (no circles, no obstacle slots), a list of at most 3
+      circles `(x, y, r)` [m] in the world frame, `"random"` (a seeded
+      `lm_envs.ObstacleLayout` per reset: 1-3 circles on the arm's way, only layouts
+      the geometric planner's grid check can solve) or an `ObstacleLayout` (or a
+      dict of its fields). The links and the foot collide with the circles in
+      Pymunk; the ground, grooves and platform never do. With any setting but
+      `None`, `options={"obstacles": [...]}` sets one episode's circles.
+      `LMRobot-{r}-Obstacles-v0` is this env with `obstacles="random"`.
     Unknown arguments or values raise `ValueError` naming the valid choices.
 
     ## Version History
@@ -41,7 +50,8 @@ _COMMON_ARGS = """
       `get_state`/`set_state` restore exactly (solver caches included), envs
       pickle; reward weights are arguments and the reward terms are in `info`;
       `info["slip_event"]` is a step with more than 1 mm of slip (before: any
-      substep faster than 5 mm/s).
+      substep faster than 5 mm/s). Obstacles added (`obstacles`, `collision_weight`,
+      the `-Obstacles-v0` ids); `obstacles=None` envs are unchanged.
 """
 
 _COMMON_MODE = """
@@ -72,7 +82,9 @@ _COMMON_OBS_REWARD = """
     `lm_envs.observation` for the field order and `lm_envs.decode_observation(env,
     obs)` for named fields: slider positions and velocities, theta1, theta2 (wrapped
     to (-pi, pi]), their rates, foot height above the contact line, contact flag,
-    one-hot mode, goal and goal error. Units SI.
+    one-hot mode, goal and goal error. Units SI. With obstacles, 3 slots follow
+    (`obstacle{i}_dx` = x - xi, `_y`, `_r` [m], `_present` 1/0), also at the end of
+    the goal format's `observation`.
 
     ## Rewards
 
@@ -81,7 +93,8 @@ _COMMON_OBS_REWARD = """
     `-slip_weight` (100) per metre of foot slip, and `-effort_weight` (0.005) times
     `mean((tau1^2 + tau2^2) / tau_max^2)` over the substeps. Each term is in `info`
     (`reward_progress`, `reward_success`, `reward_slip`, `reward_effort`; they sum to
-    the reward). With `obs_format="goal"` the reward is
+    the reward). With obstacles also `-collision_weight` (1) per step with a
+    robot-obstacle contact (`reward_collision`). With `obs_format="goal"` the reward is
     `compute_reward(achieved, desired, info) = -d` (the terms are still reported).
     For HER (SB3's `HerReplayBuffer`), pass `max_episode_steps` (e.g. 400 for R1/R2,
     800 for R3, `agents.config.RL_EPISODE_STEPS`) and a `learning_starts` above it:
@@ -104,7 +117,9 @@ _COMMON_OBS_REWARD = """
     (`slip > lm_envs.SLIP_EVENT` = 1 mm, the slip events of the evaluation tables),
     `saturation` (smallest torque-cone scale this step, 1 = none), `torque` (last
     substep's joint torques [N*m]), `torque_peak` (max |tau_i| over the substeps),
-    `effort`, and the reward terms.
+    `effort`, and the reward terms. With obstacles: `collision` (a robot-obstacle
+    contact in this step's substeps) and `obstacle_clearance` (smallest robot-obstacle
+    distance at the step's end [m], negative when overlapping).
 
     ## State
 
