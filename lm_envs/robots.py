@@ -37,7 +37,7 @@ _COMMON_ARGS = """
       the geometric planner's grid check can solve) or an `ObstacleLayout` (or a
       dict of its fields). The links and the foot collide with the circles in
       Pymunk; the ground, grooves and platform never do. With any setting but
-      `None`, `options={"obstacles": [...]}` sets one episode's circles.
+      `None`, `options={{"obstacles": [...]}}` sets one episode's circles.
       `LMRobot-{r}-Obstacles-v0` is this env with `obstacles="random"`.
     Unknown arguments or values raise `ValueError` naming the valid choices.
 
