@@ -43,6 +43,8 @@ GEOMETRIC_END_DEVIATION = 0.04   # [rad] (hold_clearance executors)
 GEOMETRIC_DELTA_DEVIATION = 0.01  # [m]
 GEOMETRIC_START_DEVIATION = 0.03  # [rad]
 CLEARANCE_SWING_SPEED = 0.5  # [rad/s] theta1 rate of FREE legs held at the clearance (hold_clearance)
+RETRY_STEPS = 20         # steps a failed plan (a planner's solved=False) holds before the next attempt
+FOLD_LINK_COS = 0.3      # |cos(theta1 + theta2)| below which such a leg follows the S1 family instead
 HEIGHT_TOL = 0.005       # [m] ... which end within this of the clearance height
 SWITCH_TOL = 0.015       # [m] FeedbackExecutor: a segment this close is left for a bigger one (R3)
 
@@ -77,6 +79,7 @@ class Executor:
 
     def reset(self) -> None:
         self.plan: Plan | None = None
+        self.retry_in = 0
         self.plan_theta1 = 0.0
         self.started = False
         self.k = 0
@@ -104,6 +107,9 @@ class Executor:
         pos, goal, speed, mode_now, contact = self._read(f)
         if (all(abs(goal[s] - pos[s]) <= self.hold_tolerance for s in sliders) and speed < 0.5 * SPEED_TOL):
             self.plan = None
+            return self._hold(mode_now, contact)
+        if self.retry_in > 0:        # the last plan found nothing: hold, then try again
+            self.retry_in -= 1
             return self._hold(mode_now, contact)
         for _ in range(4):  # skip legs that are already done
             if self.plan is None or self.k >= len(self.plan.primitives):
@@ -145,6 +151,8 @@ class Executor:
         self.k = 0
         self.leg_steps = 0
         self.best_rem = math.inf
+        if not getattr(self.plan, "solved", True):   # no plan found (geometric): hold RETRY_STEPS
+            self.retry_in = RETRY_STEPS
         if not self.plan.primitives:  # nothing to do kinematically: hold
             self.plan.primitives.append(Primitive(Mode.FREE, float(f["theta1"])))
 
@@ -160,7 +168,14 @@ class Executor:
             if abs(aim - th1) < FREE_TOL and abs(h - m.params.clearance) < HEIGHT_TOL:
                 return None
             u1 = max(-CLEARANCE_SWING_SPEED, min(CLEARANCE_SWING_SPEED, FREE_SERVO_GAIN * (aim - th1)))
-            return encode_mode_action(m, Mode.FREE, (u1, clearance_rate(m, th1, th2, u1)))
+            if abs(math.cos(th1 + th2)) > FOLD_LINK_COS:
+                u2 = clearance_rate(m, th1, th2, u1)
+            else:   # link 2 near vertical (near the fold): the height cannot be held by theta2 alone;
+                # follow the S1 family (theta2_dot = -2 theta1_dot) and servo onto the clearance
+                th2_t = m.theta2_at_height(th1, m.params.clearance)
+                umax = m.params.u_max
+                u2 = max(-umax, min(umax, -2.0 * u1 + FREE_SERVO_GAIN * wrap_angle(th2_t - th2)))
+            return encode_mode_action(m, Mode.FREE, (u1, u2))
         if abs(prim.theta1 - th1) < FREE_TOL and abs(float(f["theta1_dot"])) < 0.3:
             return None
         umax = 0.75 * self.model.params.u_max

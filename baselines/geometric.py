@@ -48,10 +48,12 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from baselines.planner import STROKE_SHARE, KinematicPlanner, Plan, Primitive
-from lm_envs.obstacles import arm_clearance, clearance_at, grid_path
+from lm_envs.obstacles import (FOLD_SWING_MARGIN, arm_clearance, clearance_at, grid_path, hover_clearance,
+                               in_swing_band)
 from lm_envs.robot import Mode, RobotModel
 
 PLAN_MARGIN = 0.03        # [m] clearance every planned configuration keeps (the executor's tracking error)
+BACKOUT_STEP = 0.005      # [rad] resolution of the walk out of the margin (GeometricPlanner._nearest_valid)
 SEARCH_TIME = 0.25        # [s] OMPL time limit per search
 WAYPOINT_STEP = 0.05      # spacing of the path's waypoints (C-space units: m and rad)
 DENSE_STEP = 0.005        # [rad] theta1 spacing of the dense collision checks of a leaf
@@ -111,7 +113,8 @@ class CSpace:
         self.search_coords = tuple(c for c in self.coords if not (c == "alpha" and model.has_base))
         p = model.params
         self.theta_range = (p.edge_guard, math.pi - p.edge_guard)
-        self._fold = model.fold_limits()
+        f_lo, f_hi = model.fold_limits()
+        self._fold = (f_lo - FOLD_SWING_MARGIN, f_hi + FOLD_SWING_MARGIN)   # in_swing_band's
         self._lift = p.clearance
 
     def lift(self, path: Sequence[Sequence[float]], alpha0: float, alpha1: float) -> list[tuple[float, ...]]:
@@ -138,44 +141,26 @@ class CSpace:
         return tuple(d[c] for c in self.coords)
 
     def clearance(self, xi, th1) -> np.ndarray:
-        """Smallest distance [m] to the circles of the arm on S1 and of the arm with its
-        foot lifted straight up from there to half and to the full FREE clearance (the
-        lift-off and touch-down, and the swings, which hold the clearance), at shoulder
-        xi and theta1 of the S1 point (arrays broadcast); -inf in the fold band, which
-        neither strokes nor swings cross (lm_envs.obstacles.free_grid)."""
-        m = self.model
+        """lm_envs.obstacles.hover_clearance (the arm on S1 and lifted straight up from
+        there to half and the full FREE clearance) at shoulder xi and theta1 of the S1
+        point (arrays broadcast); -inf in the widened fold band and where lifting turns
+        theta1 into it (lm_envs.obstacles.in_swing_band: no stroke or swing goes there)."""
         th1 = np.asarray(th1, float)
-        out = arm_clearance(m, xi, th1, -2.0 * th1, self.circles)
-        for h in (0.5 * self._lift, self._lift):
-            a, b = self._lifted(th1, h)
-            out = np.minimum(out, arm_clearance(m, xi, a, b, self.circles))
-        fold = (th1 > self._fold[0]) & (th1 < self._fold[1])
-        return np.where(fold, -np.inf, out)
-
-    def _lifted(self, th1: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
-        """(theta1, theta2) with the foot ``h`` straight above its S1 point at th1, on the
-        same elbow branch (RobotModel.foot_ik, vectorised)."""
-        l = self.model.params.l
-        x = 2.0 * l * np.cos(th1)
-        half = np.arccos(np.minimum(np.hypot(x, h), 2.0 * l - 1e-9) / (2.0 * l))
-        base = np.arctan2(h, x)
-        ahead = th1 < 0.5 * math.pi
-        return np.where(ahead, base + half, base - half), np.where(ahead, -2.0 * half, 2.0 * half)
+        return np.where(in_swing_band(self.model, th1), -np.inf, hover_clearance(self.model, xi, th1, self.circles))
 
     def valid(self, xi: float, th1: float) -> bool:
         """One configuration (plain floats: OMPL's state validity checker)."""
         lo, hi = self.theta_range
-        if not lo <= th1 <= hi or self._fold[0] < th1 < self._fold[1]:
+        f_lo, f_hi = self._fold
+        if not lo <= th1 <= hi or f_lo < th1 < f_hi:
             return False
         m = self.model
-        if not self.circles:
-            return True
-        if clearance_at(m, xi, th1, -2.0 * th1, self.circles) <= self.margin:
+        if self.circles and clearance_at(m, xi, th1, -2.0 * th1, self.circles) <= self.margin:
             return False
         x = 2.0 * m.params.l * math.cos(th1)
         for h in (0.5 * self._lift, self._lift):
             a, b = m.foot_ik(x, h, behind=th1 > 0.5 * math.pi)
-            if clearance_at(m, xi, a, b, self.circles) <= self.margin:
+            if f_lo < a < f_hi or (self.circles and clearance_at(m, xi, a, b, self.circles) <= self.margin):
                 return False
         return True
 
@@ -384,10 +369,12 @@ class Staircase:
         if self._table is None:
             return self.cs.clearance(xi, th) > self.cs.margin
         x0, t0, free = self._table
-        i = np.clip(np.rint((th - t0) / TABLE_DTH).astype(int), 0, free.shape[0] - 1)
+        u = (th - t0) / TABLE_DTH
+        lo = np.clip(np.floor(u).astype(int), 0, free.shape[0] - 1)
+        hi = np.clip(lo + 1, 0, free.shape[0] - 1)
         j = np.clip(np.rint((xi - x0) / TABLE_DX).astype(int), 0, free.shape[1] - 1) if free.shape[1] > 1 else 0
         inside = (xi >= x0 - 0.5 * TABLE_DX) & (xi <= x0 + (free.shape[1] - 0.5) * TABLE_DX) | (free.shape[1] == 1)
-        return free[i, j] & inside
+        return (free[lo, j] | free[hi, j]) & inside        # optimistic between two rows: the dense check decides
 
     def _close(self, end: tuple[float, float, float], target: tuple[float, float, float],
                legs: list[Leg]) -> list[Leg] | None:
@@ -643,8 +630,7 @@ class GeometricPlanner(KinematicPlanner):
             return []
         n = len(cells)
         pts = [(x, start[1] + (target[1] - start[1]) * k / max(1, n - 1), th) for k, (x, th) in enumerate(cells)]
-        pts[0] = start
-        pts[-1] = (target[0], target[1], pts[-1][2])
+        pts = [start] + pts[1:-1] + [(target[0], target[1], cells[-1][1])]    # exact ends, at least two
         cs = CSpace(self.model, self.obstacles)
         return [cs.coordinates(*p) for p in pts]
 
@@ -659,17 +645,25 @@ class GeometricPlanner(KinematicPlanner):
         return [float(t) for t in th]
 
     def _nearest_valid(self, cs: CSpace, c: tuple) -> tuple | None:
-        """The measured state inside the margin (the physics drifted): the nearest
-        valid theta1 on its side at the same sliders, which the path then starts from."""
+        """The measured state inside the margin (the physics drifted, or a start next to
+        the fold): the nearest valid theta1 at the same sliders that a swing reaches
+        without touching a circle (walking from c's theta1 in BACKOUT_STEP steps over
+        the collision-free arm, on its side of the fold), which the path then starts from."""
         g = self.model.params.edge_guard
         f_lo, f_hi = self.model.fold_limits()
-        lo, hi = (g, f_lo) if c[2] < 0.5 * math.pi else (f_hi, math.pi - g)
-        th = np.linspace(lo, hi, 200)
-        ok = cs.clearance(np.full(th.shape, c[0]), th) > cs.margin
-        if not ok.any():
-            return None
-        th = th[ok]
-        return c[0], c[1], float(th[np.argmin(np.abs(th - c[2]))])
+        lo, hi = (g, f_lo) if c[2] < 0.5 * math.pi else (f_hi, math.pi - g)     # never across the fold
+        best = None
+        for sign in (1.0, -1.0):
+            th = c[2] + sign * np.arange(0.0, math.pi, BACKOUT_STEP)
+            th = th[(th >= lo) & (th <= hi)]
+            if not len(th):
+                continue
+            touching = arm_clearance(self.model, c[0], th, -2.0 * th, cs.circles) <= 0.0
+            reach = th[:int(np.argmax(touching))] if touching.any() else th
+            ok = np.nonzero(cs.clearance(np.full(reach.shape, c[0]), reach) > cs.margin)[0]
+            if len(ok) and (best is None or abs(reach[ok[0]] - c[2]) < abs(best - c[2])):
+                best = float(reach[ok[0]])
+        return None if best is None else (c[0], c[1], best)
 
     def _primitives(self, legs: Sequence[Leg]) -> list[Primitive]:
         out = []

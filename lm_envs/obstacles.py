@@ -41,6 +41,7 @@ NO_OBSTACLE = 1.0e3         # [m] obstacle_clearance reported when there are no 
 # most |d xi| + 2 l |d theta1|; half of it is the margin)
 GRID_DX = 0.04              # [m]
 GRID_DTH = 0.03             # [rad]
+FOLD_SWING_MARGIN = 0.05    # [rad] strokes and swings keep theta1 this much farther from the fold band
 GRID_OVERSHOOT = 0.5        # [m] the grid spans the shoulder's way plus this on both sides
 MIN_STROKE_SPAN = 0.15      # [m of delta] a usable contact stroke moves the slider at least this
 SOLVABLE_CLEARANCE = 0.03   # [m] clearance beyond the grid's own margin (the geometric planner's PLAN_MARGIN)
@@ -130,6 +131,53 @@ def s1_clearance(model: RobotModel, xi: Any, th1: Any, circles: Sequence[tuple[f
     return arm_clearance(model, xi, th1, -2.0 * th1, circles)
 
 
+def lifted(model: RobotModel, th1: Any, height: float) -> tuple[np.ndarray, np.ndarray]:
+    """(theta1, theta2) with the foot ``height`` straight above its S1 point at th1, on
+    the same elbow branch (RobotModel.foot_ik, vectorised): where lift-off and
+    touch-down move the arm, and the swings at the FREE clearance."""
+    th1 = np.asarray(th1, float)
+    l = model.params.l
+    x = 2.0 * l * np.cos(th1)
+    half = np.arccos(np.minimum(np.hypot(x, height), 2.0 * l - 1e-9) / (2.0 * l))
+    base = np.arctan2(height, x)
+    ahead = th1 < 0.5 * math.pi
+    return np.where(ahead, base + half, base - half), np.where(ahead, -2.0 * half, 2.0 * half)
+
+
+def hover_clearance(model: RobotModel, xi: Any, th1: Any, circles: Sequence[tuple[float, float, float]]
+                    ) -> np.ndarray:
+    """Smallest distance [m] to the circles of the arm on S1 at (xi, th1) and of the
+    arm with its foot lifted straight up from there to half and to the full FREE
+    clearance (:func:`lifted`): the configurations a stroke, a lift-off, a touch-down
+    and a swing at the clearance pass through at that S1 point."""
+    th1 = np.asarray(th1, float)
+    out = s1_clearance(model, xi, th1, circles)
+    for h in (0.5 * model.params.clearance, model.params.clearance):
+        a, b = lifted(model, th1, h)
+        out = np.minimum(out, arm_clearance(model, xi, a, b, circles))
+    return out
+
+
+def in_swing_band(model: RobotModel, th1: Any) -> np.ndarray:
+    """Where no stroke or swing near the surface goes: the fold band
+    (RobotModel.fold_limits) widened by FOLD_SWING_MARGIN, for the S1 point th1 or for
+    the arm lifted from it (lifting next to the fold turns theta1 into the band).
+
+    A swing across the fold at the clearance cannot keep the foot up (on S1 the foot
+    is under the shoulder at theta1 = pi/2; measured: the FREE servo stalls, or swings
+    the foot 2 m up over the shoulder), and next to the band link 2 is near vertical
+    and a swing tracks the clearance worst (measured: the foot 3.6 cm above it at
+    theta1 = 1.77). So a task stays on its start's side, away from the band."""
+    th1 = np.asarray(th1, float)
+    f_lo, f_hi = model.fold_limits()
+    lo, hi = f_lo - FOLD_SWING_MARGIN, f_hi + FOLD_SWING_MARGIN
+    band = (th1 > lo) & (th1 < hi)
+    for h in (0.5 * model.params.clearance, model.params.clearance):
+        a, _ = lifted(model, th1, h)
+        band |= (a > lo) & (a < hi)
+    return band
+
+
 def _contact_rows(model: RobotModel, th: np.ndarray) -> np.ndarray:
     """Rows where a contact stroke may go with two rows to spare on each side (the
     planners keep their strokes inside the guards by a few hundredths of a radian)."""
@@ -140,22 +188,16 @@ def free_grid(model: RobotModel, circles: Sequence[tuple[float, float, float]], 
               margin: float | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(xs, th, free, contact): a grid over shoulder x in [x_lo, x_hi] (one column at
     0 for R2) and theta1 in [edge_guard, pi - edge_guard]; ``free[i, j]`` where the arm
-    on S1 at (xs[j], th[i]) keeps ``margin`` (default :func:`grid_margin`) from every
-    circle, outside the fold band; ``contact[i]`` where a contact stroke may go
-    (RobotModel.contact_theta1_ok).
-
-    The fold band (RobotModel.fold_limits) is not free: a stroke brakes before it, and
-    a swing across it near the surface cannot keep the clearance (at theta1 = pi/2 the
-    S1 arm has the foot under the shoulder; measured: the FREE servo stalls there, or
-    swings the foot 2 m up over the shoulder), so a task stays on its start's side."""
+    on S1 at (xs[j], th[i]), and lifted from there (:func:`hover_clearance`), keeps
+    ``margin`` (default :func:`grid_margin`) from every circle, outside
+    :func:`in_swing_band`; ``contact[i]`` where a contact stroke may go
+    (RobotModel.contact_theta1_ok)."""
     p = model.params
     if margin is None:
         margin = grid_margin(model)
     th = np.arange(p.edge_guard, math.pi - p.edge_guard + 1e-9, GRID_DTH)
     xs = np.arange(x_lo, x_hi + GRID_DX, GRID_DX) if model.has_base else np.array([0.0])
-    lo, hi = model.fold_limits()
-    sides = (th <= lo) | (th >= hi)
-    free = (s1_clearance(model, xs[None, :], th[:, None], circles) > margin) & sides[:, None]
+    free = (hover_clearance(model, xs[None, :], th[:, None], circles) > margin) & ~in_swing_band(model, th)[:, None]
     return xs, th, free, _contact_rows(model, th)
 
 
@@ -178,9 +220,12 @@ def grid_path(model: RobotModel, circles: Sequence[tuple[float, float, float]], 
     xs, th, free, contact = free_grid(model, circles, min(x0, x1) - GRID_OVERSHOOT, max(x0, x1) + GRID_OVERSHOOT,
                                       margin)
     th0 = float(start["theta1"])
-    side = (th <= th0 + 0.5 * GRID_DTH) if th0 < 0.5 * math.pi else (th >= th0 - 0.5 * GRID_DTH)
-    i0 = int(np.argmin(np.where(side & free.any(axis=1), np.abs(th - th0), np.inf)))   # a row of its side
     j0 = int(np.argmin(np.abs(xs - x0)))
+    side = (th <= th0 + 0.5 * GRID_DTH) if th0 < 0.5 * math.pi else (th >= th0 - 0.5 * GRID_DTH)
+    i0 = int(np.argmin(np.where(side & free[:, j0], np.abs(th - th0), np.inf)))   # the nearest free row of its side
+    between = np.linspace(th0, th[i0], max(2, math.ceil(abs(th[i0] - th0) / 0.005) + 1))
+    if np.any(hover_clearance(model, x0, between, circles) <= 0.0):
+        return None                       # the start cannot swing out of the band without a touch
     j1 = int(np.argmin(np.abs(xs - x1)))
     if not free[i0, j0]:
         return None
