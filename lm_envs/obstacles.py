@@ -32,7 +32,7 @@ MAX_OBSTACLES = 3           # slots of the observation (padded and flagged)
 OBSTACLE_FIELDS = ("dx", "y", "r", "present")   # per slot: x - xi (relative to the shoulder), y, r, 1/0
 LINK_RADIUS = 0.01          # [m] collision radius of the link segments (thin rods)
 MIN_GROUND_GAP = 0.05       # [m] a circle's lowest point must be this far above the contact line
-START_MARGIN = 0.05         # [m] a circle must keep this from the arm at the start
+START_MARGIN = 0.05         # [m] a circle must keep this from the arm at the start (and lifted from it)
 COLLISION_WEIGHT = 1.0      # reward penalty per step with a robot-obstacle contact (env kwarg)
 NO_OBSTACLE = 1.0e3         # [m] obstacle_clearance reported when there are no circles
 
@@ -359,7 +359,7 @@ class ObstacleLayout:
             for xb, yb, rb in circles[:i]:
                 if math.hypot(xa - xb, ya - yb) < ra + rb:
                     return None
-        if float(s1_clearance(model, x0, th0, circles)) < START_MARGIN:
+        if float(hover_clearance(model, x0, th0, circles)) < START_MARGIN:   # at the start and lifted from it
             return None
         return tuple(sorted(circles))
 
