@@ -114,6 +114,8 @@ class Executor:
         for _ in range(4):  # skip legs that are already done
             if self.plan is None or self.k >= len(self.plan.primitives):
                 self._replan(f, pos, goal, contact and mode_now != Mode.FREE)
+                if self.retry_in > 0:      # no plan found: hold where it is (in contact if it is)
+                    return self._hold(mode_now, contact)
             prim = self.plan.primitives[self.k]
             self.leg_steps += 1
             action = (self._free(prim, f) if prim.mode == Mode.FREE

@@ -222,6 +222,8 @@ def grid_path(model: RobotModel, circles: Sequence[tuple[float, float, float]], 
     th0 = float(start["theta1"])
     j0 = int(np.argmin(np.abs(xs - x0)))
     side = (th <= th0 + 0.5 * GRID_DTH) if th0 < 0.5 * math.pi else (th >= th0 - 0.5 * GRID_DTH)
+    if not (side & free[:, j0]).any():
+        return None                       # no free row on the start's side of the fold
     i0 = int(np.argmin(np.where(side & free[:, j0], np.abs(th - th0), np.inf)))   # the nearest free row of its side
     between = np.linspace(th0, th[i0], max(2, math.ceil(abs(th[i0] - th0) / 0.005) + 1))
     if np.any(hover_clearance(model, x0, between, circles) <= 0.0):
