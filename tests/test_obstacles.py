@@ -285,3 +285,18 @@ def test_geometric_oracle_on_200_obstacle_tasks(robot):
 def test_geometric_oracle_on_200_default_tasks(robot):
     success, _, _ = _success_and_hits(f"LMRobot-{robot}-v0", 200)
     assert success >= 0.99
+
+
+def test_swing_band_covers_the_fold_and_lifts_into_it():
+    from lm_envs.obstacles import FOLD_SWING_MARGIN, in_swing_band, lifted
+    model = RobotModel("R1", RobotParams())
+    lo, hi = model.fold_limits()
+    assert in_swing_band(model, 0.5 * math.pi) and in_swing_band(model, hi + 0.5 * FOLD_SWING_MARGIN)
+    assert not in_swing_band(model, 1.0) and not in_swing_band(model, 2.3)
+    th = np.linspace(0.3, math.pi - 0.3, 400)
+    a, _ = lifted(model, th, model.params.clearance)
+    lifted_in = (a > lo - FOLD_SWING_MARGIN) & (a < hi + FOLD_SWING_MARGIN)
+    assert np.all(in_swing_band(model, th)[lifted_in])            # lifting next to the fold turns into it
+    assert lifted_in.sum() > ((th > lo - FOLD_SWING_MARGIN) & (th < hi + FOLD_SWING_MARGIN)).sum()
+    x, y = model.foot(0.0, float(a[100]), float(lifted(model, th[100], 0.02)[1]))
+    assert y == pytest.approx(0.02, abs=1e-12) and x == pytest.approx(2 * math.cos(th[100]), abs=1e-12)
