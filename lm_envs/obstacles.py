@@ -214,7 +214,6 @@ def grid_path(model: RobotModel, circles: Sequence[tuple[float, float, float]], 
     theta1 alone (a swing in FREE, or a manipulation stroke: the shoulder stays),
     theta1 with the shoulder (a locomotion stroke) only between contact rows.
     None if the goal's column is not reached (R2: its one column, any contact row)."""
-    p = model.params
     x0 = float(start.get("xi", 0.0))
     x1 = float(goal.get("xi", x0))
     xs, th, free, contact = free_grid(model, circles, min(x0, x1) - GRID_OVERSHOOT, max(x0, x1) + GRID_OVERSHOOT,
@@ -261,13 +260,14 @@ def solvable(model: RobotModel, circles: Sequence[tuple[float, float, float]], s
     """Whether the task can be done without touching the circles: :func:`grid_path`
     reaches the goal's shoulder position (R1, R3) and, if the platform must move (R2,
     R3), the free contact cells of some shoulder position on that path hold a
-    manipulation stroke of at least MIN_STROKE_SPAN."""
+    manipulation stroke of at least MIN_STROKE_SPAN. (Those cells may lie on either
+    side of the fold; on the start's side alone 20 of R2's first 200 layouts would
+    fail it, all of which the geometric planner solves with shorter strokes.)"""
     path = grid_path(model, circles, start, goal, margin)
     if path is None:
         return False
     if not model.has_platform:
         return True
-    x0 = float(start.get("xi", 0.0))
     lo = min(x for x, _ in path)
     xs, th, free, contact = free_grid(model, circles, lo, max(x for x, _ in path), margin)
     return _has_manipulation_stroke(model, free & contact[:, None], th)

@@ -27,7 +27,7 @@ import os
 import gymnasium as gym
 import numpy as np
 
-import lm_envs  # noqa: F401
+import lm_envs  # noqa: F401  (registers the envs)
 from baselines.geometric import CSpace, GeometricPlanner, point_cobstacle
 from lm_envs.extras import require
 from lm_envs.robot import Mode, RobotModel

@@ -4,9 +4,10 @@
     python scripts/trace_episode.py --env LMRobot-R3-v0 --policy agent:agents/pretrained/LMRobot-R3-v0 --task 3
 
 Prints, every ``--every`` steps and at the end: the agent's action (mode scores, then
-u, in the agent's interface), the env's mode, the slider errors, and the action the
-feedback oracle (make_oracle(env, "feedback"), the BC expert) would take in the same state,
-mapped into the agent's interface. This is how the README's mean-action deadlocks
+u, in the agent's interface), the env's mode, the slider errors (obstacle ids: the
+robot-obstacle clearance and collisions), and the action an oracle (``--oracle``,
+default the feedback oracle, the BC expert; ``geometric`` on obstacle tasks) would take
+in the same state, mapped into the agent's interface. This is how the README's mean-action deadlocks
 were read (docs/experiments.md). ``--policy`` takes one spec of
 scripts/evaluate.py (agent:<directory>); ``--sampled`` draws actions.
 """
@@ -28,6 +29,8 @@ from baselines import make_oracle
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--env", default="LMRobot-R1-v0")
+    ap.add_argument("--oracle", default="feedback", help="the oracle whose labels are shown (mode control: "
+                    "feedback, stroke, bracket, geometric)")
     ap.add_argument("--policy", required=True, help="agent:<saved agent or run directory> (one agent)")
     ap.add_argument("--task", type=int, default=0, help="task k of --task-set (reset seed as evaluate.py)")
     ap.add_argument("--task-set", type=int, default=0)
@@ -46,16 +49,16 @@ def main() -> None:
     iface = AgentInterface(args.env, entries[0].agent.env_wrapper)
     env = gym.make(args.env, max_episode_steps=episode_limit(args.env))
     base = env.unwrapped
-    names = obs_fields(base.model.name)
+    names = obs_fields(base.model.name, base.has_obstacles)
     errors = [i for i, n in enumerate(names) if n.endswith("_error")]
-    oracle = make_oracle(args.env, "feedback")
+    oracle = make_oracle(args.env, args.oracle)
     seed = task_seed(args.task_set, args.task)
     raw, info = env.reset(seed=seed)
     if args.sampled:
         import torch
         torch.manual_seed(seed)
     print(f"{name} on {args.env} task {args.task} (reset seed {seed}); action = mode scores "
-          f"{[m.name for m in base.modes]} then u; oracle = the feedback oracle's label")
+          f"{[m.name for m in base.modes]} then u; oracle = the {args.oracle} oracle's label")
     t = 0
     while True:
         action, _ = policy.predict(iface.observation(raw), deterministic=not args.sampled)
@@ -64,7 +67,9 @@ def main() -> None:
         raw, reward, terminated, truncated, info = env.step(iface.env_action(raw, action))
         if t % args.every == 0 or terminated or truncated:
             err = " ".join(f"{names[i]}={shown[i]:+.3f}" for i in errors)
-            print(f"t={t:4d} mode={info['mode'].name:12s} {err}  agent={np.round(action, 2)}  "
+            near = (f" clearance={info['obstacle_clearance']:.3f}{' COLLISION' if info['collision'] else ''}"
+                    if "collision" in info else "")
+            print(f"t={t:4d} mode={info['mode'].name:12s} {err}{near}  agent={np.round(action, 2)}  "
                   f"oracle={np.round(label, 2)}")
         t += 1
         if terminated or truncated:

@@ -8,7 +8,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-import lm_envs  # noqa: F401
+import lm_envs  # noqa: F401  (registers the envs)
 from agents.wrappers import MirrorSymmetry
 from baselines import make_oracle
 from baselines.geometric import (CSpace, GeometricPlanner, Leg, Staircase, merge, point_cobstacle, waypoints)
