@@ -19,6 +19,7 @@ Rejected layouts are resampled from the same generator.
 """
 from __future__ import annotations
 
+import functools
 import math
 from collections import deque
 from dataclasses import dataclass
@@ -181,7 +182,12 @@ def in_swing_band(model: RobotModel, th1: Any) -> np.ndarray:
 def _contact_rows(model: RobotModel, th: np.ndarray) -> np.ndarray:
     """Rows where a contact stroke may go with two rows to spare on each side (the
     planners keep their strokes inside the guards by a few hundredths of a radian)."""
-    return np.array([all(model.contact_theta1_ok(float(t) + k * GRID_DTH) for k in (-2, -1, 0, 1, 2)) for t in th])
+    return np.array(_contact_rows_of(model, tuple(th.tolist())))
+
+
+@functools.lru_cache(maxsize=64)
+def _contact_rows_of(model: RobotModel, th: tuple[float, ...]) -> tuple[bool, ...]:
+    return tuple(all(model.contact_theta1_ok(t + k * GRID_DTH) for k in (-2, -1, 0, 1, 2)) for t in th)
 
 
 def free_grid(model: RobotModel, circles: Sequence[tuple[float, float, float]], x_lo: float, x_hi: float,
@@ -230,29 +236,33 @@ def grid_path(model: RobotModel, circles: Sequence[tuple[float, float, float]], 
     j1 = int(np.argmin(np.abs(xs - x1)))
     if not free[i0, j0]:
         return None
-    rows, cols = free.shape
-    parent = {(i0, j0): None}
-    queue = deque([(i0, j0)])
-    end = None
+    cells = _breadth_first(free.tolist(), contact.tolist(), (i0, j0), j1)
+    return None if cells is None else [(float(xs[j]), float(th[i])) for i, j in cells]
+
+
+def _breadth_first(free: list, contact: list, start: tuple[int, int], goal_col: int) -> list | None:
+    """Cells from ``start`` to the first cell of ``goal_col`` in a contact row, breadth
+    first (plain lists: this runs at every reset of an obstacle env). Moves: one row up
+    or down; from a contact row also to the neighbouring columns, into contact rows."""
+    rows, cols = len(free), len(free[0])
+    parent = {start: None}
+    queue = deque([start])
     while queue:
-        i, j = queue.popleft()
-        if j == j1 and contact[i]:
-            end = (i, j)
-            break
+        i, j = cur = queue.popleft()
+        if j == goal_col and contact[i]:
+            cells = []
+            while cur is not None:
+                cells.append(cur)
+                cur = parent[cur]
+            return cells[::-1]
         moves = [(i + 1, j), (i - 1, j)]
         if contact[i]:
             moves += [(i + di, j + dj) for dj in (-1, 1) for di in (-1, 0, 1)]
         for a, b in moves:
-            if 0 <= a < rows and 0 <= b < cols and free[a, b] and (b == j or contact[a]) and (a, b) not in parent:
+            if 0 <= a < rows and 0 <= b < cols and free[a][b] and (b == j or contact[a]) and (a, b) not in parent:
                 parent[(a, b)] = (i, j)
                 queue.append((a, b))
-    if end is None:
-        return None
-    cells = []
-    while end is not None:
-        cells.append(end)
-        end = parent[end]
-    return [(float(xs[j]), float(th[i])) for i, j in reversed(cells)]
+    return None
 
 
 def solvable(model: RobotModel, circles: Sequence[tuple[float, float, float]], start: dict[str, float],
