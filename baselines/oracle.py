@@ -18,7 +18,7 @@
   filter and half-cone braking set a stroke's timing, so the time-optimal profile
   can only be flown in torque control (``ORACLE_CONTROL``).
 
-The kinematic oracles act through contact-mode actions (``control="mode"``).
+The kinematic and geometric oracles act through contact-mode actions (``control="mode"``).
 """
 from __future__ import annotations
 
@@ -233,8 +233,9 @@ def make_oracle(env: Any, method: str = "stroke", sizing: str = "exact") -> Batc
     """The oracle ``method`` (one of ``ORACLE_METHODS``) for an env id
     ('LMRobot-R3-v0', 'R3'), an env, a Gymnasium vector env or an SB3 VecEnv: it
     uses that env's ``RobotParams`` and success tolerance (an id: its registered
-    kwargs). The kinematic oracles act through contact-mode actions
-    (``control="mode"``), the dynamic one through torques (``control="torque"``),
+    kwargs). The kinematic and geometric oracles act through contact-mode actions
+    (``control="mode"``; the geometric one reads the circles of an obstacle env from
+    its observation), the dynamic one through torques (``control="torque"``),
     always the raw env's action space (not an agent wrapper's). An env id with the
     dynamic oracle is taken in torque control (``oracle_env_kwargs``)."""
     if method not in ORACLE_METHODS:
