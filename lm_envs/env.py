@@ -391,7 +391,9 @@ class LMRobotEnv(gym.Env):
         if self.obs_format == "goal":
             reward = float(self._goal_reward(obs["achieved_goal"], obs["desired_goal"], info))
         else:
-            reward = sum(terms.values())
+            reward = terms["reward_progress"] + terms["reward_slip"] + terms["reward_effort"] + terms["reward_success"]
+            if self.has_obstacles:
+                reward += terms["reward_collision"]
         self._prev_distance = dist
         self._last_info = info
         if self.render_mode == "human":
