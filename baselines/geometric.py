@@ -185,6 +185,26 @@ def point_cobstacle(model: RobotModel, px: float, py: float, th1: np.ndarray) ->
     return x1, x2
 
 
+def leaf_u(model: RobotModel, th1: np.ndarray) -> np.ndarray:
+    """U(theta1) = -2 l cos theta1 + r theta1, vectorised: delta = U + const on a
+    transfer leaf (RobotModel.delta_change is U(to) - U(from))."""
+    p = model.params
+    return -2.0 * p.l * np.cos(th1) + p.foot_radius * th1
+
+
+def leg_samples(model: RobotModel, leg: Leg, step: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(xi, alpha, theta1) along a leaf, theta1 every ``step`` at most (transit: the
+    sliders stay; transfer: delta follows U, split by the mode)."""
+    (x0, a0, t0), (_, _, t1) = leg.start, leg.end
+    n = max(2, math.ceil(abs(t1 - t0) / step) + 1)
+    th = np.linspace(t0, t1, n)
+    if leg.mode == Mode.FREE:
+        return np.full(n, x0), np.full(n, a0), th
+    sx, sa = model.split(leg.mode)
+    du = leaf_u(model, th) - leaf_u(model, th[:1])
+    return x0 + sx * du, a0 + sa * du, th
+
+
 # ---------------------------------------------------------------------- search
 def search(cspace: CSpace, start: Sequence[float], goals: Sequence[Sequence[float]],
            time_limit: float = SEARCH_TIME, seed: int = 0) -> list[tuple[float, ...]]:
@@ -291,14 +311,8 @@ class Staircase:
 
     def samples(self, leg: Leg, step: float) -> tuple[np.ndarray, np.ndarray]:
         """(xi, theta1) along a leaf, theta1 every ``step`` at most."""
-        (x0, _, t0), (_, _, t1) = leg.start, leg.end
-        n = max(2, math.ceil(abs(t1 - t0) / step) + 1)
-        th = np.linspace(t0, t1, n)
-        if leg.mode == Mode.FREE:
-            return np.full(n, x0), th
-        sx, _ = self.model.split(leg.mode)
-        u = -2.0 * self.model.params.l * np.cos(th) + self.model.params.foot_radius * th
-        return x0 + sx * (u - u[0]), th
+        xi, _, th = leg_samples(self.model, leg, step)
+        return xi, th
 
     def transfer(self, mode: Mode, c: tuple[float, float, float], th_to: float) -> Leg:
         """The transfer leaf of ``mode`` from configuration c to theta1 = th_to."""
@@ -349,8 +363,7 @@ class Staircase:
         ok = np.all(self._table_free(xs, tr) & self._in_tube(xs, tr), axis=1)
         tf = starts[:, None] + (ends - starts)[:, None] * k
         sx, _ = self.model.split(mode)
-        p = self.model.params
-        u = -2.0 * p.l * np.cos(tf) + p.foot_radius * tf
+        u = leaf_u(self.model, tf)
         xf = xi + sx * (u - u[:, :1])
         ok &= np.all(self._table_free(xf, tf) & self._in_tube(xf, tf), axis=1)
         return ok

@@ -28,7 +28,7 @@ import gymnasium as gym
 import numpy as np
 
 import lm_envs  # noqa: F401  (registers the envs)
-from baselines.geometric import CSpace, GeometricPlanner, point_cobstacle
+from baselines.geometric import CSpace, GeometricPlanner, leg_samples, point_cobstacle
 from lm_envs.extras import require
 from lm_envs.robot import Mode, RobotModel
 from lm_envs.params import RobotParams
@@ -123,7 +123,7 @@ def staircase(seed: int, path: str, plt) -> None:
         p = np.array(plan.path)
         ax.plot(p[:, 0], p[:, 1], "k--", lw=1, label="OMPL path (RRTConnect, simplified)")
     for leg in plan.legs:
-        x, _, t = _leg_samples(model, planner, leg)
+        x, _, t = leg_samples(model, leg, 0.02)
         ax.plot(x, t, color=LEG_COLOURS[leg.mode], lw=2.2)
     for mode in (Mode.FREE, Mode.LOCOMOTION):
         ax.plot([], [], color=LEG_COLOURS[mode], lw=2.2, label=("transit" if mode == Mode.FREE else "transfer")
@@ -137,16 +137,6 @@ def staircase(seed: int, path: str, plt) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
-
-
-def _leg_samples(model: RobotModel, planner: GeometricPlanner, leg) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    (x0, a0, t0), (_, _, t1) = leg.start, leg.end
-    t = np.linspace(t0, t1, 60)
-    if leg.mode == Mode.FREE:
-        return np.full_like(t, x0), np.full_like(t, a0), t
-    du = np.array([planner.U(v) for v in t]) - planner.U(t0)
-    sx, sa = model.split(leg.mode)
-    return x0 + sx * du, a0 + sa * du, t
 
 
 def r3(seed: int, path: str, plt) -> None:
@@ -163,7 +153,7 @@ def r3(seed: int, path: str, plt) -> None:
         ax.scatter(xs[jj][::3], np.full(len(jj), a)[::3], th[ii][::3], s=4, color="tab:orange", alpha=0.35, lw=0,
                    depthshade=False)
     for leg in plan.legs:
-        x, a, t = _leg_samples(model, planner, leg)
+        x, a, t = leg_samples(model, leg, 0.02)
         ax.plot(x, a, t, color=LEG_COLOURS[leg.mode], lw=2)
     for mode in (Mode.FREE, Mode.LOCOMOTION, Mode.MANIPULATION):
         ax.plot([], [], [], color=LEG_COLOURS[mode], lw=2, label=mode.name)
