@@ -214,7 +214,7 @@ def env_facts(env: Any) -> tuple[RobotModel, float, str, tuple]:
         shape = (len(model.modes) + 2,) if control == "mode" else None
         return model, float(kwargs.get("tolerance", DEFAULT_TOLERANCE)), control, shape
     unwrapped = getattr(env, "unwrapped", None)
-    if isinstance(getattr(unwrapped, "model", None), RobotModel):
+    if isinstance(getattr(unwrapped, "model", None), RobotModel) and not isinstance(unwrapped, gym.vector.VectorEnv):
         return unwrapped.model, float(unwrapped.tolerance), unwrapped.control, env.action_space.shape
     get_attr = getattr(env, "get_attr", None)
     if get_attr is not None:         # Gymnasium VectorEnv or SB3 VecEnv

@@ -10,7 +10,7 @@ Importing the package registers ``LMRobot-R1-v0``, ``LMRobot-R2-v0`` and
 """
 from __future__ import annotations
 
-from gymnasium.envs.registration import WrapperSpec, register, registry
+from gymnasium.envs.registration import register, registry
 
 from lm_envs.env import DEFAULT_TOLERANCE, DEFAULT_VELOCITY_TOLERANCE, SLIP_EVENT
 from lm_envs.obstacles import MAX_OBSTACLES, ObstacleLayout
@@ -30,14 +30,13 @@ MAX_EPISODE_STEPS = {"R1": 1500, "R2": 1500, "R3": 4000}
 ENV_IDS = tuple(f"LMRobot-{r}-v0" for r in ("R1", "R2", "R3"))
 OBSTACLE_ENV_IDS = tuple(f"LMRobot-{r}-Obstacles-v0" for r in ("R1", "R2", "R3"))
 
-for _robot, _cls in (("R1", "R1Env"), ("R2", "R2Env"), ("R3", "R3Env")):
+for _robot, _cls, _vec in (("R1", "R1Env", "R1VectorEnv"), ("R2", "R2Env", "R2VectorEnv"),
+                          ("R3", "R3Env", "R3VectorEnv")):
     _id = f"LMRobot-{_robot}-v0"
     if _id not in registry:
         register(id=_id, entry_point=f"lm_envs.robots:{_cls}",
-                 max_episode_steps=MAX_EPISODE_STEPS[_robot],
-                 additional_wrappers=(WrapperSpec("GoalEnvAPI", "lm_envs.wrappers:GoalEnvAPI", {}),))
+                 vector_entry_point=f"lm_envs.vector:{_vec}", max_episode_steps=MAX_EPISODE_STEPS[_robot])
     _id = f"LMRobot-{_robot}-Obstacles-v0"
     if _id not in registry:
         register(id=_id, entry_point=f"lm_envs.robots:{_cls}", kwargs={"obstacles": "random"},
-                 max_episode_steps=MAX_EPISODE_STEPS[_robot],
-                 additional_wrappers=(WrapperSpec("GoalEnvAPI", "lm_envs.wrappers:GoalEnvAPI", {}),))
+                 vector_entry_point=f"lm_envs.vector:{_vec}", max_episode_steps=MAX_EPISODE_STEPS[_robot])

@@ -46,6 +46,7 @@ typedef struct {
     double m, m_inv, i, i_inv; Vect cog; Vect p, v, f; double a, w, t;
     double transform[6]; void *userData;
     Vect v_bias; double w_bias;
+    void *space; void *shapeList; void *arbiterList; void *constraintList;
 } Body;
 typedef struct {
     int iterations; Vect gravity; double damping; double idleSpeedThreshold; double sleepTimeThreshold;

@@ -79,6 +79,44 @@ def allocate(l: float, mu_eff: float, preload: float, tau_max: float,
     return fx, fy, t1, t2, 1.0
 
 
+# Plain-float forms of the model's hot geometry: RobotModel's methods call them, and
+# the batched controller kernel (lm_envs._kernel) compiles the same functions.
+def jacobian_of(l: float, th1: float, th2: float) -> tuple[float, float, float, float]:
+    """d(foot)/d(th1, th2) as (dx/dth1, dx/dth2, dy/dth1, dy/dth2) for links of length l."""
+    s1, c1 = math.sin(th1), math.cos(th1)
+    s12, c12 = math.sin(th1 + th2), math.cos(th1 + th2)
+    return (-l * s1 - l * s12, -l * s12, l * c1 + l * c12, l * c12)
+
+
+def contact_torques_of(l: float, th1: float, th2: float, fx: float, fy: float) -> tuple[float, float]:
+    """tau = -J^T f for the force (fx, fy) of the surface on the foot."""
+    jx1, jx2, jy1, jy2 = jacobian_of(l, th1, th2)
+    return -(jx1 * fx + jy1 * fy), -(jx2 * fx + jy2 * fy)
+
+
+def theta2_at_height_of(l: float, th1: float, height: float) -> float:
+    """theta2 putting the foot centre ``height`` above the contact line, on S1's branch."""
+    s = max(-1.0, min(1.0, height / l - math.sin(th1)))
+    th12 = math.asin(s) if math.cos(th1) >= 0.0 else -math.pi - math.asin(s)
+    return wrap_angle(th12 - th1)
+
+
+def max_contact_fx_of(l: float, mu_eff: float, preload: float, tau_max: float, th1: float,
+                      sign: float) -> float:
+    """Largest |f_x| in direction ``sign`` that :func:`allocate` realises unsaturated on S1 at theta1."""
+    th2 = wrap_angle(-2.0 * th1)
+    # tau_i(|fx|) = a_i |fx| + b_i, affine in |fx| along the allocation rule
+    t1a, t2a = contact_torques_of(l, th1, th2, math.copysign(1.0, sign), 1.0 / mu_eff)
+    t1b, t2b = contact_torques_of(l, th1, th2, 0.0, preload)
+    best = math.inf
+    for a, b in ((t1a, t1b), (t2a, t2b)):
+        if a > 1e-12:
+            best = min(best, (tau_max - b) / a)
+        elif a < -1e-12:
+            best = min(best, (tau_max + b) / (-a))
+    return max(0.0, best)
+
+
 @dataclass(frozen=True)
 class RobotModel:
     """Geometry, strata, modes and contact mechanics of one of R1, R2, R3."""
@@ -189,10 +227,7 @@ class RobotModel:
 
     def jacobian(self, th1: float, th2: float) -> tuple[float, float, float, float]:
         """d(foot)/d(th1, th2) as (dx/dth1, dx/dth2, dy/dth1, dy/dth2)."""
-        l = self.params.l
-        s1, c1 = math.sin(th1), math.cos(th1)
-        s12, c12 = math.sin(th1 + th2), math.cos(th1 + th2)
-        return (-l * s1 - l * s12, -l * s12, l * c1 + l * c12, l * c12)
+        return jacobian_of(self.params.l, th1, th2)
 
     def foot_acceleration_bias(self, th1: float, th2: float, w1: float, w2: float) -> tuple[float, float]:
         """J' q': the foot centre's acceleration (x, y) [m/s^2] relative to the
@@ -267,10 +302,7 @@ class RobotModel:
     def theta2_at_height(self, th1: float, height: float) -> float:
         """theta2 that puts the foot centre ``height`` above the contact line at
         theta1, on the branch of S1 (height 0 gives s1_theta2)."""
-        l = self.params.l
-        s = max(-1.0, min(1.0, height / l - math.sin(th1)))
-        th12 = math.asin(s) if math.cos(th1) >= 0.0 else -math.pi - math.asin(s)
-        return wrap_angle(th12 - th1)
+        return theta2_at_height_of(self.params.l, th1, height)
 
     def theta2_rate_at_constant_height(self, th1: float, th2: float, th1_dot: float) -> float:
         """theta2_dot that keeps the foot height constant while theta1 turns at th1_dot
@@ -297,8 +329,7 @@ class RobotModel:
     def contact_torques(self, th1: float, th2: float, fx: float, fy: float) -> tuple[float, float]:
         """Joint torques that hold the force (fx, fy) of the surface on the foot:
         tau = -J^T f (massless links, ERRATA Sec. 5)."""
-        jx1, jx2, jy1, jy2 = self.jacobian(th1, th2)
-        return -(jx1 * fx + jy1 * fy), -(jx2 * fx + jy2 * fy)
+        return contact_torques_of(self.params.l, th1, th2, fx, fy)
 
     def allocate_contact_force(self, th1: float, th2: float, fx_wanted: float
                                ) -> tuple[float, float, float, float, float]:
@@ -312,18 +343,7 @@ class RobotModel:
         """Largest |f_x| in direction ``sign`` that allocate_contact_force realises
         without saturation on S1 at theta1 (a lower bound on what physics allows)."""
         p = self.params
-        th2 = self.s1_theta2(th1)
-        mu_eff = (1.0 - p.cone_margin) * p.mu
-        # tau_i(|fx|) = a_i |fx| + b_i, affine in |fx| along the allocation rule
-        t1a, t2a = self.contact_torques(th1, th2, math.copysign(1.0, sign), 1.0 / mu_eff)
-        t1b, t2b = self.contact_torques(th1, th2, 0.0, p.preload)
-        best = math.inf
-        for a, b in ((t1a, t1b), (t2a, t2b)):
-            if a > 1e-12:
-                best = min(best, (p.tau_max - b) / a)
-            elif a < -1e-12:
-                best = min(best, (p.tau_max + b) / (-a))
-        return max(0.0, best)
+        return max_contact_fx_of(p.l, (1.0 - p.cone_margin) * p.mu, p.preload, p.tau_max, th1, sign)
 
     def accel_bounds(self, s: float, mass: float) -> tuple[float, float]:
         """Exact friction-cone/torque bounds (u_min, u_max) on d2(delta)/dt2

@@ -9,8 +9,11 @@ class GoalEnvAPI(gym.Wrapper, RecordConstructorArgs):
     """Expose a goal-format env's ``compute_reward`` at the top of the wrapper stack.
 
     Gymnasium 1.x wrappers no longer forward attributes, so after ``gym.make`` the
-    ``compute_reward`` of ``obs_format="goal"`` sat below TimeLimit, where SB3's
-    ``check_env`` (which calls ``env.compute_reward``) could not see it. With
+    ``compute_reward`` of ``obs_format="goal"`` sits below TimeLimit, where SB3's
+    ``check_env`` (which calls ``env.compute_reward``) cannot see it:
+    ``check_env(GoalEnvAPI(gym.make(id, obs_format="goal")))``. (HER reaches it
+    through ``get_wrapper_attr``; the registrations do not add this wrapper, since
+    ``gym.make_vec`` refuses a native batch for ids with extra wrappers.) With
     ``obs_format="flat"`` this wrapper adds nothing (no ``compute_reward``: SB3 must
     not take a flat env for a goal env).
     """

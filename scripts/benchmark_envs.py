@@ -1,11 +1,14 @@
 #!/usr/bin/env python
 """Env steps/s per robot and control mode, against the raw Pymunk cost of the
-same scene measured in the same run. Prints a Markdown table.
+same scene measured in the same run. Prints Markdown tables: the single env, then
+the batched env of ``gym.make_vec`` (steps/s per env and in total, N = 1, 8, 32, 128).
 
-    python scripts/benchmark_envs.py [--steps 3000]
+    python scripts/benchmark_envs.py [--steps 3000] [--batch-steps 20000]
 
-ratio = (time of one env.step) / (substeps x time of one bare space.step): the
-Python cost around the physics (controller, observation, info).
+ratio = (time of one env step) / (substeps x time of one bare physics step): the
+cost around the physics (controller, observation, info); 1.0 is physics alone. The
+single env is compared with Pymunk's ``space.step`` called from Python, the batch
+with Chipmunk's ``cpSpaceStep`` called from compiled code (the physics alone).
 """
 from __future__ import annotations
 
@@ -27,9 +30,43 @@ def bare_substep_cost(env: gym.Env, n: int) -> float:
     return (time.perf_counter() - t0) / n
 
 
+def bare_c_substep_cost(vec, n: int) -> float:
+    """Seconds per cpSpaceStep of the batch's scenes called from compiled code (no Python at all)."""
+    from lm_envs import _kernel
+
+    _kernel.bare_physics(vec._H[:1], vec.envs[0].params.dt, 1)      # compile outside the timing
+    t0 = time.perf_counter()
+    _kernel.bare_physics(vec._H, vec.envs[0].params.dt, n)
+    return (time.perf_counter() - t0) / (n * vec.num_envs)
+
+
+def batched_rows(env_id: str, control: str, sizes: tuple[int, ...], total: int) -> list[tuple]:
+    """(N, env steps/s per env, total env steps/s, ratio to bare physics) of the batched env."""
+    rows = []
+    for n in sizes:
+        vec = gym.make_vec(env_id, n, vectorization_mode="vector_entry_point", control=control)
+        vec.action_space.seed(0)
+        vec.reset(seed=0)
+        vec.step(vec.action_space.sample())          # compile (or load) the kernel outside the timing
+        steps = max(20, total // n)
+        actions = [vec.action_space.sample() for _ in range(steps)]
+        t0 = time.perf_counter()
+        for a in actions:
+            vec.step(a)
+        per_env = (time.perf_counter() - t0) / (steps * n)
+        vec.reset(seed=0)
+        sub = vec.envs[0].params.substeps
+        raw = bare_c_substep_cost(vec, max(100, total * sub // (4 * n)))
+        rows.append((n, 1.0 / (per_env * n), 1.0 / per_env, per_env / (raw * sub)))
+        vec.close()
+    return rows
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--steps", type=int, default=3000, help="env steps per configuration")
+    ap.add_argument("--batch-steps", type=int, default=20000, help="env steps (over all N envs) per batch size")
+    ap.add_argument("--sizes", type=int, nargs="+", default=[1, 8, 32, 128], help="batch sizes N")
     args = ap.parse_args()
     rows = []
     for env_id in lm_envs.ENV_IDS:
@@ -55,6 +92,13 @@ def main() -> None:
         print(f"| {env_id} | {control} | {sps:,.0f} | {raw_us:.1f} | {ratio:.2f} |")
     print(f"\n{lm_envs.RobotParams().substeps} substeps per env step "
           f"({lm_envs.RobotParams().physics_hz} Hz physics, {lm_envs.RobotParams().control_hz} Hz control)")
+    print("\nBatched env (gym.make_vec, vectorization_mode='vector_entry_point'):\n")
+    print("| env | control | N | env steps/s per env | total env steps/s | per-env step / (substeps x cpSpaceStep) |")
+    print("|---|---|---|---|---|---|")
+    for env_id in lm_envs.ENV_IDS:
+        for control in ("torque", "mode"):
+            for n, per_env, total, ratio in batched_rows(env_id, control, tuple(args.sizes), args.batch_steps):
+                print(f"| {env_id} | {control} | {n} | {per_env:,.0f} | {total:,.0f} | {ratio:.2f} |", flush=True)
 
 
 if __name__ == "__main__":

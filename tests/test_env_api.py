@@ -204,15 +204,21 @@ def test_human_render_opens_window_lazily():
 
 
 @pytest.mark.parametrize("env_id", ENV_IDS)
-def test_goal_env_passes_sb3_check_env_as_users_call_it(env_id):
-    """SB3's checker calls env.compute_reward on what gym.make returns; a flat env
-    must not look like a goal env."""
+def test_goal_env_passes_sb3_check_env(env_id):
+    """SB3's checker calls env.compute_reward on the env it is given: a goal env made by
+    gym.make passes with GoalEnvAPI on top (Gymnasium 1.x wrappers do not forward
+    attributes; the registrations carry no extra wrapper, as gym.make_vec's native
+    batch requires); HER finds it through get_wrapper_attr. A flat env must not look
+    like a goal env."""
     from stable_baselines3.common.env_checker import check_env
 
-    goal = gym.make(env_id, obs_format="goal")
+    from lm_envs.wrappers import GoalEnvAPI
+
+    goal = GoalEnvAPI(gym.make(env_id, obs_format="goal"))
     check_env(goal)
     assert callable(goal.compute_reward)
-    flat = gym.make(env_id)
+    assert callable(gym.make(env_id, obs_format="goal").get_wrapper_attr("compute_reward"))
+    flat = GoalEnvAPI(gym.make(env_id))
     check_env(flat)
     assert not hasattr(flat, "compute_reward")
 

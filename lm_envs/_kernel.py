@@ -1,0 +1,639 @@
+"""The low-level controller of :mod:`lm_envs.controller`, compiled, for many robots at once.
+
+:class:`lm_envs.vector.LMRobotVectorEnv` steps N robots per env step with one call
+of :func:`step_batch`: a numba-compiled loop that, for each robot, runs the
+controller's substeps and calls Chipmunk's ``cpSpaceStep`` on that robot's own
+space directly, with no Python in between. It is the same controller, statement
+for statement (same expressions in the same order, ``math`` functions from the
+same C library, no fast-math), so each robot follows exactly the trajectory of a
+single env with the same actions: ``tests/test_vector.py`` checks it bit for bit
+on all robots and both controls.
+
+How the compiled code reaches Chipmunk:
+
+* functions that take and return scalars (``cpSpaceStep``, ``cpBodySetTorque``,
+  ``cpSimpleMotorSetRate``, ``cpConstraintGetImpulse``,
+  ``cpConstraintSetMaxForce``) are called through ``ctypes`` pointers to the
+  same C entry points Pymunk calls;
+* fields without such accessors (a body's angle, velocity and position; a
+  brake's anchor; the contact arbiters of link 2) are loaded and stored at the
+  offsets of :mod:`lm_envs._chipmunk`, whose layouts are verified against
+  Pymunk's getters (:func:`check_layout`).
+
+Per robot, the controller's state (mode, phase, touch-down point, the force
+filter, the brakes) lives in a row of float arrays (``C_*`` columns) that the
+vector env copies to and from the robot's :class:`LowLevelController` whenever
+Python code needs it (reset, ``call``, rendering).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+try:
+    import numba
+    import llvmlite.binding as llvm
+    from llvmlite import ir
+    from numba import types
+    from numba.extending import intrinsic, overload, register_jitable
+except ImportError as e:  # pragma: no cover - numba is a dependency of lm_envs
+    raise ImportError("the batched env (gym.make_vec) needs numba: pip install 'numba>=0.60'") from e
+import pymunk
+from pymunk._chipmunk import ffi as _pffi
+from pymunk._chipmunk import lib as _cp
+
+from lm_envs import _chipmunk
+from lm_envs.controller import (APPROACH_GAIN, APPROACH_HEIGHT, CLEARANCE_GAIN, CONTACT_GAP, DLS_DAMPING,
+                                FORCE_FILTER, LOST_CONTACT_GAP, TOUCH_GAP, _BRANCH_COS, Phase)
+from lm_envs.robot import (Mode, allocate, contact_torques_of, jacobian_of, max_contact_fx_of, theta2_at_height_of,
+                           wrap_angle)
+
+_JIT = dict(cache=True)
+
+
+@overload(math.fmod)
+def _fmod(x, y):
+    """math.fmod in compiled code (numba lacks it): np.fmod, exact like C's fmod."""
+    return lambda x, y: np.fmod(x, y)
+
+
+# the model's plain-float geometry, compiled from its own source where the kernel calls it
+for _f in (allocate, wrap_angle, jacobian_of, contact_torques_of, theta2_at_height_of, max_contact_fx_of):
+    register_jitable(_f)
+_allocate, _wrap, _max_fx, _theta2_at_height = allocate, wrap_angle, max_contact_fx_of, theta2_at_height_of
+
+# ----------------------------------------------------------- raw memory access
+_PTR = {"f8": ir.DoubleType(), "i8": ir.IntType(64), "i4": ir.IntType(32)}
+
+
+def _loader(kind: str, nbtype):
+    @intrinsic
+    def load(typingctx, addr):
+        def codegen(context, builder, signature, args):
+            return builder.load(builder.inttoptr(args[0], _PTR[kind].as_pointer()))
+        return nbtype(types.int64), codegen
+    return load
+
+
+_load_f8 = _loader("f8", types.float64)
+_load_i8 = _loader("i8", types.int64)
+_load_i4 = _loader("i4", types.int32)
+
+
+@intrinsic
+def _store_f8(typingctx, addr, value):
+    def codegen(context, builder, signature, args):
+        builder.store(args[1], builder.inttoptr(args[0], _PTR["f8"].as_pointer()))
+        return context.get_dummy_value()
+    return types.void(types.int64, types.float64), codegen
+
+
+def _c_function(name: str, signature):
+    """A Chipmunk entry point callable from compiled code: Pymunk's own C function,
+    bound by name (pointers are passed as int64, as the ABI passes them)."""
+    llvm.add_symbol(name, int(_pffi.cast("uintptr_t", _pffi.addressof(_cp, name))))
+    return types.ExternalFunction(name, signature)
+
+
+_space_step = _c_function("cpSpaceStep", types.void(types.int64, types.float64))
+_set_torque = _c_function("cpBodySetTorque", types.void(types.int64, types.float64))
+_set_rate = _c_function("cpSimpleMotorSetRate", types.void(types.int64, types.float64))
+_impulse = _c_function("cpConstraintGetImpulse", types.float64(types.int64))
+_set_max_force = _c_function("cpConstraintSetMaxForce", types.void(types.int64, types.float64))
+
+_off = _chipmunk._ffi.offsetof
+B_P, B_V, B_A, B_W = _off("Body", "p"), _off("Body", "v"), _off("Body", "a"), _off("Body", "w")
+B_ARBITERS = _off("Body", "arbiterList")
+PIVOT_ANCHOR_A = _off("PivotJoint", "anchorA")
+A_SHAPE_A, A_SHAPE_B = _pffi.offsetof("cpArbiter", "a"), _pffi.offsetof("cpArbiter", "b")
+A_BODY_A = _pffi.offsetof("cpArbiter", "body_a")
+A_NEXT_A, A_NEXT_B = _pffi.offsetof("cpArbiter", "thread_a"), _pffi.offsetof("cpArbiter", "thread_b")
+A_COUNT, A_CONTACTS, A_N = (_pffi.offsetof("cpArbiter", f) for f in ("count", "contacts", "n"))
+CONTACT_SIZE = _pffi.sizeof("struct cpContact")
+C_JN, C_JT = _pffi.offsetof("struct cpContact", "jnAcc"), _pffi.offsetof("struct cpContact", "jtAcc")
+
+# ------------------------------------------------------------- array columns
+# H (int64 handles): Chipmunk pointers of a robot's scene (0 where it has none)
+H_SPACE, H_LINK1, H_LINK2, H_BASE, H_PLAT, H_MOTOR1, H_MOTOR2, H_BBRAKE, H_PBRAKE, H_FOOT, H_SURF = range(11)
+N_HANDLES = 11
+# C (float64): the controller's state
+C_MODE, C_PHASE, C_TDX, C_APP1, C_APP2, C_FXF, C_BBRAKED, C_PBRAKED = range(8)
+N_CTL = 8
+# P (float64): parameters shared by the batch
+(P_L, P_R, P_DT, P_HZ, P_TAU, P_MU_EFF, P_PRELOAD, P_KVEL, P_GRAV, P_FOLD, P_EDGE, P_SUBSTEPS, P_UMAX,
+ P_CLEAR, P_LIFT, P_BRAKE_F, P_STAB, P_HOLD, P_LINK_M, P_HAS_BASE, P_HAS_PLAT, P_F_ALPHA, P_INV_TAU2) = range(23)
+N_PARAMS = 23
+# M (float64, one row per Mode value): reduced mass, base released, platform released
+M_RED, M_BASE_REL, M_PLAT_REL = range(3)
+# S (float64): the step's statistics (lm_envs.controller.StepStats)
+(S_SLIP, S_CSUB, S_SAT, S_FOLD, S_EDGE, S_T1, S_T2, S_PK1, S_PK2, S_EFFORT, S_LOST) = range(11)
+N_STATS = 11
+# X (float64): the state after the step (Scene.read, foot height, Scene.contact)
+(X_XI, X_XI_DOT, X_ALPHA, X_ALPHA_DOT, X_TH1, X_TH2, X_W1, X_W2, X_H, X_TOUCH, X_FT, X_FN) = range(12)
+N_STATE = 12
+
+_CONTACT, _FREE, _TOUCHDOWN, _LIFTOFF = int(Phase.CONTACT), int(Phase.FREE), int(Phase.TOUCHDOWN), int(Phase.LIFTOFF)
+_MODE_FREE = int(Mode.FREE)
+
+
+def params_row(model) -> np.ndarray:
+    """The P row of a robot model (its RobotParams and structure)."""
+    p = model.params
+    row = np.zeros(N_PARAMS)
+    row[[P_L, P_R, P_DT, P_HZ, P_TAU]] = p.l, p.foot_radius, p.dt, p.physics_hz, p.tau_max
+    row[[P_MU_EFF, P_PRELOAD, P_KVEL, P_GRAV]] = (1.0 - p.cone_margin) * p.mu, p.preload, p.k_vel, p.gravity
+    row[[P_FOLD, P_EDGE, P_SUBSTEPS, P_UMAX]] = p.fold_guard, p.edge_guard, p.substeps, p.u_max
+    row[[P_CLEAR, P_LIFT, P_BRAKE_F, P_STAB]] = p.clearance, p.lift_speed, p.brake_force, float(p.stabiliser)
+    row[P_HOLD] = float(p.stabiliser or model.name == "R3")
+    row[[P_LINK_M, P_HAS_BASE, P_HAS_PLAT]] = p.link_mass, float(model.has_base), float(model.has_platform)
+    row[P_F_ALPHA] = min(1.0, p.dt / FORCE_FILTER)
+    row[P_INV_TAU2] = 1.0 / (p.tau_max * p.tau_max)
+    return row
+
+
+def modes_table(model) -> np.ndarray:
+    """The M table: per Mode value, (reduced mass, base released, platform released)."""
+    table = np.zeros((len(Mode), 3))
+    for m in model.contact_modes:
+        base, plat = model.released(m)
+        table[int(m)] = model.reduced_mass(m), float(base), float(plat)
+    return table
+
+
+def _address(cdata) -> int:
+    return int(_pffi.cast("intptr_t", cdata)) if cdata is not None else 0
+
+
+def handles_row(scene) -> np.ndarray:
+    """The H row of a Scene."""
+    row = np.zeros(N_HANDLES, dtype=np.int64)
+    row[H_SPACE], row[H_LINK1], row[H_LINK2] = _address(scene.c_space), _address(scene.c_link1), _address(scene.c_link2)
+    row[H_BASE], row[H_PLAT] = _address(scene.c_base), _address(scene.c_platform)
+    row[H_MOTOR1], row[H_MOTOR2] = _address(scene.c_motor1), _address(scene.c_motor2)
+    for col, brake in ((H_BBRAKE, scene.base_brake), (H_PBRAKE, scene.platform_brake)):
+        row[col] = _address(brake._constraint) if brake is not None else 0
+    row[H_FOOT], row[H_SURF] = _address(scene.foot._shape), _address(scene.surface_shape._shape)
+    return row
+
+
+def read_controller(ctl, row: np.ndarray) -> None:
+    """Copy a LowLevelController's state (and its scene's brakes) into a C row."""
+    row[C_MODE], row[C_PHASE] = int(ctl.mode), int(ctl.phase)
+    row[C_TDX] = math.nan if ctl.touchdown_x is None else ctl.touchdown_x
+    row[C_APP1], row[C_APP2] = ctl._approach_target
+    row[C_FXF] = ctl.fx_filtered
+    row[C_BBRAKED], row[C_PBRAKED] = float(ctl.scene.base_braked), float(ctl.scene.platform_braked)
+
+
+def write_controller(row: np.ndarray, ctl) -> None:
+    """Copy a C row back into the LowLevelController and its scene's brake flags."""
+    ctl.mode, ctl.phase = Mode(int(row[C_MODE])), Phase(int(row[C_PHASE]))
+    ctl.touchdown_x = None if math.isnan(row[C_TDX]) else float(row[C_TDX])
+    ctl._approach_target = (float(row[C_APP1]), float(row[C_APP2]))
+    ctl.fx_filtered = float(row[C_FXF])
+    ctl.scene.base_braked, ctl.scene.platform_braked = bool(row[C_BBRAKED]), bool(row[C_PBRAKED])
+
+
+def check_layout() -> None:
+    """Verify the offsets this module reads beyond :func:`lm_envs._chipmunk.check_layout`
+    (a body's arbiter list, the arbiter fields) on a probe contact; raise RuntimeError
+    naming the mismatch."""
+    _chipmunk.check_layout()
+    space = pymunk.Space()
+    space.gravity = (0.0, -10.0)
+    ball = pymunk.Body(1.0, math.inf)
+    ball.position = (0.0, 0.99)
+    disc = pymunk.Circle(ball, 1.0)
+    ground = pymunk.Segment(space.static_body, (-5.0, 0.0), (5.0, 0.0), 0.0)
+    disc.friction = ground.friction = 1.0
+    space.add(ball, disc, ground)
+    space.step(0.01)
+    arbs = []
+    ball.each_arbiter(lambda a: arbs.append((a._arbiter, a.total_impulse, a.shapes)))
+    body = _address(ball._body)
+    ok = len(arbs) == 1 and _address(arbs[0][0]) == _read_i8(body + B_ARBITERS)
+    if ok:
+        arb = _address(arbs[0][0])
+        ok = (_read_i8(arb + A_SHAPE_A) in (_address(disc._shape), _address(ground._shape))
+              and _read_i8(arb + A_BODY_A) in (body, _address(space.static_body._body))
+              and _read_i4(arb + A_COUNT) == _pffi.cast("cpArbiter *", arb).count)
+    if ok:
+        fx, fy = contact_impulse(body, _address(disc._shape), _address(ground._shape))
+        imp, shapes = arbs[0][1], arbs[0][2]
+        sign = 1.0 if shapes[0] is disc else -1.0
+        ok = (fx, fy) == (sign * imp.x, sign * imp.y) and fy != 0.0
+    space.remove(ball, disc, ground)
+    if not ok:
+        raise RuntimeError(f"the batched env reads Chipmunk's cpBody and cpArbiter fields of pymunk 7.x; this "
+                           f"pymunk {pymunk.version} lays them out differently. Install 'pymunk>=7,<8' or report it.")
+
+
+@numba.njit(**_JIT)
+def _read_i8(addr):
+    return _load_i8(addr)
+
+
+@numba.njit(**_JIT)
+def _read_i4(addr):
+    return _load_i4(addr)
+
+
+@numba.njit(**_JIT)
+def contact_impulse(body, foot, surface):
+    """(x, y) impulse of the surface on the foot over the last substep, summed over the
+    foot-surface arbiters of ``body`` (as Scene.contact sums arbiter.total_impulse)."""
+    ix = 0.0
+    iy = 0.0
+    arb = _load_i8(body + B_ARBITERS)
+    while arb != 0:
+        a = _load_i8(arb + A_SHAPE_A)
+        b = _load_i8(arb + A_SHAPE_B)
+        if (a == foot and b == surface) or (a == surface and b == foot):
+            nx = _load_f8(arb + A_N)
+            ny = _load_f8(arb + A_N + 8)
+            sx = 0.0
+            sy = 0.0
+            con = _load_i8(arb + A_CONTACTS)
+            for i in range(_load_i4(arb + A_COUNT)):
+                jn = _load_f8(con + i * CONTACT_SIZE + C_JN)
+                jt = _load_f8(con + i * CONTACT_SIZE + C_JT)
+                sx = sx + (nx * jn - ny * jt)
+                sy = sy + (nx * jt + ny * jn)
+            # cpArbiterTotalImpulse is -sum in the arbiter's (a, b) order: the impulse on a
+            if a == foot:
+                ix += -sx
+                iy += -sy
+            else:
+                ix += sx
+                iy += sy
+        if _load_i8(arb + A_BODY_A) == body:
+            arb = _load_i8(arb + A_NEXT_A)
+        else:
+            arb = _load_i8(arb + A_NEXT_B)
+    return ix, iy
+
+
+# ------------------------------------------------------------ brakes and phases
+@numba.njit(**_JIT)
+def _set_brakes(h, c, P, base_braked, platform_braked):
+    """Scene.set_brakes without explicit anchors: a newly engaged brake holds where its slider is."""
+    for col, body_col, flag_col, braked in ((H_BBRAKE, H_BASE, C_BBRAKED, base_braked),
+                                            (H_PBRAKE, H_PLAT, C_PBRAKED, platform_braked)):
+        brake = h[col]
+        if brake == 0:
+            c[flag_col] = 0.0
+            continue
+        if braked and c[flag_col] == 0.0:
+            body = h[body_col]
+            _store_f8(brake + PIVOT_ANCHOR_A, _load_f8(body + B_P))
+            _store_f8(brake + PIVOT_ANCHOR_A + 8, _load_f8(body + B_P + 8))
+        _set_max_force(brake, P[P_BRAKE_F] if braked else 0.0)
+        c[flag_col] = 1.0 if braked else 0.0
+
+
+@numba.njit(**_JIT)
+def _apply_phase_actuation(h, c, P, M):
+    """LowLevelController._apply_phase_actuation: motors on outside CONTACT, brakes per brakes_for."""
+    phase = int(c[C_PHASE])
+    mode = int(c[C_MODE])
+    f = P[P_TAU] if phase != _CONTACT else 0.0
+    _set_max_force(h[H_MOTOR1], f)
+    _set_max_force(h[H_MOTOR2], f)
+    has_base, has_plat = P[P_HAS_BASE] != 0.0, P[P_HAS_PLAT] != 0.0
+    if phase == _CONTACT and mode != _MODE_FREE:
+        bb = has_base and not M[mode, M_BASE_REL] != 0.0
+        pb = has_plat and not M[mode, M_PLAT_REL] != 0.0
+    else:
+        hold = P[P_HOLD] != 0.0
+        bb = has_base and hold
+        pb = has_plat and hold
+    _set_brakes(h, c, P, bb, pb)
+
+
+@numba.njit(**_JIT)
+def _set_phase(h, c, P, M, phase):
+    """LowLevelController._set_phase (a touch-down picks its point and approach configuration)."""
+    c[C_FXF] = 0.0
+    if phase == _TOUCHDOWN:
+        l = P[P_L]
+        a1 = _load_f8(h[H_LINK1] + B_A)
+        x = l * math.cos(a1) + l * math.cos(_load_f8(h[H_LINK2] + B_A))
+        x_max = 2.0 * l * math.cos(P[P_EDGE])
+        side = math.copysign(1.0, x if x != 0.0 else math.cos(a1))
+        tdx = side * max(P[P_FOLD], min(x_max, abs(x)))
+        c[C_TDX] = tdx
+        th1_t = math.acos(tdx / (2.0 * l))
+        c[C_APP1] = th1_t
+        c[C_APP2] = _theta2_at_height(l, th1_t, P[P_CLEAR])
+    c[C_PHASE] = phase
+    _apply_phase_actuation(h, c, P, M)
+
+
+@numba.njit(**_JIT)
+def _set_mode(h, c, P, M, mode):
+    """LowLevelController.set_mode."""
+    c[C_MODE] = mode
+    phase = int(c[C_PHASE])
+    if mode == _MODE_FREE:
+        if phase == _CONTACT or phase == _TOUCHDOWN:
+            _set_phase(h, c, P, M, _LIFTOFF)
+        else:
+            _apply_phase_actuation(h, c, P, M)
+    else:
+        if phase == _FREE or phase == _LIFTOFF:
+            _set_phase(h, c, P, M, _TOUCHDOWN)
+        else:
+            _apply_phase_actuation(h, c, P, M)
+
+
+# ------------------------------------------------------------------ substeps
+@numba.njit(**_JIT)
+def _slip(h, s, l, r, s1, s12, dt):
+    """controller.slip_substep: account the substep's contact-point slip; return (vb, vp)."""
+    w1 = _load_f8(h[H_LINK1] + B_W)
+    w12 = _load_f8(h[H_LINK2] + B_W)
+    vb = _load_f8(h[H_BASE] + B_V) if h[H_BASE] != 0 else 0.0
+    vp = _load_f8(h[H_PLAT] + B_V) if h[H_PLAT] != 0 else 0.0
+    s[S_SLIP] += abs(vb - l * s1 * w1 - l * s12 * w12 + r * w12 - vp) * dt
+    s[S_CSUB] += 1.0
+    return vb, vp
+
+
+@numba.njit(**_JIT)
+def _account(s, t1, t2, inv_tau2):
+    """controller._TorqueAccount.add."""
+    s[S_T1] = t1
+    s[S_T2] = t2
+    if abs(t1) > s[S_PK1]:
+        s[S_PK1] = abs(t1)
+    if abs(t2) > s[S_PK2]:
+        s[S_PK2] = abs(t2)
+    s[S_EFFORT] += (t1 * t1 + t2 * t2) * inv_tau2
+
+
+@numba.njit(**_JIT)
+def _contact_substeps(h, c, P, M, k, u1, n, s):
+    """LowLevelController._contact_substeps (k: the step's m_red, a_brake, a_edge, fx_pos, fx_neg)."""
+    l, r, dt, tau_max = P[P_L], P[P_R], P[P_DT], P[P_TAU]
+    fold_guard, edge_guard, k_vel = P[P_FOLD], P[P_EDGE], P[P_KVEL]
+    m_red, a_brake, a_edge, fx_pos, fx_neg = k[0], k[1], k[2], k[3], k[4]
+    substeps = int(P[P_SUBSTEPS])
+    f_alpha, mu_eff, preload = P[P_F_ALPHA], P[P_MU_EFF], P[P_PRELOAD]
+    cl1, cl2 = h[H_LINK1], h[H_LINK2]
+    while n < substeps:
+        th1 = _load_f8(cl1 + B_A)
+        th12 = _load_f8(cl2 + B_A)
+        s1, c1 = math.sin(th1), math.cos(th1)
+        s12, c12 = math.sin(th12), math.cos(th12)
+        if l * s1 + l * s12 > LOST_CONTACT_GAP:
+            _set_phase(h, c, P, M, _TOUCHDOWN)
+            s[S_LOST] += 1.0
+            break
+        vb, vp = _slip(h, s, l, r, s1, s12, dt)
+        want = (2.0 * l * s1 + r) * u1
+        off = l * c1 + l * c12
+        if off * want > 0.0:
+            room = abs(off) - fold_guard - abs(vb - vp) / k_vel
+            vlim = math.sqrt(2.0 * a_brake * room) if room > 0.0 else 0.0
+            if abs(want) > vlim:
+                want = math.copysign(vlim, want)
+                s[S_FOLD] = 1.0
+        elif off * want < 0.0:
+            th_e = edge_guard if c1 > 0.0 else math.pi - edge_guard
+            room = (abs(2.0 * l * (math.cos(th_e) - c1) + r * (th_e - th1))
+                    - abs(vb - vp) / k_vel)
+            if (th1 - th_e) * (th1 - 0.5 * math.pi) >= 0.0:
+                room = 0.0
+            vlim = math.sqrt(2.0 * a_edge * room) if room > 0.0 else 0.0
+            if abs(want) > vlim:
+                want = math.copysign(vlim, want)
+                s[S_EDGE] = 1.0
+        if abs(off) < 0.5 * fold_guard:
+            fx_w = 0.0
+            s[S_FOLD] = 1.0
+        else:
+            fx_w = m_red * k_vel * (want - (vb - vp))
+            if fx_w > fx_pos:
+                fx_w = fx_pos
+            elif fx_w < -fx_neg:
+                fx_w = -fx_neg
+        fx_w = c[C_FXF] + f_alpha * (fx_w - c[C_FXF])
+        c[C_FXF] = fx_w
+        fx, fy, t1, t2, scale = _allocate(l, mu_eff, preload, tau_max, s1, c1, s12, c12, fx_w)
+        if scale < s[S_SAT]:
+            s[S_SAT] = scale
+        if P[P_GRAV]:
+            m, g = P[P_LINK_M], P[P_GRAV]
+            g1 = m * g * (0.5 * l * c1) + m * g * (l * c1 + 0.5 * l * c12)
+            g2 = m * g * (0.5 * l * c12)
+            t1 = max(-tau_max, min(tau_max, t1 + g1))
+            t2 = max(-tau_max, min(tau_max, t2 + g2))
+        _set_torque(cl1, t1 - t2)
+        _set_torque(cl2, t2)
+        _space_step(h[H_SPACE], dt)
+        n += 1
+        _account(s, t1, t2, P[P_INV_TAU2])
+    return n
+
+
+@numba.njit(**_JIT)
+def _needs_approach(c1, c12, h):
+    """LowLevelController._touchdown_needs_approach."""
+    if h > APPROACH_HEIGHT:
+        return True
+    return (c12 < 0.0 if c1 >= 0.0 else c12 > 0.0) and abs(c12) > _BRANCH_COS
+
+
+@numba.njit(**_JIT)
+def _servo_substeps(h, c, P, M, u1, u2, n, s):
+    """LowLevelController._servo_substeps."""
+    l, dt, hz, u_max, edge_guard = P[P_L], P[P_DT], P[P_HZ], P[P_UMAX], P[P_EDGE]
+    clearance, lift_speed = P[P_CLEAR], P[P_LIFT]
+    lam2 = DLS_DAMPING * DLS_DAMPING
+    substeps = int(P[P_SUBSTEPS])
+    cl1, cl2, cm1, cm2 = h[H_LINK1], h[H_LINK2], h[H_MOTOR1], h[H_MOTOR2]
+    while n < substeps:
+        phase = int(c[C_PHASE])
+        if phase == _CONTACT:
+            break
+        th1 = _load_f8(cl1 + B_A)
+        th12 = _load_f8(cl2 + B_A)
+        s1, c1 = math.sin(th1), math.cos(th1)
+        s12, c12 = math.sin(th12), math.cos(th12)
+        hh = l * s1 + l * s12
+        jy1 = l * c1 + l * c12
+        jy2 = l * c12
+        approach = phase == _TOUCHDOWN and _needs_approach(c1, c12, hh)
+        if phase == _FREE or approach:
+            umax = u_max
+            if approach:
+                a = APPROACH_GAIN * (c[C_APP1] - th1)
+                b = APPROACH_GAIN * _wrap(c[C_APP2] - (th12 - th1))
+                a = max(-2 * umax, min(2 * umax, a))
+                b = max(-2 * umax, min(2 * umax, b))
+            else:
+                a = max(-umax, min(umax, u1))
+                b = max(-umax, min(umax, u2))
+            vy = jy1 * a + jy2 * b
+            vmin = CLEARANCE_GAIN * (clearance - hh)
+            if vy < vmin:
+                corr = (vmin - vy) / (jy1 * jy1 + jy2 * jy2 + 1e-9)
+                a += corr * jy1
+                b += corr * jy2
+            lo = edge_guard - th1
+            hi = math.pi - edge_guard - th1
+            a = max(CLEARANCE_GAIN * lo, min(CLEARANCE_GAIN * hi, a))
+            a = max(-2 * umax, min(2 * umax, a))
+            b = max(-2 * umax, min(2 * umax, b))
+        else:
+            jx1 = -l * s1 - l * s12
+            jx2 = -l * s12
+            if phase == _LIFTOFF:
+                vx, vy = 0.0, lift_speed
+                if hh >= clearance:
+                    _set_phase(h, c, P, M, _FREE)
+            else:
+                xr = l * c1 + l * c12
+                vx = 5.0 * (c[C_TDX] - xr)
+                vy = -max(0.05, min(lift_speed, 10.0 * hh))
+                if hh <= TOUCH_GAP:
+                    _set_phase(h, c, P, M, _CONTACT)
+                    _set_rate(cm1, 0.0)
+                    _set_rate(cm2, 0.0)
+                    break
+            a11 = jx1 * jx1 + jx2 * jx2 + lam2
+            a12 = jx1 * jy1 + jx2 * jy2
+            a22 = jy1 * jy1 + jy2 * jy2 + lam2
+            det = a11 * a22 - a12 * a12
+            z1 = (a22 * vx - a12 * vy) / det
+            z2 = (a11 * vy - a12 * vx) / det
+            a = jx1 * z1 + jy1 * z2
+            b = jx2 * z1 + jy2 * z2
+            umax = 2.0 * u_max
+            a = max(-umax, min(umax, a))
+            b = max(-umax, min(umax, b))
+        _set_rate(cm1, -a)
+        _set_rate(cm2, -b)
+        _space_step(h[H_SPACE], dt)
+        t1 = -_impulse(cm1) * hz
+        t2 = -_impulse(cm2) * hz
+        n += 1
+        _account(s, t1, t2, P[P_INV_TAU2])
+    return n
+
+
+@numba.njit(**_JIT)
+def _step_mode(h, c, P, M, mode, u1, u2, s):
+    """LowLevelController.step_mode for one robot."""
+    _set_mode(h, c, P, M, mode)
+    k = np.zeros(5)
+    if mode != _MODE_FREE:
+        l, mu_eff, preload, tau_max = P[P_L], P[P_MU_EFF], P[P_PRELOAD], P[P_TAU]
+        th1 = _load_f8(h[H_LINK1] + B_A)
+        m_red = M[mode, M_RED]
+        k[0] = m_red
+        k[1] = 0.5 * _max_fx(l, mu_eff, preload, tau_max, th1, -math.cos(th1)) / m_red
+        k[2] = 0.5 * _max_fx(l, mu_eff, preload, tau_max, th1, math.cos(th1)) / m_red
+        k[3] = _max_fx(l, mu_eff, preload, tau_max, th1, 1.0)
+        k[4] = _max_fx(l, mu_eff, preload, tau_max, th1, -1.0)
+    substeps = int(P[P_SUBSTEPS])
+    n = 0
+    while n < substeps:
+        if int(c[C_PHASE]) == _CONTACT:
+            n = _contact_substeps(h, c, P, M, k, u1, n, s)
+        else:
+            n = _servo_substeps(h, c, P, M, u1, u2, n, s)
+    s[S_EFFORT] = s[S_EFFORT] / substeps
+
+
+@numba.njit(**_JIT)
+def _torque_substeps(h, c, P, tau1, tau2, base_cmd, plat_cmd, s):
+    """LowLevelController.step_torque: raw torques held for the step (base_cmd < 0: the
+    R1/R2 stabiliser decides the brakes; else R3's brake commands 0/1)."""
+    l, r, dt, tau_max = P[P_L], P[P_R], P[P_DT], P[P_TAU]
+    t1 = max(-tau_max, min(tau_max, tau1))
+    t2 = max(-tau_max, min(tau_max, tau2))
+    _set_max_force(h[H_MOTOR1], 0.0)
+    _set_max_force(h[H_MOTOR2], 0.0)
+    auto = base_cmd < 0.0
+    has_base, has_plat = P[P_HAS_BASE] != 0.0, P[P_HAS_PLAT] != 0.0
+    if not auto:
+        _set_brakes(h, c, P, base_cmd > 0.0 and has_base, plat_cmd > 0.0 and has_plat)
+    cl1, cl2 = h[H_LINK1], h[H_LINK2]
+    stab = auto and P[P_STAB] != 0.0
+    was = -1
+    for _ in range(int(P[P_SUBSTEPS])):
+        s1 = math.sin(_load_f8(cl1 + B_A))
+        s12 = math.sin(_load_f8(cl2 + B_A))
+        touching = l * s1 + l * s12 <= CONTACT_GAP
+        t = 1 if touching else 0
+        if stab and t != was:
+            _set_brakes(h, c, P, has_base and not touching, has_plat and not touching)
+            was = t
+        if touching:
+            _slip(h, s, l, r, s1, s12, dt)
+        _set_torque(cl1, t1 - t2)
+        _set_torque(cl2, t2)
+        _space_step(h[H_SPACE], dt)
+    s[S_T1], s[S_T2] = t1, t2
+    s[S_PK1], s[S_PK2] = abs(t1), abs(t2)
+    s[S_EFFORT] = (t1 * t1 + t2 * t2) / (tau_max * tau_max)
+
+
+@numba.njit(**_JIT)
+def read_state(h, P, x):
+    """Scene.read, the foot height and Scene.contact into an X row."""
+    l = P[P_L]
+    a1 = _load_f8(h[H_LINK1] + B_A)
+    a2 = _load_f8(h[H_LINK2] + B_A)
+    x[X_XI] = _load_f8(h[H_BASE] + B_P) if h[H_BASE] != 0 else 0.0
+    x[X_XI_DOT] = _load_f8(h[H_BASE] + B_V) if h[H_BASE] != 0 else 0.0
+    x[X_ALPHA] = _load_f8(h[H_PLAT] + B_P) if h[H_PLAT] != 0 else 0.0
+    x[X_ALPHA_DOT] = _load_f8(h[H_PLAT] + B_V) if h[H_PLAT] != 0 else 0.0
+    th1 = _wrap(a1)
+    th2 = _wrap(a2 - a1)
+    w1 = _load_f8(h[H_LINK1] + B_W)
+    x[X_TH1], x[X_TH2] = th1, th2
+    x[X_W1], x[X_W2] = w1, _load_f8(h[H_LINK2] + B_W) - w1
+    x[X_H] = l * math.sin(th1) + l * math.sin(th1 + th2)
+    ix, iy = contact_impulse(h[H_LINK2], h[H_FOOT], h[H_SURF])
+    touching = False
+    arb = _load_i8(h[H_LINK2] + B_ARBITERS)
+    foot, surf = h[H_FOOT], h[H_SURF]
+    while arb != 0:
+        a = _load_i8(arb + A_SHAPE_A)
+        b = _load_i8(arb + A_SHAPE_B)
+        if (a == foot and b == surf) or (a == surf and b == foot):
+            touching = True
+        arb = _load_i8(arb + A_NEXT_A) if _load_i8(arb + A_BODY_A) == h[H_LINK2] else _load_i8(arb + A_NEXT_B)
+    inv_dt = P[P_HZ]
+    x[X_TOUCH] = 1.0 if touching else 0.0
+    x[X_FT] = 0.0 + ix * inv_dt if touching else 0.0
+    x[X_FN] = 0.0 + iy * inv_dt if touching else 0.0
+
+
+@numba.njit(**_JIT)
+def step_batch(H, C, P, M, mode_control, cmd, S, X, active):
+    """One env step of every active robot: mode control (cmd rows: mode, u1, u2) or
+    torque control (cmd rows: tau1, tau2, base brake, platform brake; brake -1 = the
+    stabiliser decides); statistics into S, the state after the step into X."""
+    for i in range(H.shape[0]):
+        if not active[i]:
+            continue
+        s = S[i]
+        s[:] = 0.0
+        s[S_SAT] = 1.0
+        if mode_control:
+            _step_mode(H[i], C[i], P, M, int(cmd[i, 0]), cmd[i, 1], cmd[i, 2], s)
+        else:
+            _torque_substeps(H[i], C[i], P, cmd[i, 0], cmd[i, 1], cmd[i, 2], cmd[i, 3], s)
+        read_state(H[i], P, X[i])
+
+
+@numba.njit(**_JIT)
+def bare_physics(H, dt, n):
+    """Step every robot's space n times with no controller (the benchmark's physics-only cost)."""
+    for i in range(H.shape[0]):
+        for _ in range(n):
+            _space_step(H[i, H_SPACE], dt)

@@ -1,0 +1,406 @@
+"""Native batched environments: ``gym.make_vec("LMRobot-R3-v0", num_envs=N)``.
+
+:class:`LMRobotVectorEnv` steps N robots with one call of the compiled controller
+(:mod:`lm_envs._kernel`) and builds observations, rewards and infos with array
+arithmetic, instead of N Python env steps. Everything else is the single env's
+own code: each robot is an :class:`lm_envs.env.LMRobotEnv` that samples its tasks
+(with its own seeded generator), builds and settles its scene on reset, holds its
+state for ``call("get_state")`` and renders. The batch is a drop-in for
+``SyncVectorEnv`` over ``gym.make`` envs: the same observations, rewards,
+terminations, truncations and infos (Gymnasium's ``_key`` masks included), bit
+for bit, in all three autoreset modes (``tests/test_vector.py``).
+"""
+from __future__ import annotations
+
+import math
+from typing import Any, Sequence
+
+import gymnasium as gym
+import numpy as np
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from lm_envs import _kernel as K
+from lm_envs.controller import CONTACT_GAP
+from lm_envs.env import SLIP_EVENT, LMRobotEnv
+from lm_envs.obstacles import arm_clearance, obstacle_features
+from lm_envs.robot import Mode
+
+_PHASE_NAMES = np.array(["CONTACT", "FREE", "TOUCHDOWN", "LIFTOFF"], dtype=object)
+_MODES = np.array(list(Mode), dtype=object)
+
+
+class LMRobotVectorEnv(VectorEnv):
+    """N LMRobot envs of one robot and one set of arguments, stepped as a batch.
+
+    Args:
+        num_envs: number of robots N.
+        max_episode_steps: truncation after this many steps (``gym.make_vec`` passes
+            the registration's); None: never truncate.
+        autoreset_mode: Gymnasium's ``AutoresetMode`` (or its value): NEXT_STEP
+            (default), SAME_STEP (``final_obs``/``final_info`` in the info) or DISABLED
+            (reset finished envs with ``reset(options={"reset_mask": ...})``).
+        **env_kwargs: the single env's arguments (``control``, ``obs_format``,
+            ``params``, ``obstacles``, ...); ``render_mode`` renders env 0.
+
+    ``call``, ``get_attr`` and ``set_attr`` reach the N single envs (e.g.
+    ``call("set_goal_range", (0.05, 1.0))`` for a curriculum, ``call("get_state")``).
+    """
+
+    env_class: type[LMRobotEnv] = LMRobotEnv
+
+    def __init__(self, num_envs: int = 1, max_episode_steps: int | None = None,
+                 autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP, **env_kwargs: Any):
+        if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
+            raise ValueError(f"num_envs must be an int >= 1, got {num_envs!r}")
+        if max_episode_steps is not None and (isinstance(max_episode_steps, bool) or
+                                              not isinstance(max_episode_steps, (int, np.integer))
+                                              or max_episode_steps < 1):
+            raise ValueError(f"max_episode_steps must be None or an int >= 1, got {max_episode_steps!r}")
+        try:
+            self.autoreset_mode = AutoresetMode(autoreset_mode)
+        except ValueError:
+            raise ValueError(f"autoreset_mode={autoreset_mode!r} is not valid; choose one of "
+                             f"{[m.value for m in AutoresetMode]}") from None
+        K.check_layout()
+        self.num_envs = int(num_envs)
+        self.max_episode_steps = None if max_episode_steps is None else int(max_episode_steps)
+        render_mode = env_kwargs.pop("render_mode", None)
+        self.envs = [self.env_class(render_mode=render_mode if i == 0 else None, **env_kwargs)
+                     for i in range(self.num_envs)]
+        e = self.envs[0]
+        self.render_mode = render_mode
+        self.metadata = dict(e.metadata, autoreset_mode=self.autoreset_mode)
+        self.single_observation_space = e.observation_space
+        self.single_action_space = e.action_space
+        self.observation_space = batch_space(e.observation_space, self.num_envs)
+        self.action_space = batch_space(e.action_space, self.num_envs)
+        self.model, self.sliders, self.modes = e.model, e.sliders, e.modes
+        self.control, self.obs_format, self.has_obstacles = e.control, e.obs_format, e.has_obstacles
+        n = self.num_envs
+        self._P, self._M = K.params_row(e.model), K.modes_table(e.model)
+        self._H = np.zeros((n, K.N_HANDLES), dtype=np.int64)
+        self._C = np.zeros((n, K.N_CTL))
+        self._S = np.zeros((n, K.N_STATS))
+        self._X = np.zeros((n, K.N_STATE))
+        self._cmd = np.zeros((n, 4))
+        self._goal = np.zeros((n, len(self.sliders)))
+        self._prev_distance = np.zeros(n)
+        self._elapsed = np.zeros(n, dtype=np.int64)
+        self._started = np.zeros(n, dtype=bool)
+        self._autoreset = np.zeros(n, dtype=bool)
+        self._stale = False            # the single envs' Python state lags the arrays
+        self._last_infos: dict | None = None
+        self._slider_cols = [{"xi": K.X_XI, "alpha": K.X_ALPHA}[s] for s in self.sliders]
+        self._vel_cols = [{"xi": K.X_XI_DOT, "alpha": K.X_ALPHA_DOT}[s] for s in self.sliders]
+        self._mode_index = np.array([int(m) for m in self.modes])
+        w = e.reward_weights
+        self._w = (w["progress_weight"], w["success_bonus"], w["slip_weight"], w["effort_weight"],
+                   w["collision_weight"])
+
+    # ------------------------------------------------------------ sync with the envs
+    def _load(self, i: int) -> None:
+        """Arrays of robot i from its single env (after a reset, a set_state or a call)."""
+        env = self.envs[i]
+        self._H[i] = K.handles_row(env._scene)
+        K.read_controller(env._ctl, self._C[i])
+        self._goal[i] = env._goal
+        self._prev_distance[i] = env._prev_distance
+        self._elapsed[i] = env._elapsed
+        self._started[i] = True
+        K.read_state(self._H[i], self._P, self._X[i])
+
+    def _sync_envs(self) -> None:
+        """Write the arrays back into the single envs (before Python code reads them)."""
+        if not self._stale:
+            return
+        for i, env in enumerate(self.envs):
+            if not self._started[i]:
+                continue
+            K.write_controller(self._C[i], env._ctl)
+            x = self._X[i]
+            env._elapsed = int(self._elapsed[i])
+            env._prev_distance = float(self._prev_distance[i])
+            env._contact = (bool(x[K.X_TOUCH]), float(x[K.X_FT]), float(x[K.X_FN]))
+            env._state_now = env._scene.read()
+            if self._last_infos is not None:
+                env._last_info = self._env_info(self._last_infos, i)
+        self._stale = False
+
+    @staticmethod
+    def _env_info(infos: dict, i: int) -> dict:
+        """Robot i's entries of a batch info, as its single env's info dict gives them."""
+        out = {}
+        for k, v in infos.items():
+            if k.startswith("_") or isinstance(v, dict) or not infos["_" + k][i]:
+                continue
+            x = v[i]
+            out[k] = x.item() if isinstance(x, np.generic) else (x.copy() if isinstance(x, np.ndarray) else x)
+        return out
+
+    # ------------------------------------------------------------------ reset
+    def reset(self, *, seed: int | Sequence[int | None] | None = None, options: dict[str, Any] | None = None):
+        n = self.num_envs
+        if seed is None:
+            seeds = [None] * n
+        elif isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
+            seeds = [int(seed) + i for i in range(n)]
+        else:
+            seeds = list(seed)
+            if len(seeds) != n:
+                raise ValueError(f"seed as a list must have num_envs={n} entries, got {len(seeds)}")
+        options = dict(options or {})
+        mask = options.pop("reset_mask", None)
+        if mask is None:
+            mask = np.ones(n, dtype=bool)
+        elif not (isinstance(mask, np.ndarray) and mask.dtype == np.bool_ and mask.shape == (n,) and mask.any()):
+            raise ValueError(f"options['reset_mask'] must be a numpy bool array of shape ({n},) with at least one "
+                             f"True entry, got {mask!r}")
+        infos: dict[str, Any] = {}
+        obs_list = {}
+        for i in np.flatnonzero(mask):
+            obs_list[i], info = self.envs[i].reset(seed=seeds[i], options=options or None)
+            self._load(i)
+            infos = self._add_info(infos, info, i)
+        self._autoreset[mask] = False
+        self._last_infos = None
+        return self._batch_obs(obs_list), infos
+
+    def _batch_obs(self, single: dict[int, Any]) -> Any:
+        """The batch observation now: robots in ``single`` from their own obs, the rest from the arrays."""
+        if self.obs_format == "flat":
+            obs = self._obs_rows()
+            for i, o in single.items():
+                obs[i] = o
+            return obs
+        o = self._obs_rows()
+        for i, d in single.items():
+            for key in o:
+                o[key][i] = d[key]
+        return o
+
+    # ------------------------------------------------------------------- step
+    def _check_actions(self, actions: Any) -> np.ndarray:
+        try:
+            a = np.asarray(actions, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise ValueError(f"actions must be numeric with shape {self.action_space.shape}") from None
+        if a.shape != self.action_space.shape:
+            raise ValueError(f"actions have shape {a.shape}; this batch expects {self.action_space.shape} "
+                             f"({self.num_envs} envs, {self.control} control)")
+        if not np.all(np.isfinite(a)):
+            bad = sorted(set(np.flatnonzero(~np.all(np.isfinite(a), axis=1)).tolist()))
+            raise ValueError(f"actions of env(s) {bad} contain NaN or inf")
+        return a
+
+    def _commands(self, a: np.ndarray) -> None:
+        cmd = self._cmd
+        p = self.model.params
+        if self.control == "mode":
+            k = len(self.modes)
+            cmd[:, 0] = self._mode_index[np.argmax(a[:, :k], axis=1)]
+            cmd[:, 1:3] = p.u_max * np.clip(a[:, k:k + 2], -1.0, 1.0)
+        else:
+            cmd[:, 0:2] = p.tau_max * np.clip(a[:, 0:2], -1.0, 1.0)
+            if self.model.name == "R3":
+                cmd[:, 2:4] = a[:, 2:4] > 0
+            else:
+                cmd[:, 2:4] = -1.0
+
+    def step(self, actions: Any):
+        a = self._check_actions(actions)
+        if not self._started.all():
+            raise RuntimeError("call reset() before step()")
+        if self.autoreset_mode == AutoresetMode.DISABLED and self._autoreset.any():
+            raise RuntimeError(f"env(s) {np.flatnonzero(self._autoreset).tolist()} finished their episode; with "
+                               f"autoreset_mode=DISABLED reset them with reset(options={{'reset_mask': ...}})")
+        n = self.num_envs
+        resetting = self._autoreset.copy() if self.autoreset_mode == AutoresetMode.NEXT_STEP else np.zeros(n, bool)
+        stepping = ~resetting
+        touches = [e._scene.obstacle_contacts for e in self.envs] if self.has_obstacles else None
+        self._commands(a)
+        K.step_batch(self._H, self._C, self._P, self._M, self.control == "mode", self._cmd, self._S, self._X,
+                     stepping)
+        self._elapsed[stepping] += 1
+        self._stale = True
+        if not np.all(np.isfinite(self._X[stepping])):
+            bad = np.flatnonzero(stepping & ~np.all(np.isfinite(self._X), axis=1)).tolist()
+            raise RuntimeError(f"physics diverged in env(s) {bad} (non-finite state); please report the seeds and "
+                               f"actions")
+        obs = self._obs_rows()
+        rewards, success, infos = self._step_infos(obs, touches)
+        terminated = success & stepping
+        truncated = np.zeros(n, dtype=bool)
+        if self.max_episode_steps is not None:
+            truncated = (self._elapsed >= self.max_episode_steps) & stepping
+        rewards[resetting] = 0.0
+        self._last_infos = infos
+        if resetting.any():
+            self._mask_out(infos, resetting)
+            single = {}
+            for i in np.flatnonzero(resetting):
+                single[i], info = self.envs[i].reset()
+                self._load(i)
+                infos = self._add_info(infos, info, i)
+            obs = self._batch_obs(single)
+        done = terminated | truncated
+        if self.autoreset_mode == AutoresetMode.SAME_STEP and done.any():
+            obs, infos = self._same_step_reset(obs, infos, done)
+        self._autoreset = done
+        if self.render_mode == "human":
+            self.render()
+        return obs, rewards, terminated, truncated, infos
+
+    def _same_step_reset(self, obs: Any, infos: dict, done: np.ndarray) -> tuple[Any, dict]:
+        """SAME_STEP autoreset: final_obs / final_info of the finished envs, then their reset."""
+        final = {}
+        for i in np.flatnonzero(done):
+            final_obs = obs[i].copy() if self.obs_format == "flat" else {k: v[i].copy() for k, v in obs.items()}
+            final = self._add_info(final, {"final_obs": final_obs, "final_info": self._env_info(infos, i)}, i)
+        self._mask_out(infos, done)
+        single = {}
+        for i in np.flatnonzero(done):
+            single[i], info = self.envs[i].reset()
+            self._load(i)
+            infos = self._add_info(infos, info, i)
+        infos.update(final)
+        return self._batch_obs(single), infos
+
+    @staticmethod
+    def _mask_out(infos: dict, rows: np.ndarray) -> None:
+        """Clear the step entries of ``rows`` (their info comes from a reset instead)."""
+        for k in [k for k in infos if not k.startswith("_") and not isinstance(infos[k], dict)]:
+            v = infos[k]
+            v[rows] = None if v.dtype == object else 0
+            mask = infos["_" + k] & ~rows
+            if mask.any():
+                infos["_" + k] = mask
+            else:                       # no env has it any more (as SyncVectorEnv never adds it)
+                del infos[k], infos["_" + k]
+
+    # ---------------------------------------------------------- obs and infos
+    def _obs_rows(self) -> Any:
+        X = self._X
+        pos = X[:, self._slider_cols]
+        cols = [pos, X[:, self._vel_cols], X[:, [K.X_TH1, K.X_TH2, K.X_W1, K.X_W2, K.X_H, K.X_TOUCH]],
+                (self._C[:, [K.C_MODE]] == self._mode_index[None, :]).astype(np.float64)]
+        extra = (np.array([obstacle_features(e.obstacles, x) for e, x in zip(self.envs, X[:, K.X_XI])])
+                 if self.has_obstacles else None)
+        if self.obs_format == "flat":
+            cols += [self._goal, self._goal - pos]
+            if extra is not None:
+                cols.append(extra)
+            return np.concatenate(cols, axis=1).astype(np.float32)
+        if extra is not None:
+            cols.append(extra)
+        return {"observation": np.concatenate(cols, axis=1).astype(np.float32),
+                "achieved_goal": pos.astype(np.float32), "desired_goal": self._goal.astype(np.float32)}
+
+    def _step_infos(self, obs: Any, touches: list | None) -> tuple[np.ndarray, np.ndarray, dict]:
+        X, S, e0, n = self._X, self._S, self.envs[0], self.num_envs
+        err = self._goal - X[:, self._slider_cols]
+        vel = X[:, self._vel_cols]
+        success = np.all(np.abs(err) <= e0.tolerance, axis=1) & np.all(np.abs(vel) <= e0.velocity_tolerance, axis=1)
+        dist = np.sqrt(np.sum(err * err, axis=1)) if err.shape[1] > 1 else np.sqrt(err[:, 0] * err[:, 0])
+        touching = X[:, K.X_TOUCH] != 0.0
+        ft, fn = X[:, K.X_FT], X[:, K.X_FN]
+        ok = touching & (fn > 1e-9)
+        margin = np.ones(n)
+        margin[ok] = 1.0 - np.abs(ft[ok]) / (self.model.params.mu * fn[ok])
+        slip = S[:, K.S_SLIP].copy()
+        info = {
+            "is_success": success, "distance": dist, "mode": self._info_modes(touching),
+            "phase": _PHASE_NAMES[self._C[:, K.C_PHASE].astype(np.int64)],
+            "stratum": np.where(touching | (X[:, K.X_H] <= CONTACT_GAP), "S1", "S0").astype(object),
+            "contact": touching, "contact_force": np.stack([ft, fn], axis=1), "friction_margin": margin,
+            "slip": slip, "slip_event": slip > SLIP_EVENT, "saturation": S[:, K.S_SAT].copy(),
+            "fold_guard": S[:, K.S_FOLD] != 0.0, "edge_guard": S[:, K.S_EDGE] != 0.0,
+            "torque": S[:, [K.S_T1, K.S_T2]].copy(), "torque_peak": S[:, [K.S_PK1, K.S_PK2]].copy(),
+            "effort": S[:, K.S_EFFORT].copy(),
+        }
+        if self.has_obstacles:
+            info["collision"] = np.array([e._scene.obstacle_contacts > t for e, t in zip(self.envs, touches)])
+            info["obstacle_clearance"] = np.array([float(arm_clearance(self.model, x[K.X_XI], x[K.X_TH1],
+                                                                         x[K.X_TH2], e.obstacles))
+                                                   for e, x in zip(self.envs, X)])
+        wp, ws, wsl, we, wc = self._w
+        terms = {"reward_progress": wp * (self._prev_distance - dist),
+                 "reward_success": np.where(success, ws, 0.0),
+                 "reward_slip": -wsl * slip, "reward_effort": -we * info["effort"]}
+        if self.has_obstacles:
+            terms["reward_collision"] = np.where(info["collision"], -wc, 0.0)
+        info.update(terms)
+        if self.obs_format == "goal":
+            reward = np.asarray(e0._goal_reward(obs["achieved_goal"], obs["desired_goal"], None), dtype=np.float64)
+        else:
+            reward = terms["reward_progress"] + terms["reward_slip"] + terms["reward_effort"] + terms["reward_success"]
+            if self.has_obstacles:
+                reward = reward + terms["reward_collision"]
+        self._prev_distance = dist
+        infos = {}
+        for k, v in info.items():
+            infos[k], infos["_" + k] = v, np.ones(n, dtype=bool)
+        return reward, success, infos
+
+    def _info_modes(self, touching: np.ndarray) -> np.ndarray:
+        """info["mode"]: the controller's mode, or in torque control the mode physics realises."""
+        if self.control == "mode":
+            return _MODES[self._C[:, K.C_MODE].astype(np.int64)]
+        e0 = self.envs[0]
+        out = np.empty(self.num_envs, dtype=object)
+        for i in range(self.num_envs):
+            released = (self._C[i, K.C_BBRAKED] == 0.0, self._C[i, K.C_PBRAKED] == 0.0)
+            out[i] = e0._mode_by_release.get(released, e0._no_release_mode) if touching[i] else Mode.FREE
+        return out
+
+    # --------------------------------------------------- Gymnasium's vector API
+    def call(self, name: str, *args: Any, **kwargs: Any) -> tuple[Any, ...]:
+        """Call ``name`` on every single env (or read it, if not callable)."""
+        self._sync_envs()
+        out = []
+        for e in self.envs:
+            attr = getattr(e, name)
+            out.append(attr(*args, **kwargs) if callable(attr) else attr)
+        for i in range(self.num_envs):
+            if self._started[i] and self.envs[i]._scene is not None:
+                self._load(i)
+        return tuple(out)
+
+    def get_attr(self, name: str) -> tuple[Any, ...]:
+        self._sync_envs()
+        return tuple(getattr(e, name) for e in self.envs)
+
+    def set_attr(self, name: str, values: Any) -> None:
+        """Set ``name`` on every env: one value for all, or a list/tuple of num_envs values."""
+        if not isinstance(values, (list, tuple)):
+            values = [values] * self.num_envs
+        if len(values) != self.num_envs:
+            raise ValueError(f"set_attr needs one value or num_envs={self.num_envs} values, got {len(values)}")
+        self._sync_envs()
+        for e, v in zip(self.envs, values):
+            setattr(e, name, v)
+
+    def render(self):
+        """Env 0's frame (``render_mode`` of the batch)."""
+        if self.render_mode is None:
+            gym.logger.warn("render() called with render_mode=None; pass render_mode='rgb_array' or 'human'")
+            return None
+        self._sync_envs()
+        return self.envs[0].render()
+
+    def close_extras(self, **kwargs: Any) -> None:
+        for e in self.envs:
+            e.close()
+
+
+def _robot_vector_env(robot_cls: type[LMRobotEnv]) -> type[LMRobotVectorEnv]:
+    name = robot_cls.__name__.replace("Env", "VectorEnv")
+    doc = f"""The batched form of :class:`lm_envs.robots.{robot_cls.__name__}` (see :class:`LMRobotVectorEnv`)."""
+    return type(name, (LMRobotVectorEnv,), {"env_class": robot_cls, "__doc__": doc, "__module__": __name__})
+
+
+from lm_envs.robots import R1Env, R2Env, R3Env  # noqa: E402
+
+R1VectorEnv = _robot_vector_env(R1Env)
+R2VectorEnv = _robot_vector_env(R2Env)
+R3VectorEnv = _robot_vector_env(R3Env)

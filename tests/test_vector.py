@@ -1,0 +1,156 @@
+"""The native batched env (gym.make_vec, lm_envs.vector) against N single envs."""
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.vector import AutoresetMode
+
+import lm_envs
+from baselines import make_oracle
+from lm_envs.vector import LMRobotVectorEnv
+
+
+def _equal(a, b) -> bool:
+    if isinstance(b, tuple):
+        return isinstance(a, tuple) and len(a) == len(b) and all(_equal(x, y) for x, y in zip(a, b))
+    if isinstance(b, dict):
+        return set(a) == set(b) and all(_equal(a[k], b[k]) for k in b)
+    if isinstance(b, np.ndarray) and b.dtype == object:
+        return a.dtype == object and len(a) == len(b) and all(
+            (y is None and x is None) or (y is not None and _equal(x, y)) for x, y in zip(a, b))
+    if isinstance(b, np.ndarray):
+        return isinstance(a, np.ndarray) and a.dtype == b.dtype and np.array_equal(a, b)
+    return type(a) is type(b) and a == b
+
+
+def _pair(env_id, n, mode, **kw):
+    vec = gym.make_vec(env_id, n, vectorization_mode="vector_entry_point", autoreset_mode=mode, **kw)
+    ref = gym.make_vec(env_id, n, vectorization_mode="sync", vector_kwargs={"autoreset_mode": mode}, **kw)
+    return vec, ref
+
+
+def _run_both(vec, ref, steps, seed=3, actions=None):
+    """Step both with the same actions; assert every output equal, bit for bit."""
+    rng = np.random.default_rng(seed)
+    assert _equal(vec.reset(seed=seed), ref.reset(seed=seed))
+    dones = 0
+    for t in range(steps):
+        a = actions(t) if actions else rng.uniform(-1, 1, size=vec.action_space.shape).astype(np.float32)
+        out, want = vec.step(a), ref.step(a)
+        for name, x, y in zip(("obs", "reward", "terminated", "truncated", "info"), out, want):
+            assert _equal(x, y), f"step {t}: {name} differs"
+        dones += int(np.sum(out[2] | out[3]))
+    return dones
+
+
+@pytest.mark.parametrize("control", ["mode", "torque"])
+def test_batch_is_bit_identical_to_single_envs_across_resets(env_id, control):
+    """Each robot of the batch follows the single env with the same seed and actions,
+    through truncations and NEXT_STEP autoresets (obs, rewards, flags, every info key)."""
+    vec, ref = _pair(env_id, 3, AutoresetMode.NEXT_STEP, control=control, max_episode_steps=25)
+    assert _run_both(vec, ref, 80) >= 9
+
+
+@pytest.mark.parametrize("env_id,kwargs", [("LMRobot-R3-Obstacles-v0", {}),
+                                           ("LMRobot-R2-Obstacles-v0", {"obs_format": "goal"}),
+                                           ("LMRobot-R1-v0", {"obs_format": "goal", "control": "torque"})])
+def test_batch_is_bit_identical_with_obstacles_and_goal_format(env_id, kwargs):
+    vec, ref = _pair(env_id, 2, AutoresetMode.NEXT_STEP, max_episode_steps=20, **kwargs)
+    assert _run_both(vec, ref, 45) >= 4
+
+
+def test_same_step_autoreset_gives_final_obs_and_info_like_sync():
+    vec, ref = _pair("LMRobot-R2-v0", 3, AutoresetMode.SAME_STEP, max_episode_steps=15)
+    assert _run_both(vec, ref, 40) >= 6
+    obs, _, _, trunc, info = vec.step(vec.action_space.sample() * 0)
+    for _ in range(20):
+        obs, _, _, trunc, info = vec.step(vec.action_space.sample() * 0)
+        if trunc.any():
+            break
+    assert trunc.any() and info["_final_obs"][trunc].all()
+    i = int(np.flatnonzero(trunc)[0])
+    assert info["final_obs"][i].shape == vec.single_observation_space.shape
+    assert info["final_info"]["_distance"][i]
+
+
+def test_oracle_drives_the_batch_to_success_with_terminations_like_single_envs():
+    """The stroke oracle acts on the batch (batched predict); success terminations at
+    different steps and their autoresets stay bit-identical to single envs."""
+    vec, ref = _pair("LMRobot-R1-v0", 3, AutoresetMode.NEXT_STEP)
+    oracle = make_oracle(vec, "stroke")
+    obs, _ = vec.reset(seed=11)
+    ref.reset(seed=11)
+    done_at, start = [], np.ones(3, bool)
+    for t in range(400):
+        a, _ = oracle.predict(obs, episode_start=start)
+        obs, r, term, trunc, info = vec.step(a)
+        want = ref.step(a)
+        assert _equal(obs, want[0]) and _equal(r, want[1]) and _equal(info, want[4])
+        start = term | trunc
+        done_at += [t] * int(term.sum())
+        if len(done_at) >= 4:
+            break
+    assert len(done_at) >= 4 and len(set(done_at)) >= 2
+
+
+def test_disabled_autoreset_needs_reset_mask():
+    vec = gym.make_vec("LMRobot-R1-v0", 2, vectorization_mode="vector_entry_point",
+                       autoreset_mode=AutoresetMode.DISABLED, max_episode_steps=3)
+    vec.reset(seed=0)
+    for _ in range(3):
+        *_, trunc, _ = vec.step(np.zeros(vec.action_space.shape, np.float32))
+    assert trunc.all()
+    with pytest.raises(RuntimeError, match="reset_mask"):
+        vec.step(np.zeros(vec.action_space.shape, np.float32))
+    obs, info = vec.reset(options={"reset_mask": np.array([True, False])})
+    assert info["_distance"].tolist() == [True, False]
+    with pytest.raises(RuntimeError, match=r"\[1\]"):
+        vec.step(np.zeros(vec.action_space.shape, np.float32))
+
+
+def test_bad_input_raises_before_any_state_changes():
+    vec = gym.make_vec("LMRobot-R3-v0", 2)
+    assert isinstance(vec.unwrapped, LMRobotVectorEnv)          # the default mode for these ids
+    vec.reset(seed=1)
+    before = vec.call("get_state")
+    bad = np.zeros(vec.action_space.shape, np.float32)
+    bad[1, 0] = np.nan
+    with pytest.raises(ValueError, match=r"env\(s\) \[1\]"):
+        vec.step(bad)
+    with pytest.raises(ValueError, match="shape"):
+        vec.step(np.zeros((3, 6), np.float32))
+    assert vec.call("get_state") == before
+    for kwargs, match in (({"num_envs": 0}, "num_envs"), ({"autoreset_mode": "sometimes"}, "autoreset_mode"),
+                          ({"control": "force"}, "control")):
+        with pytest.raises(ValueError, match=match):
+            lm_envs.vector.R3VectorEnv(**{"num_envs": 2, **kwargs})
+
+
+def test_call_get_attr_set_attr_reach_the_single_envs():
+    vec = gym.make_vec("LMRobot-R1-v0", 2)
+    vec.reset(seed=4)
+    for _ in range(5):
+        vec.step(vec.action_space.sample())
+    states = vec.call("get_state")
+    ref = gym.make("LMRobot-R1-v0")
+    ref.reset(seed=4)
+    ref.unwrapped.set_state(states[1])
+    vec.call("set_goal_range", (0.05, 0.5))
+    assert vec.get_attr("goal_range") == ((0.05, 0.5), (0.05, 0.5))
+    vec.set_attr("tolerance", [0.02, 0.03])
+    assert vec.get_attr("tolerance") == (0.02, 0.03)
+    a = vec.action_space.sample()
+    obs, *_ = vec.step(a)
+    want, *_ = ref.step(a[1])
+    assert np.array_equal(obs[1], want)                           # the batch continues from its synced state
+
+
+def test_render_shows_env_zero_and_spaces_are_gymnasium_batches():
+    vec = gym.make_vec("LMRobot-R2-v0", 3, render_mode="rgb_array")
+    obs, _ = vec.reset(seed=0)
+    frame = vec.render()
+    assert frame.ndim == 3 and frame.shape[2] == 3
+    assert vec.observation_space.shape == (3,) + vec.single_observation_space.shape
+    assert obs in vec.observation_space and vec.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP
+    assert vec.unwrapped.spec.id == "LMRobot-R2-v0" and math.isfinite(float(obs.sum()))
