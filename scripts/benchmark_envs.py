@@ -62,11 +62,43 @@ def batched_rows(env_id: str, control: str, sizes: tuple[int, ...], total: int) 
     return rows
 
 
+def ppo_steps_per_second(env_id: str, backend: str, timesteps: int) -> float:
+    """SB3 PPO training throughput [env steps/s] with the id's ``ppo.yml`` settings
+    (Pendulum-v1: the R1 entry's PPO settings on 8 DummyVecEnv envs with VecNormalize)."""
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    from agents.config import load_hyperparams, wrapper_fn
+    from agents.vec import make_train_env
+
+    torch.set_num_threads(1)
+    hp = load_hyperparams(env_id if env_id != "Pendulum-v1" else "LMRobot-R1-v0")
+    n = hp["n_envs"]
+    if env_id == "Pendulum-v1":
+        env = VecNormalize(make_vec_env(env_id, n_envs=n, seed=0, vec_env_cls=DummyVecEnv))
+    elif backend == "native":
+        env = make_train_env(env_id, n, 0, hp)
+    else:
+        from agents.config import episode_limit
+        env = VecNormalize(make_vec_env(env_id, n_envs=n, seed=0, vec_env_cls=DummyVecEnv,
+                                        env_kwargs={"max_episode_steps": episode_limit(env_id)},
+                                        wrapper_class=wrapper_fn(hp["env_wrapper"])))
+    model = PPO(hp["policy"], env, seed=0, device="cpu", verbose=0, **hp["ppo"])
+    rollout = n * hp["ppo"]["n_steps"]
+    model.learn(rollout)                                   # warm-up: kernel, torch
+    t0 = time.perf_counter()
+    model.learn(max(rollout, timesteps // rollout * rollout), reset_num_timesteps=False)
+    return (model.num_timesteps - rollout) / (time.perf_counter() - t0)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--steps", type=int, default=3000, help="env steps per configuration")
     ap.add_argument("--batch-steps", type=int, default=20000, help="env steps (over all N envs) per batch size")
     ap.add_argument("--sizes", type=int, nargs="+", default=[1, 8, 32, 128], help="batch sizes N")
+    ap.add_argument("--ppo-steps", type=int, default=20480, help="PPO env steps per throughput row (0: skip)")
     args = ap.parse_args()
     rows = []
     for env_id in lm_envs.ENV_IDS:
@@ -99,6 +131,17 @@ def main() -> None:
         for control in ("torque", "mode"):
             for n, per_env, total, ratio in batched_rows(env_id, control, tuple(args.sizes), args.batch_steps):
                 print(f"| {env_id} | {control} | {n} | {per_env:,.0f} | {total:,.0f} | {ratio:.2f} |", flush=True)
+    if args.ppo_steps:
+        print("\nSB3 PPO training throughput (ppo.yml settings: 8 envs, n_steps 256, 10 epochs, 256x256 MLP; "
+              "one process, one torch thread):\n")
+        print("| env | env backend | PPO env steps/s | / Pendulum-v1 |")
+        print("|---|---|---|---|")
+        pend = ppo_steps_per_second("Pendulum-v1", "dummy", args.ppo_steps)
+        print(f"| Pendulum-v1 | DummyVecEnv | {pend:,.0f} | 1.00 |", flush=True)
+        for env_id in ("LMRobot-R1-v0", "LMRobot-R3-v0"):
+            for backend in ("native", "dummy"):
+                sps = ppo_steps_per_second(env_id, backend, args.ppo_steps)
+                print(f"| {env_id} | {backend} | {sps:,.0f} | {sps / pend:.2f} |", flush=True)
 
 
 if __name__ == "__main__":

@@ -47,6 +47,8 @@ def main() -> None:
     ap.add_argument("--eval-freq", type=int, default=20_000, help="env steps between evaluations")
     ap.add_argument("--eval-episodes", type=int, default=20)
     ap.add_argument("--checkpoint-freq", type=int, default=100_000)
+    ap.add_argument("--env-backend", choices=["native", "dummy"], default="native",
+                    help="native: the batched env of gym.make_vec (default); dummy: SB3 DummyVecEnv")
     args = ap.parse_args()
     try:
         cfg = TrainConfig(env_id=args.env, env_kwargs=parse_overrides(args.env_kwargs), seed=args.seed, timesteps=args.timesteps, n_envs=args.n_envs,
@@ -55,7 +57,8 @@ def main() -> None:
                           bc_warmstart=args.bc_warmstart, warmstart_std=args.warmstart_std,
                           critic_warmup=args.critic_warmup, no_curriculum=args.no_curriculum,
                           max_episode_steps=args.max_episode_steps, eval_freq=args.eval_freq,
-                          eval_episodes=args.eval_episodes, checkpoint_freq=args.checkpoint_freq)
+                          eval_episodes=args.eval_episodes, checkpoint_freq=args.checkpoint_freq,
+                          env_backend=args.env_backend)
         cfg.check()
     except ValueError as err:
         ap.error(str(err))
