@@ -51,7 +51,10 @@ _COMMON_ARGS = """
       pickle; reward weights are arguments and the reward terms are in `info`;
       `info["slip_event"]` is a step with more than 1 mm of slip (before: any
       substep faster than 5 mm/s). Obstacles added (`obstacles`, `collision_weight`,
-      the `-Obstacles-v0` ids); `obstacles=None` envs are unchanged.
+      the `-Obstacles-v0` ids); `obstacles=None` envs are unchanged. The ids gained a
+      `vector_entry_point` (`gym.make_vec` returns the native batch,
+      `lm_envs.vector`) and lost the `GoalEnvAPI` extra wrapper, which `gym.make_vec`
+      refuses: wrap a goal env in `lm_envs.wrappers.GoalEnvAPI` for SB3's `check_env`.
 """
 
 _COMMON_MODE = """
