@@ -22,15 +22,8 @@ from gymnasium.vector import AutoresetMode
 from stable_baselines3.common.vec_env import VecEnv, VecMonitor, VecNormalize
 
 from agents import wrappers as W
-from lm_envs.actions import FREE_SERVO_GAIN
+from lm_envs import _kernel
 from lm_envs.robot import Mode
-
-
-def _rows_wrap(a: np.ndarray) -> np.ndarray:
-    """lm_envs.robot.wrap_angle on an array."""
-    a = np.fmod(a + math.pi, 2.0 * math.pi)
-    a = np.where(a <= 0.0, a + 2.0 * math.pi, a)
-    return a - math.pi
 
 
 class _Layer:
@@ -46,49 +39,25 @@ class _Layer:
 
 
 class BatchContactCommand(_Layer):
-    """:class:`agents.wrappers.ContactCommand` on (N, .) arrays (same mapping, row by row)."""
+    """:class:`agents.wrappers.ContactCommand` on (N, .) arrays: the same mapping, compiled
+    (:func:`lm_envs._kernel.contact_command`), so every row equals the single wrapper's."""
 
     def __init__(self, single: W.ContactCommand):
         self.single = s = single
-        self.model, k = s.model, len(s.modes)
-        self._k = k
-        self._free = [i for i, m in enumerate(s.modes) if m == Mode.FREE]
-        self._imode = np.array(s._i_mode)
+        self.model, self._k = s.model, len(s.modes)
+        self._free = np.array([m == Mode.FREE for m in s.modes])
+        self._imode = np.array(s._i_mode, dtype=np.int64)
 
     def action(self, obs: np.ndarray, action: np.ndarray) -> np.ndarray:
         s, k, p = self.single, self._k, self.model.params
         a = np.asarray(action, dtype=np.float64)
         if a.ndim != 2 or a.shape[1] != k + 1 or not np.all(np.isfinite(a)):
             raise ValueError(f"actions must be (N, {k + 1}) finite numbers (mode scores, then u), got shape {a.shape}")
-        o = np.asarray(obs, dtype=np.float64)
-        n = len(a)
-        cur = np.argmax(o[:, self._imode], axis=1)
-        best = np.argmax(a[:, :k], axis=1)
-        rows = np.arange(n)
-        keep = (best != cur) & (a[rows, best] < a[rows, cur] + s.hysteresis)
-        best = np.where(keep, cur, best)
-        u = np.clip(a[:, k], -1.0, 1.0)
-        th1, th2 = o[:, s._i_theta1], o[:, s._i_theta2]
-        free = np.isin(best, self._free)
-        with np.errstate(divide="ignore", invalid="ignore"):     # the leaf rate of FREE rows is unused
-            u1 = np.where(free, u * s._u_max, u * s.contact_speed / (2.0 * p.l * np.sin(th1) + p.foot_radius))
-        u2 = np.where(free, self._clearance_rate(th1, th2, u * s._u_max), 0.0)
-        out = np.full((n, k + 2), -1.0, dtype=np.float32)
-        out[rows, best] = 1.0
-        out[:, k] = np.clip(u1 / p.u_max, -1.0, 1.0)
-        out[:, k + 1] = np.clip(u2 / p.u_max, -1.0, 1.0)
+        out = np.empty((len(a), k + 2), dtype=np.float32)
+        _kernel.contact_command(np.asarray(obs, dtype=np.float64), a, self._imode, self._free, s._i_theta1,
+                                s._i_theta2, s.hysteresis, s.contact_speed, p.l, p.foot_radius, p.clearance,
+                                s._u_max, out)
         return out
-
-    def _clearance_rate(self, th1: np.ndarray, th2: np.ndarray, u1: np.ndarray) -> np.ndarray:
-        """lm_envs.actions.clearance_rate on arrays."""
-        p = self.model.params
-        sn = np.clip(p.clearance / p.l - np.sin(th1), -1.0, 1.0)
-        th12 = np.where(np.cos(th1) >= 0.0, np.arcsin(sn), -math.pi - np.arcsin(sn))
-        th2_star = _rows_wrap(th12 - th1)
-        c1, c12 = np.cos(th1), np.cos(th1 + th2)
-        ok = np.abs(c12) > 0.2
-        ff = np.where(ok, -(c1 + c12) / np.where(ok, c12, 1.0) * u1, 0.0)
-        return np.clip(ff + FREE_SERVO_GAIN * _rows_wrap(th2_star - th2), -p.u_max, p.u_max)
 
 
 class BatchMirrorSymmetry(_Layer):
@@ -169,8 +138,14 @@ class SB3VecEnv(VecEnv):
         self.venv, self.layers, self.info_keys = venv, list(layers), tuple(info_keys)
         super().__init__(venv.num_envs, observation_space, action_space)
         self._seed: int | None = None
+        self._inner: list[np.ndarray] = []      # what each layer saw from inside at the last observation
         self._raw: np.ndarray | None = None
         self._actions: np.ndarray | None = None
+
+    @property
+    def raw_observation(self) -> np.ndarray:
+        """The batch's last raw (env) observation."""
+        return self._raw
 
     def _view(self, raw: np.ndarray) -> tuple[np.ndarray, list[np.ndarray]]:
         """(agent observation, observation each layer sees from inside) of raw observations."""
@@ -183,20 +158,20 @@ class SB3VecEnv(VecEnv):
     def reset(self) -> np.ndarray:
         raw, _ = self.venv.reset(seed=self._seed)
         self._seed = None
+        obs, self._inner = self._view(raw)
         self._raw = raw
-        return self._view(raw)[0]
+        return obs
 
     def step_async(self, actions: np.ndarray) -> None:
         self._actions = actions
 
     def step_wait(self):
-        _, inner = self._view(self._raw)
         a = np.asarray(self._actions)
-        for layer, o in zip(reversed(self.layers), reversed(inner)):
+        for layer, o in zip(reversed(self.layers), reversed(self._inner)):
             a = layer.action(o, a)
         raw, rewards, term, trunc, info = self.venv.step(a)
+        obs, self._inner = self._view(raw)
         self._raw = raw
-        obs = self._view(raw)[0]
         dones = term | trunc
         infos = [{k: info[k][i] for k in self.info_keys if k in info and info["_" + k][i]}
                  for i in range(self.num_envs)]

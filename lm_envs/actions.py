@@ -5,7 +5,7 @@ from typing import Sequence
 
 import numpy as np
 
-from lm_envs.robot import Mode, RobotModel, wrap_angle
+from lm_envs.robot import Mode, RobotModel, theta2_at_height_of, theta2_rate_at_constant_height_of, wrap_angle
 
 # [1/s] joint-angle servo gain of FREE commands toward a configuration (the oracles'
 # FREE legs, and the agent interface's theta2 servo onto the clearance height)
@@ -36,7 +36,12 @@ def clearance_rate(model: RobotModel, th1: float, th2: float, u1: float) -> floa
     """theta2_dot [rad/s] that keeps the foot at the FREE clearance height while theta1
     turns at u1: feed-forward along constant height plus a servo onto it (the agent
     interface's FREE command and the geometric oracle's swings), within +-u_max."""
-    u_max = model.params.u_max
-    th2_star = model.theta2_at_height(th1, model.params.clearance)
-    u2 = model.theta2_rate_at_constant_height(th1, th2, u1) + FREE_SERVO_GAIN * wrap_angle(th2_star - th2)
+    p = model.params
+    return clearance_rate_of(p.l, p.clearance, p.u_max, th1, th2, u1)
+
+
+def clearance_rate_of(l: float, clearance: float, u_max: float, th1: float, th2: float, u1: float) -> float:
+    """:func:`clearance_rate` on plain floats (the batched agent interface compiles it)."""
+    th2_star = theta2_at_height_of(l, th1, clearance)
+    u2 = theta2_rate_at_constant_height_of(th1, th2, u1) + FREE_SERVO_GAIN * wrap_angle(th2_star - th2)
     return max(-u_max, min(u_max, u2))

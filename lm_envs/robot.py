@@ -101,6 +101,12 @@ def theta2_at_height_of(l: float, th1: float, height: float) -> float:
     return wrap_angle(th12 - th1)
 
 
+def theta2_rate_at_constant_height_of(th1: float, th2: float, th1_dot: float) -> float:
+    """theta2_dot holding the foot height while theta1 turns at th1_dot (0 where link 2 is vertical)."""
+    c1, c12 = math.cos(th1), math.cos(th1 + th2)
+    return -(c1 + c12) / c12 * th1_dot if abs(c12) > 0.2 else 0.0
+
+
 def max_contact_fx_of(l: float, mu_eff: float, preload: float, tau_max: float, th1: float,
                       sign: float) -> float:
     """Largest |f_x| in direction ``sign`` that :func:`allocate` realises unsaturated on S1 at theta1."""
@@ -308,8 +314,7 @@ class RobotModel:
         """theta2_dot that keeps the foot height constant while theta1 turns at th1_dot
         (from d/dt (l sin th1 + l sin(th1 + th2)) = 0); 0 where link 2 is vertical
         (|cos(th1 + th2)| <= 0.2), where theta2 cannot hold the height."""
-        c1, c12 = math.cos(th1), math.cos(th1 + th2)
-        return -(c1 + c12) / c12 * th1_dot if abs(c12) > 0.2 else 0.0
+        return theta2_rate_at_constant_height_of(th1, th2, th1_dot)
 
     def leaf_rate(self, th1: float) -> float:
         """d(delta)/d(theta1) on S1: 2 l sin th1 + r.

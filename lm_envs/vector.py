@@ -28,6 +28,7 @@ from lm_envs.robot import Mode
 
 _PHASE_NAMES = np.array(["CONTACT", "FREE", "TOUCHDOWN", "LIFTOFF"], dtype=object)
 _MODES = np.array(list(Mode), dtype=object)
+_STRATA = np.array(["S0", "S1"], dtype=object)
 
 
 class LMRobotVectorEnv(VectorEnv):
@@ -311,7 +312,7 @@ class LMRobotVectorEnv(VectorEnv):
         info = {
             "is_success": success, "distance": dist, "mode": self._info_modes(touching),
             "phase": _PHASE_NAMES[self._C[:, K.C_PHASE].astype(np.int64)],
-            "stratum": np.where(touching | (X[:, K.X_H] <= CONTACT_GAP), "S1", "S0").astype(object),
+            "stratum": _STRATA[(touching | (X[:, K.X_H] <= CONTACT_GAP)).astype(np.int64)],
             "contact": touching, "contact_force": np.stack([ft, fn], axis=1), "friction_margin": margin,
             "slip": slip, "slip_event": slip > SLIP_EVENT, "saturation": S[:, K.S_SAT].copy(),
             "fold_guard": S[:, K.S_FOLD] != 0.0, "edge_guard": S[:, K.S_EDGE] != 0.0,
@@ -338,8 +339,9 @@ class LMRobotVectorEnv(VectorEnv):
                 reward = reward + terms["reward_collision"]
         self._prev_distance = dist
         infos = {}
-        for k, v in info.items():
-            infos[k], infos["_" + k] = v, np.ones(n, dtype=bool)
+        masks = np.ones((len(info), n), dtype=bool)       # one allocation for every key's mask
+        for (k, v), mask in zip(info.items(), masks):
+            infos[k], infos["_" + k] = v, mask
         return reward, success, infos
 
     def _info_modes(self, touching: np.ndarray) -> np.ndarray:

@@ -52,7 +52,7 @@ def test_oracle_labels_through_the_batched_wrappers_reach_the_goal():
 
     class Expert:
         def predict(self, obs, state=None, episode_start=None, deterministic=True):
-            inner = raw._raw
+            inner = raw.raw_observation
             actions, _ = oracle.predict(inner, episode_start=episode_start)
             return np.stack([iface.agent_action(o, a) for o, a in zip(inner, actions)]), None
 
