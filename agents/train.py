@@ -86,6 +86,7 @@ class TrainConfig:
             the batched agent wrappers (:func:`agents.vec.make_train_env`, the same
             episodes as ``"dummy"``, ~2-3x the env throughput); ``"dummy"``: SB3's
             ``DummyVecEnv`` over ``gym.make`` envs (any env_wrapper).
+        env_threads: with ``"native"``: 1 or 2 threads stepping the batch's physics.
     """
 
     env_id: str = "LMRobot-R1-v0"
@@ -108,6 +109,7 @@ class TrainConfig:
     checkpoint_freq: int = 100_000
     progress_bar: bool = True
     env_backend: str = "native"
+    env_threads: int = 1
 
     @property
     def control(self) -> str:
@@ -126,6 +128,8 @@ class TrainConfig:
         if self.env_backend not in ENV_BACKENDS:
             raise ValueError(f"TrainConfig.env_backend={self.env_backend!r} is not valid; choose one of "
                              f"{list(ENV_BACKENDS)}")
+        if self.env_threads not in (1, 2):
+            raise ValueError(f"TrainConfig.env_threads must be 1 or 2, got {self.env_threads!r}")
         for name in ("eval_freq", "eval_episodes", "checkpoint_freq", "critic_warmup"):
             v = getattr(self, name)
             if not (isinstance(v, int) and v >= 0):
@@ -229,7 +233,8 @@ def _make_envs(cfg: TrainConfig, hp: dict, limit: int) -> tuple[Any, Any]:
     n_envs = cfg.n_envs or hp["n_envs"]
     if cfg.env_backend == "native":      # (VecNormalize's sync needs both wrapped alike)
         env, eval_env = (make_train_env(cfg.env_id, n, seed, hp, env_kwargs=cfg.env_kwargs, max_episode_steps=limit,
-                                        normalize=False) for n, seed in ((n_envs, cfg.seed), (1, 10_000 + cfg.seed)))
+                                        normalize=False, threads=threads)
+                         for n, seed, threads in ((n_envs, cfg.seed, cfg.env_threads), (1, 10_000 + cfg.seed, 1)))
     else:
         env, eval_env = (make_vec_env(cfg.env_id, n_envs=n, seed=seed, vec_env_cls=DummyVecEnv, env_kwargs=env_kwargs,
                                       wrapper_class=wrap) for n, seed in ((n_envs, cfg.seed), (1, 10_000 + cfg.seed)))

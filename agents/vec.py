@@ -213,7 +213,7 @@ class SB3VecEnv(VecEnv):
 
 def make_train_env(env_id: str, n_envs: int, seed: int | None = 0, hyperparams: dict | None = None,
                    env_kwargs: dict | None = None, max_episode_steps: int | None = None,
-                   normalize: bool | None = None) -> VecEnv:
+                   normalize: bool | None = None, threads: int = 1) -> VecEnv:
     """The SB3 VecEnv that ``scripts/train_ppo.py`` trains on: the native batched env
     of ``env_id`` with the ``ppo.yml`` agent wrappers, Monitor statistics
     (``VecMonitor``) and, if the hyperparameters say ``normalize``, ``VecNormalize``.
@@ -227,6 +227,7 @@ def make_train_env(env_id: str, n_envs: int, seed: int | None = 0, hyperparams: 
         env_kwargs: the envs' arguments (e.g. ``control``, ``params``).
         max_episode_steps: episode limit (None: ``agents.config.episode_limit``).
         normalize: override the hyperparameters' ``normalize``.
+        threads: 1 or 2 threads stepping the batch's physics (``LMRobotVectorEnv``).
     """
     from agents.config import episode_limit, load_hyperparams
 
@@ -235,7 +236,7 @@ def make_train_env(env_id: str, n_envs: int, seed: int | None = 0, hyperparams: 
     limit = max_episode_steps or episode_limit(env_id)
     layers, single = batch_layers(env_id, hp.get("env_wrapper") or [], kwargs)
     venv = gym.make_vec(env_id, n_envs, vectorization_mode="vector_entry_point",
-                        autoreset_mode=AutoresetMode.SAME_STEP, max_episode_steps=limit, **kwargs)
+                        autoreset_mode=AutoresetMode.SAME_STEP, max_episode_steps=limit, threads=threads, **kwargs)
     env: VecEnv = VecMonitor(SB3VecEnv(venv, layers, single.observation_space, single.action_space))
     env.seed(seed)
     if hp.get("normalize") if normalize is None else normalize:

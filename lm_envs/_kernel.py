@@ -615,11 +615,14 @@ def read_state(h, P, x):
     x[X_FN] = 0.0 + iy * inv_dt if touching else 0.0
 
 
-@numba.njit(**_JIT)
+@numba.njit(nogil=True, **_JIT)
 def step_batch(H, C, P, M, mode_control, cmd, S, X, active):
     """One env step of every active robot: mode control (cmd rows: mode, u1, u2) or
     torque control (cmd rows: tau1, tau2, base brake, platform brake; brake -1 = the
-    stabiliser decides); statistics into S, the state after the step into X."""
+    stabiliser decides); statistics into S, the state after the step into X.
+
+    Runs without the GIL, so that two threads can step two halves of a batch at once
+    (Pymunk's Python collision callbacks take the GIL when they fire)."""
     for i in range(H.shape[0]):
         if not active[i]:
             continue

@@ -13,6 +13,7 @@ for bit, in all three autoreset modes (``tests/test_vector.py``).
 from __future__ import annotations
 
 import math
+from concurrent.futures import ThreadPoolExecutor
 from typing import Any, Sequence
 
 import gymnasium as gym
@@ -41,6 +42,8 @@ class LMRobotVectorEnv(VectorEnv):
         autoreset_mode: Gymnasium's ``AutoresetMode`` (or its value): NEXT_STEP
             (default), SAME_STEP (``final_obs``/``final_info`` in the info) or DISABLED
             (reset finished envs with ``reset(options={"reset_mask": ...})``).
+        threads: 1 (default) or 2: step the two halves of the batch on two threads at
+            once (the compiled step releases the GIL); the results are the same.
         **env_kwargs: the single env's arguments (``control``, ``obs_format``,
             ``params``, ``obstacles``, ...); ``render_mode`` renders env 0.
 
@@ -51,7 +54,7 @@ class LMRobotVectorEnv(VectorEnv):
     env_class: type[LMRobotEnv] = LMRobotEnv
 
     def __init__(self, num_envs: int = 1, max_episode_steps: int | None = None,
-                 autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP, **env_kwargs: Any):
+                 autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP, threads: int = 1, **env_kwargs: Any):
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise ValueError(f"num_envs must be an int >= 1, got {num_envs!r}")
         if max_episode_steps is not None and (isinstance(max_episode_steps, bool) or
@@ -63,8 +66,12 @@ class LMRobotVectorEnv(VectorEnv):
         except ValueError:
             raise ValueError(f"autoreset_mode={autoreset_mode!r} is not valid; choose one of "
                              f"{[m.value for m in AutoresetMode]}") from None
+        if threads not in (1, 2) or isinstance(threads, bool):
+            raise ValueError(f"threads must be 1 or 2 (the physics of two halves of the batch at once), got {threads!r}")
         K.check_layout()
         self.num_envs = int(num_envs)
+        self.threads = threads if num_envs > 1 else 1
+        self._pool = ThreadPoolExecutor(1) if self.threads == 2 else None
         self.max_episode_steps = None if max_episode_steps is None else int(max_episode_steps)
         render_mode = env_kwargs.pop("render_mode", None)
         self.envs = [self.env_class(render_mode=render_mode if i == 0 else None, **env_kwargs)
@@ -220,8 +227,7 @@ class LMRobotVectorEnv(VectorEnv):
         stepping = ~resetting
         touches = [e._scene.obstacle_contacts for e in self.envs] if self.has_obstacles else None
         self._commands(a)
-        K.step_batch(self._H, self._C, self._P, self._M, self.control == "mode", self._cmd, self._S, self._X,
-                     stepping)
+        self._physics(stepping)
         self._elapsed[stepping] += 1
         self._stale = True
         if not np.all(np.isfinite(self._X[stepping])):
@@ -251,6 +257,20 @@ class LMRobotVectorEnv(VectorEnv):
         if self.render_mode == "human":
             self.render()
         return obs, rewards, terminated, truncated, infos
+
+    def _physics(self, stepping: np.ndarray) -> None:
+        """One compiled step of every stepping robot (two halves on two threads if asked)."""
+        mode = self.control == "mode"
+        if self._pool is None:
+            K.step_batch(self._H, self._C, self._P, self._M, mode, self._cmd, self._S, self._X, stepping)
+            return
+        halves = [slice(0, self.num_envs // 2), slice(self.num_envs // 2, self.num_envs)]
+        H, C, cmd, S, X, P, M = self._H, self._C, self._cmd, self._S, self._X, self._P, self._M
+        other = self._pool.submit(K.step_batch, H[halves[1]], C[halves[1]], P, M, mode, cmd[halves[1]],
+                                  S[halves[1]], X[halves[1]], stepping[halves[1]])
+        r = halves[0]
+        K.step_batch(H[r], C[r], P, M, mode, cmd[r], S[r], X[r], stepping[r])
+        other.result()
 
     def _same_step_reset(self, obs: Any, infos: dict, done: np.ndarray) -> tuple[Any, dict]:
         """SAME_STEP autoreset: final_obs / final_info of the finished envs, then their reset."""
@@ -393,6 +413,8 @@ class LMRobotVectorEnv(VectorEnv):
     def close_extras(self, **kwargs: Any) -> None:
         for e in self.envs:
             e.close()
+        if self._pool is not None:
+            self._pool.shutdown()
 
 
 def _robot_vector_env(robot_cls: type[LMRobotEnv]) -> type[LMRobotVectorEnv]:

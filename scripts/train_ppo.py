@@ -49,6 +49,8 @@ def main() -> None:
     ap.add_argument("--checkpoint-freq", type=int, default=100_000)
     ap.add_argument("--env-backend", choices=["native", "dummy"], default="native",
                     help="native: the batched env of gym.make_vec (default); dummy: SB3 DummyVecEnv")
+    ap.add_argument("--env-threads", type=int, choices=[1, 2], default=1,
+                    help="native backend: threads stepping the batch's physics (2: both cores)")
     args = ap.parse_args()
     try:
         cfg = TrainConfig(env_id=args.env, env_kwargs=parse_overrides(args.env_kwargs), seed=args.seed, timesteps=args.timesteps, n_envs=args.n_envs,
@@ -58,7 +60,7 @@ def main() -> None:
                           critic_warmup=args.critic_warmup, no_curriculum=args.no_curriculum,
                           max_episode_steps=args.max_episode_steps, eval_freq=args.eval_freq,
                           eval_episodes=args.eval_episodes, checkpoint_freq=args.checkpoint_freq,
-                          env_backend=args.env_backend)
+                          env_backend=args.env_backend, env_threads=args.env_threads)
         cfg.check()
     except ValueError as err:
         ap.error(str(err))

@@ -24,8 +24,8 @@ def _equal(a, b) -> bool:
     return type(a) is type(b) and a == b
 
 
-def _pair(env_id, n, mode, **kw):
-    vec = gym.make_vec(env_id, n, vectorization_mode="vector_entry_point", autoreset_mode=mode, **kw)
+def _pair(env_id, n, mode, threads=1, **kw):
+    vec = gym.make_vec(env_id, n, vectorization_mode="vector_entry_point", autoreset_mode=mode, threads=threads, **kw)
     ref = gym.make_vec(env_id, n, vectorization_mode="sync", vector_kwargs={"autoreset_mode": mode}, **kw)
     return vec, ref
 
@@ -50,6 +50,14 @@ def test_batch_is_bit_identical_to_single_envs_across_resets(env_id, control):
     through truncations and NEXT_STEP autoresets (obs, rewards, flags, every info key)."""
     vec, ref = _pair(env_id, 3, AutoresetMode.NEXT_STEP, control=control, max_episode_steps=25)
     assert _run_both(vec, ref, 80) >= 9
+
+
+def test_two_threads_give_the_same_episodes():
+    """threads=2 steps two halves of the batch at once (the kernel runs without the GIL;
+    obstacle contacts fire Pymunk's Python callbacks from both threads)."""
+    vec, ref = _pair("LMRobot-R3-Obstacles-v0", 5, AutoresetMode.NEXT_STEP, max_episode_steps=20, threads=2)
+    assert vec.unwrapped.threads == 2
+    assert _run_both(vec, ref, 45) >= 10
 
 
 @pytest.mark.parametrize("env_id,kwargs", [("LMRobot-R3-Obstacles-v0", {}),
@@ -122,7 +130,7 @@ def test_bad_input_raises_before_any_state_changes():
         vec.step(np.zeros((3, 6), np.float32))
     assert vec.call("get_state") == before
     for kwargs, match in (({"num_envs": 0}, "num_envs"), ({"autoreset_mode": "sometimes"}, "autoreset_mode"),
-                          ({"control": "force"}, "control")):
+                          ({"control": "force"}, "control"), ({"threads": 3}, "threads")):
         with pytest.raises(ValueError, match=match):
             lm_envs.vector.R3VectorEnv(**{"num_envs": 2, **kwargs})
 
