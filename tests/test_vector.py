@@ -162,3 +162,20 @@ def test_render_shows_env_zero_and_spaces_are_gymnasium_batches():
     assert vec.observation_space.shape == (3,) + vec.single_observation_space.shape
     assert obs in vec.observation_space and vec.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP
     assert vec.unwrapped.spec.id == "LMRobot-R2-v0" and math.isfinite(float(obs.sum()))
+
+
+def test_gymnasium_vector_wrappers_work_on_the_batch():
+    """Gymnasium 1.x has no vector-env checker; its vector wrappers are the clients:
+    episode statistics and observation normalisation run on the batch as on sync."""
+    from gymnasium.wrappers.vector import NormalizeObservation, RecordEpisodeStatistics
+
+    vec, ref = _pair("LMRobot-R1-v0", 2, AutoresetMode.NEXT_STEP, max_episode_steps=10)
+    vec, ref = (NormalizeObservation(RecordEpisodeStatistics(e)) for e in (vec, ref))
+    obs, _ = vec.reset(seed=2)
+    want, _ = ref.reset(seed=2)
+    assert np.array_equal(obs, want)
+    for _ in range(10):
+        a = np.zeros(vec.action_space.shape, np.float32)
+        out, exp = vec.step(a), ref.step(a)
+        assert np.array_equal(out[0], exp[0]) and np.array_equal(out[1], exp[1])
+    assert out[3].all() and np.array_equal(out[4]["episode"]["r"], exp[4]["episode"]["r"])
