@@ -148,12 +148,14 @@ class SB3VecEnv(VecEnv):
         return self._raw
 
     def _view(self, raw: np.ndarray) -> tuple[np.ndarray, list[np.ndarray]]:
-        """(agent observation, observation each layer sees from inside) of raw observations."""
+        """(agent observation, observation each layer sees from inside) of raw observations.
+        The agent's is C-ordered like DummyVecEnv's buffer (column indexing gives another
+        memory order, and VecNormalize's float32 means depend on it in the last bit)."""
         inner, o = [], raw
         for layer in self.layers:
             inner.append(o)
             o = layer.observation(o)
-        return o, inner
+        return np.ascontiguousarray(o), inner
 
     def reset(self) -> np.ndarray:
         raw, _ = self.venv.reset(seed=self._seed)

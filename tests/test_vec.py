@@ -80,3 +80,24 @@ def test_unsupported_wrapper_is_named():
     hp["env_wrapper"] = [{"gymnasium.wrappers.ClipAction": {}}]
     with pytest.raises(ValueError, match="ClipAction.*env_backend='dummy'"):
         make_train_env("LMRobot-R1-v0", 2, 0, hp)
+
+
+def test_ppo_learns_the_same_weights_on_both_backends():
+    """Two PPO updates (VecNormalize on top) on the native train env and on DummyVecEnv
+    with the ppo.yml wrappers end with identical weights: same observations to the last
+    bit, in the same memory order (VecNormalize's float32 means depend on it)."""
+    import torch
+
+    env_id = "LMRobot-R3-v0"
+    hp = load_hyperparams(env_id)
+
+    def weights(env):
+        model = PPO("MlpPolicy", env, n_steps=32, batch_size=64, n_epochs=2, seed=0, device="cpu")
+        model.learn(512)
+        return torch.cat([p.detach().flatten() for p in model.policy.parameters()])
+
+    ours = make_train_env(env_id, 8, 0, hp, max_episode_steps=40)
+    ref = VecNormalize(make_vec_env(env_id, n_envs=8, seed=0, vec_env_cls=DummyVecEnv,
+                                    env_kwargs={"max_episode_steps": 40}, wrapper_class=wrapper_fn(hp["env_wrapper"])),
+                       gamma=hp["ppo"]["gamma"])
+    assert torch.equal(weights(ours), weights(ref))
