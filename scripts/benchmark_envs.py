@@ -40,11 +40,11 @@ def bare_c_substep_cost(vec, n: int) -> float:
     return (time.perf_counter() - t0) / (n * vec.num_envs)
 
 
-def batched_rows(env_id: str, control: str, sizes: tuple[int, ...], total: int) -> list[tuple]:
+def batched_rows(env_id: str, control: str, sizes: tuple[int, ...], total: int, threads: int = 1) -> list[tuple]:
     """(N, env steps/s per env, total env steps/s, ratio to bare physics) of the batched env."""
     rows = []
     for n in sizes:
-        vec = gym.make_vec(env_id, n, vectorization_mode="vector_entry_point", control=control)
+        vec = gym.make_vec(env_id, n, vectorization_mode="vector_entry_point", control=control, threads=threads)
         vec.action_space.seed(0)
         vec.reset(seed=0)
         vec.step(vec.action_space.sample())          # compile (or load) the kernel outside the timing
@@ -62,7 +62,7 @@ def batched_rows(env_id: str, control: str, sizes: tuple[int, ...], total: int) 
     return rows
 
 
-def ppo_steps_per_second(env_id: str, backend: str, timesteps: int) -> float:
+def ppo_steps_per_second(env_id: str, backend: str, timesteps: int, threads: int = 1) -> float:
     """SB3 PPO training throughput [env steps/s] with the id's ``ppo.yml`` settings
     (Pendulum-v1: the R1 entry's PPO settings on 8 DummyVecEnv envs with VecNormalize)."""
     import torch
@@ -79,7 +79,7 @@ def ppo_steps_per_second(env_id: str, backend: str, timesteps: int) -> float:
     if env_id == "Pendulum-v1":
         env = VecNormalize(make_vec_env(env_id, n_envs=n, seed=0, vec_env_cls=DummyVecEnv))
     elif backend == "native":
-        env = make_train_env(env_id, n, 0, hp)
+        env = make_train_env(env_id, n, 0, hp, threads=threads)
     else:
         from agents.config import episode_limit
         env = VecNormalize(make_vec_env(env_id, n_envs=n, seed=0, vec_env_cls=DummyVecEnv,
@@ -125,23 +125,27 @@ def main() -> None:
     print(f"\n{lm_envs.RobotParams().substeps} substeps per env step "
           f"({lm_envs.RobotParams().physics_hz} Hz physics, {lm_envs.RobotParams().control_hz} Hz control)")
     print("\nBatched env (gym.make_vec, vectorization_mode='vector_entry_point'):\n")
-    print("| env | control | N | env steps/s per env | total env steps/s | per-env step / (substeps x cpSpaceStep) |")
-    print("|---|---|---|---|---|---|")
+    print("| env | control | threads | N | env steps/s per env | total env steps/s | "
+          "per-env step / (substeps x cpSpaceStep) |")
+    print("|---|---|---|---|---|---|---|")
     for env_id in lm_envs.ENV_IDS:
         for control in ("torque", "mode"):
-            for n, per_env, total, ratio in batched_rows(env_id, control, tuple(args.sizes), args.batch_steps):
-                print(f"| {env_id} | {control} | {n} | {per_env:,.0f} | {total:,.0f} | {ratio:.2f} |", flush=True)
+            for threads in (1, 2):
+                for n, per_env, total, ratio in batched_rows(env_id, control, tuple(args.sizes), args.batch_steps,
+                                                             threads):
+                    print(f"| {env_id} | {control} | {threads} | {n} | {per_env:,.0f} | {total:,.0f} | {ratio:.2f} |",
+                          flush=True)
     if args.ppo_steps:
         print("\nSB3 PPO training throughput (ppo.yml settings: 8 envs, n_steps 256, 10 epochs, 256x256 MLP; "
               "one process, one torch thread):\n")
-        print("| env | env backend | PPO env steps/s | / Pendulum-v1 |")
-        print("|---|---|---|---|")
+        print("| env | env backend | env threads | PPO env steps/s | / Pendulum-v1 |")
+        print("|---|---|---|---|---|")
         pend = ppo_steps_per_second("Pendulum-v1", "dummy", args.ppo_steps)
-        print(f"| Pendulum-v1 | DummyVecEnv | {pend:,.0f} | 1.00 |", flush=True)
+        print(f"| Pendulum-v1 | DummyVecEnv | 1 | {pend:,.0f} | 1.00 |", flush=True)
         for env_id in ("LMRobot-R1-v0", "LMRobot-R3-v0"):
-            for backend in ("native", "dummy"):
-                sps = ppo_steps_per_second(env_id, backend, args.ppo_steps)
-                print(f"| {env_id} | {backend} | {sps:,.0f} | {sps / pend:.2f} |", flush=True)
+            for backend, threads in (("native", 1), ("native", 2), ("dummy", 1)):
+                sps = ppo_steps_per_second(env_id, backend, args.ppo_steps, threads)
+                print(f"| {env_id} | {backend} | {threads} | {sps:,.0f} | {sps / pend:.2f} |", flush=True)
 
 
 if __name__ == "__main__":
