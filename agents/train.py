@@ -220,7 +220,11 @@ def _restore_options(cfg: TrainConfig) -> TrainConfig:
         return cfg
     with open(saved) as fh:
         saved = json.load(fh)
-    values = {k: saved[k] for k in RUN_OPTIONS if k in saved and saved[k] is not None}
+    # the saved run's options, except where this call asks for something else than the default
+    # (e.g. resuming with no_curriculum=True to finish on the default tasks)
+    defaults = TrainConfig()
+    values = {k: saved[k] for k in RUN_OPTIONS
+              if k in saved and saved[k] is not None and getattr(cfg, k) == getattr(defaults, k)}
     return TrainConfig(**{**asdict(cfg), **values})
 
 

@@ -419,3 +419,21 @@ def test_relative_table_matches_tasks_by_seed(tmp_path):
     row = next(line for line in table.splitlines() if line.startswith("| ppo |"))
     # ratios 3/2, 2/4 (seed0) and 4/2, 5/5 (seed1): mean 1.25; time over successes 3.5
     assert row == "| ppo | 6 | 66.7 % | 3.5 | 1.25 | 0.00 | 1.0 |"
+
+
+def test_resume_keeps_saved_options_unless_asked_otherwise(tmp_path):
+    """A resumed run restores its saved run options; an option given with a non-default
+    value (resuming with no_curriculum=True) wins over the saved one."""
+    import json
+
+    from agents.train import TrainConfig, _restore_options
+
+    cfg = TrainConfig(out=str(tmp_path), env_id="LMRobot-R1-v0")
+    import os
+    os.makedirs(cfg.run_dir)
+    with open(os.path.join(cfg.run_dir, "hyperparams.json"), "w") as fh:
+        json.dump({"no_curriculum": False, "warmstart_std": 0.3, "env_backend": "dummy"}, fh)
+    kept = _restore_options(cfg)
+    assert (kept.no_curriculum, kept.warmstart_std, kept.env_backend) == (False, 0.3, "dummy")
+    asked = _restore_options(TrainConfig(out=str(tmp_path), env_id="LMRobot-R1-v0", no_curriculum=True))
+    assert asked.no_curriculum is True and asked.warmstart_std == 0.3
