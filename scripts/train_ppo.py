@@ -14,6 +14,7 @@ save a usable model and normalisation first.
 from __future__ import annotations
 
 import argparse
+import os
 import signal
 
 import lm_envs  # noqa: F401  (registers the envs)
@@ -49,8 +50,9 @@ def main() -> None:
     ap.add_argument("--checkpoint-freq", type=int, default=100_000)
     ap.add_argument("--env-backend", choices=["native", "dummy"], default="native",
                     help="native: the batched env of gym.make_vec (default); dummy: SB3 DummyVecEnv")
-    ap.add_argument("--env-threads", type=int, choices=[1, 2], default=1,
-                    help="native backend: threads stepping the batch's physics (2: both cores)")
+    ap.add_argument("--env-threads", type=int, choices=[1, 2], default=2 if (os.cpu_count() or 1) >= 2 else 1,
+                    help="native backend: threads stepping the batch's physics (default: 2 on a machine with 2 or "
+                         "more cores, where it is 3-6 %% faster than 1; use 1 when runs share the cores)")
     args = ap.parse_args()
     try:
         cfg = TrainConfig(env_id=args.env, env_kwargs=parse_overrides(args.env_kwargs), seed=args.seed, timesteps=args.timesteps, n_envs=args.n_envs,
