@@ -236,33 +236,20 @@ def grid_path(model: RobotModel, circles: Sequence[tuple[float, float, float]], 
     j1 = int(np.argmin(np.abs(xs - x1)))
     if not free[i0, j0]:
         return None
-    cells = _breadth_first(free.tolist(), contact.tolist(), (i0, j0), j1)
+    cells = _breadth_first(free, contact, (i0, j0), j1)
     return None if cells is None else [(float(xs[j]), float(th[i])) for i, j in cells]
 
 
-def _breadth_first(free: list, contact: list, start: tuple[int, int], goal_col: int) -> list | None:
+def _breadth_first(free: np.ndarray, contact: np.ndarray, start: tuple[int, int], goal_col: int) -> list | None:
     """Cells from ``start`` to the first cell of ``goal_col`` in a contact row, breadth
-    first (plain lists: this runs at every reset of an obstacle env). Moves: one row up
-    or down; from a contact row also to the neighbouring columns, into contact rows."""
-    rows, cols = len(free), len(free[0])
-    parent = {start: None}
-    queue = deque([start])
-    while queue:
-        i, j = cur = queue.popleft()
-        if j == goal_col and contact[i]:
-            cells = []
-            while cur is not None:
-                cells.append(cur)
-                cur = parent[cur]
-            return cells[::-1]
-        moves = [(i + 1, j), (i - 1, j)]
-        if contact[i]:
-            moves += [(i + di, j + dj) for dj in (-1, 1) for di in (-1, 0, 1)]
-        for a, b in moves:
-            if 0 <= a < rows and 0 <= b < cols and free[a][b] and (b == j or contact[a]) and (a, b) not in parent:
-                parent[(a, b)] = (i, j)
-                queue.append((a, b))
-    return None
+    first. Moves: one row up or down; from a contact row also to the neighbouring
+    columns, into contact rows. Compiled (:func:`lm_envs._kernel.grid_bfs`: it runs at
+    every reset of an obstacle env); the numba import waits for the first obstacle task."""
+    from lm_envs import _kernel
+
+    path = _kernel.grid_bfs(np.ascontiguousarray(free, dtype=np.bool_), np.ascontiguousarray(contact, dtype=np.bool_),
+                            int(start[0]), int(start[1]), int(goal_col))
+    return None if len(path) == 0 else [(int(i), int(j)) for i, j in path]
 
 
 def solvable(model: RobotModel, circles: Sequence[tuple[float, float, float]], start: dict[str, float],

@@ -300,3 +300,48 @@ def test_swing_band_covers_the_fold_and_lifts_into_it():
     assert lifted_in.sum() > ((th > lo - FOLD_SWING_MARGIN) & (th < hi + FOLD_SWING_MARGIN)).sum()
     x, y = model.foot(0.0, float(a[100]), float(lifted(model, th[100], 0.02)[1]))
     assert y == pytest.approx(0.02, abs=1e-12) and x == pytest.approx(2 * math.cos(th[100]), abs=1e-12)
+
+
+def _reference_breadth_first(free, contact, start, goal_col):
+    """The grid search written plainly (dict parents, deque), as the compiled one must behave."""
+    from collections import deque
+
+    rows, cols = len(free), len(free[0])
+    parent = {start: None}
+    queue = deque([start])
+    while queue:
+        i, j = cur = queue.popleft()
+        if j == goal_col and contact[i]:
+            cells = []
+            while cur is not None:
+                cells.append(cur)
+                cur = parent[cur]
+            return cells[::-1]
+        moves = [(i + 1, j), (i - 1, j)]
+        if contact[i]:
+            moves += [(i + di, j + dj) for dj in (-1, 1) for di in (-1, 0, 1)]
+        for a, b in moves:
+            if 0 <= a < rows and 0 <= b < cols and free[a][b] and (b == j or contact[a]) and (a, b) not in parent:
+                parent[(a, b)] = (i, j)
+                queue.append((a, b))
+    return None
+
+
+def test_compiled_grid_search_finds_the_reference_paths():
+    """The compiled breadth-first search returns exactly the plain search's path (same
+    move order, same tie-breaks) on random grids, reachable or not."""
+    from lm_envs.obstacles import _breadth_first
+
+    rng = np.random.default_rng(0)
+    found = 0
+    for _ in range(300):
+        rows, cols = int(rng.integers(3, 30)), int(rng.integers(1, 30))
+        free = rng.random((rows, cols)) < rng.uniform(0.5, 0.95)
+        contact = rng.random(rows) < 0.7
+        i0, j0 = int(rng.integers(rows)), int(rng.integers(cols))
+        free[i0, j0] = True
+        goal = int(rng.integers(cols))
+        want = _reference_breadth_first(free.tolist(), contact.tolist(), (i0, j0), goal)
+        assert _breadth_first(free, contact, (i0, j0), goal) == want
+        found += want is not None
+    assert 50 < found < 300
