@@ -58,6 +58,18 @@ def _obstacle_setting(obstacles: Any) -> tuple[ObstacleLayout | None, tuple | No
     return None, check_obstacles(obstacles)
 
 
+def action_array(action: Any, shape: tuple[int, ...], who: str) -> np.ndarray:
+    """An action (or a batch of them) as float64 of ``shape``; non-numeric input and a
+    wrong shape raise ValueError naming ``who`` and the expected shape."""
+    try:
+        a = np.asarray(action, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"action must be numeric with shape {shape}, got {action!r}") from None
+    if a.shape != shape:
+        raise ValueError(f"action has shape {a.shape}; {who} expects {shape}")
+    return a
+
+
 def _finite_pair(value: Any, name: str) -> tuple[float, float]:
     try:
         lo, hi = (float(v) for v in value)
@@ -222,13 +234,8 @@ class LMRobotEnv(gym.Env):
 
     def _check_action(self, action: Any) -> list[float]:
         """Validated action as a list of floats (NaN/inf and wrong shapes raise)."""
-        try:
-            a = np.asarray(action, dtype=np.float64)
-        except (TypeError, ValueError):
-            raise ValueError(f"action must be numeric with shape {self.action_space.shape}, got {action!r}") from None
-        if a.shape != self.action_space.shape:
-            raise ValueError(f"action has shape {a.shape}; {self.spec.id if self.spec else self.robot} "
-                             f"({self.control} control) expects {self.action_space.shape}")
+        a = action_array(action, self.action_space.shape,
+                         f"{self.spec.id if self.spec else self.robot} ({self.control} control)")
         out = a.tolist()
         for v in out:
             if not math.isfinite(v):

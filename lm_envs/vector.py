@@ -23,7 +23,7 @@ from gymnasium.vector.utils import batch_space
 
 from lm_envs import _kernel as K
 from lm_envs.controller import CONTACT_GAP
-from lm_envs.env import SLIP_EVENT, LMRobotEnv
+from lm_envs.env import SLIP_EVENT, LMRobotEnv, action_array
 from lm_envs.obstacles import arm_clearance, obstacle_features
 from lm_envs.robot import Mode
 
@@ -102,6 +102,9 @@ class LMRobotVectorEnv(VectorEnv):
         self._slider_cols = [{"xi": K.X_XI, "alpha": K.X_ALPHA}[s] for s in self.sliders]
         self._vel_cols = [{"xi": K.X_XI_DOT, "alpha": K.X_ALPHA_DOT}[s] for s in self.sliders]
         self._mode_index = np.array([int(m) for m in self.modes])
+        # torque control's info["mode"] in contact, by 2 * (base released) + (platform released)
+        self._mode_by_release = np.array([e._mode_by_release.get((rb, rp), e._no_release_mode)
+                                          for rb in (False, True) for rp in (False, True)], dtype=object)
         w = e.reward_weights
         self._w = (w["progress_weight"], w["success_bonus"], w["slip_weight"], w["effort_weight"],
                    w["collision_weight"])
@@ -189,13 +192,7 @@ class LMRobotVectorEnv(VectorEnv):
 
     # ------------------------------------------------------------------- step
     def _check_actions(self, actions: Any) -> np.ndarray:
-        try:
-            a = np.asarray(actions, dtype=np.float64)
-        except (TypeError, ValueError):
-            raise ValueError(f"actions must be numeric with shape {self.action_space.shape}") from None
-        if a.shape != self.action_space.shape:
-            raise ValueError(f"actions have shape {a.shape}; this batch expects {self.action_space.shape} "
-                             f"({self.num_envs} envs, {self.control} control)")
+        a = action_array(actions, self.action_space.shape, f"this batch ({self.num_envs} envs, {self.control} control)")
         if not np.all(np.isfinite(a)):
             bad = sorted(set(np.flatnonzero(~np.all(np.isfinite(a), axis=1)).tolist()))
             raise ValueError(f"actions of env(s) {bad} contain NaN or inf")
@@ -243,13 +240,7 @@ class LMRobotVectorEnv(VectorEnv):
         rewards[resetting] = 0.0
         self._last_infos = infos
         if resetting.any():
-            self._mask_out(infos, resetting)
-            single = {}
-            for i in np.flatnonzero(resetting):
-                single[i], info = self.envs[i].reset()
-                self._load(i)
-                infos = self._add_info(infos, info, i)
-            obs = self._batch_obs(single)
+            obs, infos = self._autoreset_rows(infos, resetting)
         done = terminated | truncated
         if self.autoreset_mode == AutoresetMode.SAME_STEP and done.any():
             obs, infos = self._same_step_reset(obs, infos, done)
@@ -278,13 +269,19 @@ class LMRobotVectorEnv(VectorEnv):
         for i in np.flatnonzero(done):
             final_obs = obs[i].copy() if self.obs_format == "flat" else {k: v[i].copy() for k, v in obs.items()}
             final = self._add_info(final, {"final_obs": final_obs, "final_info": self._env_info(infos, i)}, i)
-        self._mask_out(infos, done)
+        obs, infos = self._autoreset_rows(infos, done)
+        infos.update(final)
+        return obs, infos
+
+    def _autoreset_rows(self, infos: dict, rows: np.ndarray) -> tuple[Any, dict]:
+        """Reset the envs of ``rows`` (unseeded, as Gymnasium's autoreset): their step info
+        entries give way to their reset infos; returns the batch observation and infos."""
+        self._mask_out(infos, rows)
         single = {}
-        for i in np.flatnonzero(done):
+        for i in np.flatnonzero(rows):
             single[i], info = self.envs[i].reset()
             self._load(i)
             infos = self._add_info(infos, info, i)
-        infos.update(final)
         return self._batch_obs(single), infos
 
     @staticmethod
@@ -368,11 +365,9 @@ class LMRobotVectorEnv(VectorEnv):
         """info["mode"]: the controller's mode, or in torque control the mode physics realises."""
         if self.control == "mode":
             return _MODES[self._C[:, K.C_MODE].astype(np.int64)]
-        e0 = self.envs[0]
-        out = np.empty(self.num_envs, dtype=object)
-        for i in range(self.num_envs):
-            released = (self._C[i, K.C_BBRAKED] == 0.0, self._C[i, K.C_PBRAKED] == 0.0)
-            out[i] = e0._mode_by_release.get(released, e0._no_release_mode) if touching[i] else Mode.FREE
+        released = 2 * (self._C[:, K.C_BBRAKED] == 0.0) + (self._C[:, K.C_PBRAKED] == 0.0)
+        out = self._mode_by_release[released]
+        out[~touching] = Mode.FREE
         return out
 
     # --------------------------------------------------- Gymnasium's vector API
