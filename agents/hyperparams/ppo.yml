@@ -47,6 +47,10 @@ LMRobot-R3-v0: &r3
     - agents.wrappers.ContactCommand: {contact_speed: 0.5, hysteresis: 0.5}
     - agents.wrappers.MirrorSymmetry
     - agents.wrappers.RelativeObservation: {fine_scale: 0.05}
+  # an entropy bonus keeps the first stage's exploration alive: without it about one
+  # seed in three found no success on the 0.5 m goals for ~1M steps (its action std
+  # shrinking meanwhile) and ended at 33-38 % (docs/experiments.md)
+  ent_coef: 0.01
 
 # Obstacle tasks (obstacles="random": 1-3 circles per reset, lm_envs.obstacles). The
 # same agent interface: the obstacle slots (x relative to the shoulder, y, r, flag)
@@ -59,6 +63,7 @@ LMRobot-R2-Obstacles-v0:
 
 LMRobot-R3-Obstacles-v0:
   <<: *r3
+  ent_coef: 0.0   # the recipe of the README's obstacle rows
 
 # Torque control (env kwarg control="torque": the raw, non-decoupled problem; key
 # "<control>/<env id>", read by agents.config.load_hyperparams(env_id, control=...),
