@@ -39,11 +39,22 @@ Pieces, from the bottom up:
   from the measured state after every stroke and swing, and landing again when a
   stroke loses its foot.
 
-Contact losses: at 240 Hz Chipmunk moves the foot, a point l/2 from link 2's centre,
-along the chord of its rotation, (l/2)(w dt)^2/2 a substep away from the surface;
-below the collision slop no contact bias pushes back, so a fast stroke (w ~ 0.2
-rad/s) loses its contact for a substep about once a second and slides 1-3 mm
-(docs/experiments.md). The oracle's slip events are mostly these.
+Contact losses and refills: Chipmunk integrates link 2 about its centre of mass, so
+each substep the foot centre, l/2 from it, moves along the chord of its rotation,
+(l/2) sin(theta1) (w h)^2 / 2 up from the surface (h the substep;
+:func:`penetration_drift`). The contact's velocity solve only stops the foot from
+approaching, and below the collision slop (``lm_envs.physics.COLLISION_SLOP``, 0.1 mm)
+no bias pushes it back in: a stroke spends its penetration, ~5 um an env step at
+w ~ 0.22 rad/s, and where it ends the contact is gone for a substep, in which the
+stroke's torques fling the 0.02 kg links and the foot slides 1-2 mm (a slip event).
+The substep after, the foot lands deep and the penetration is refilled. The executor
+predicts that substep from the observed foot height and flies the step that holds it
+at REFILL_SHARE of the stroke's s'' and cone slack: the contact loss then flings the
+links with a fifth of the force (< 1 mm) and refills all the same. Swings end
+HOVER above the surface (their 10 Hz tracking undershoots by up to ~2 mm, and below
+CONTACT_GAP sideways motion counts as slip), and the stop after a brake-ended lift-off
+is flown on the predicted arm motion (:func:`foot_step_torques`) and ends no lower
+than STOP_HEIGHT / 2 (docs/experiments.md).
 """
 from __future__ import annotations
 
@@ -75,10 +86,11 @@ SWING_HEIGHT = 0.05       # [m] foot-centre height of a swing's middle
 SWING_TORQUE = 0.6        # share of tau_max the swing's feed-forward torques use (the rest: feedback)
 SWING_POINTS = 241        # points of a swing path ...
 ESTIMATE_POINTS = 61      # ... and of the planner's swing-time estimates
-HOVER = 0.004             # [m] the swing's path ends this high above its landing point, at rest ...
+HOVER = 0.006             # [m] the swing's path ends this high above its landing point, at rest ...
 HOVER_HOLD = 0.2          # [s] ... holds there while the tracking settles ...
 TOUCH_SPEED = 0.03        # [m/s] ... then descends vertically at this speed ...
-SWING_PRESS = 0.002       # [m] ... to this far below the contact line (it lands pressing)
+SWING_PRESS = 0.006       # [m] ... to this far below the contact line (it lands pressing: a reference that
+                          #     stops near the surface makes the tracker brake, and the foot bounces off)
 LANDED_HEIGHT = 1.0e-4    # [m] a swing has landed when the foot centre is this low (or touches)
 SETTLE_PRESS = 2.0        # [preloads] normal force of the release and settle steps
 RELEASE_STEPS = 1         # env steps of that press before a lift-off ...
@@ -103,6 +115,12 @@ SWING_TRUST = 0.25        # [tau_max] largest torque change of one Gauss-Newton 
 PLACEMENTS = 13           # candidate start points of a placed stroke on its side
 PLACE_MARGIN = 0.02       # [m] of delta: placed strokes keep this far from their side's ends (landing error)
 MIN_STROKE = 2.0e-3       # [m] of delta: shorter shares of a goal are left to the tolerance
+# --- refills (module docstring)
+REFILL_MARGIN = 1.2       # a stroke step refills when the foot's penetration is below this many next-step drifts ...
+REFILL_FLOOR = 8.0e-6     # [m] ... plus this (the observed height reads up to ~8 um deeper than the contact under load)
+REFILL_MIN_DRIFT = 2.0e-8  # [m] ... and the next step drifts more than this (a foot at rest keeps its contact)
+REFILL_SHARE = 0.2        # share of the stroke's s'' and cone slack in a refill step (the contact force drops to ~1/5)
+UNLOAD_STEP = 1.0         # [N] largest drop of the normal force from one stroke step to the next (_limit_unload)
 
 
 def _side(model: RobotModel, th1: float) -> int:
@@ -151,10 +169,10 @@ class LeafTable:
         """s moved into its side's range [lo, hi] of |s|."""
         return math.copysign(min(max(abs(s), self.lo), self.hi), s if s != 0.0 else -1.0)
 
-    def torques(self, s: float, u: float) -> tuple[float, float, float]:
+    def torques(self, s: float, u: float, cone_slack: float = CONE_SLACK) -> tuple[float, float, float]:
         """(tau1, tau2, u) realising s'' = u at s: the smallest torques whose cone slack
-        (f_y - preload - |f_x| / mu_eff) is CONE_SLACK, or the largest slack there is;
-        u is first clipped into the bounds."""
+        (f_y - preload - |f_x| / mu_eff) is ``cone_slack`` [N], or the largest slack
+        there is; u is first clipped into the bounds."""
         row = self._row(s)
         u = min(max(u, row[9]), row[10])
         p, n, lam_lo, lam_hi = self._torque_line(row, u)
@@ -173,14 +191,14 @@ class LeafTable:
             if lam_lo < lam0 < lam_hi:
                 cands.append(lam0)
         lam = max(cands, key=slack)
-        if slack(lam) > CONE_SLACK:
-            # toward the line's minimum-norm point (lam = 0) while the slack stays >= CONE_SLACK
+        if slack(lam) > cone_slack:
+            # toward the line's minimum-norm point (lam = 0) while the slack stays >= cone_slack
             inside, outside = lam, min(max(0.0, lam_lo), lam_hi)
-            if slack(outside) >= CONE_SLACK:
+            if slack(outside) >= cone_slack:
                 inside = outside
             for _ in range(40 if inside != outside else 0):
                 mid = 0.5 * (inside + outside)
-                if slack(mid) >= CONE_SLACK:
+                if slack(mid) >= cone_slack:
                     inside = mid
                 else:
                     outside = mid
@@ -237,6 +255,29 @@ class LeafTable:
         k = int(np.argmax(rest <= travel.distance(w)))        # the first grid point on the lift curve
         t = np.concatenate([[0.0], np.cumsum(2.0 * dx / np.maximum(w[1:] + w[:-1], 1e-300))])
         return float(t[k]) + travel.time(float(w[k]))
+
+    def normal_force(self, s: float, tau1: float, tau2: float) -> float:
+        """f_y [N] of the contact under joint torques (tau1, tau2) at s."""
+        row = self._row(s)
+        return float(row[6] * tau1 + row[7] * tau2 + row[8])
+
+    def stroke_drift(self, s: float, v: float, s1: float, points: int = STROKE_POINTS) -> float:
+        """[m] of penetration the rest of a contact stroke spends (module docstring):
+        from s at speed v toward s1, at full acceleration up to the braking curve. A
+        substep h lifts the foot (l/2) sin(theta1) (w h)^2 / 2 with
+        w = s_dot / (2 l sin theta1), so the stroke spends
+        h / (16 l) * integral of s_dot / sin(theta1) ds."""
+        if abs(s1 - s) < 1e-9:
+            return 0.0
+        grid, acc, brake = self._magnitudes(s, s1, points)
+        dx = abs(s1 - s) / (points - 1)
+        up = np.sqrt(v * v + 2.0 * np.concatenate([[0.0], np.cumsum(0.5 * (acc[1:] + acc[:-1]) * dx)]))
+        down = np.sqrt(2.0 * PLAN_BRAKE * np.concatenate([np.cumsum((0.5 * (brake[1:] + brake[:-1]) * dx)[::-1])[::-1], [0.0]]))
+        speed = np.minimum(up, down)
+        l = self.model.params.l
+        sin = np.sqrt(np.maximum(1.0 - (grid / (2.0 * l)) ** 2, 1e-6))     # s = -2 l cos(theta1)
+        f = speed / sin
+        return float(self.model.params.dt / (16.0 * l) * np.sum(0.5 * (f[1:] + f[:-1])) * dx)
 
     def brake_speed(self, s: float, s1: float) -> float:
         """Speed [m/s] from which braking with PLAN_BRAKE of the bound stops at s1 (0
@@ -358,6 +399,69 @@ def predict_arm(model: RobotModel, x: tuple[float, float, float, float], tau: tu
         if abs(c) > PREDICT_RATE_LIMIT or abs(d) > PREDICT_RATE_LIMIT:
             return math.inf, math.inf, math.inf, math.inf
     return a, b, c, d
+
+
+def foot_accel_torques(model: RobotModel, x: tuple[float, float, float, float], ax: float,
+                       ay: float) -> tuple[float, float]:
+    """Computed torques for a foot acceleration (ax, ay) [m/s^2] relative to the
+    shoulder (taken as unaccelerated) at the arm state x = (theta1, theta2, w1, w2):
+    q'' = J^-1 ((ax, ay) - J' q'), tau = M q'' + h, clipped to tau_max."""
+    th1, th2, w1, w2 = x
+    jx1, jx2, jy1, jy2 = model.jacobian(th1, th2)
+    cx, cy = model.foot_acceleration_bias(th1, th2, w1, w2)
+    bx, by = ax - cx, ay - cy
+    det = jx1 * jy2 - jx2 * jy1
+    qdd = np.array([(jy2 * bx - jx2 * by) / det, (jx1 * by - jy1 * bx) / det])
+    big_m, h = arm_dynamics(model, th1, th2, w1, w2)
+    tau = big_m @ qdd + h
+    t_max = model.params.tau_max
+    return float(np.clip(tau[0], -t_max, t_max)), float(np.clip(tau[1], -t_max, t_max))
+
+
+def foot_step_torques(model: RobotModel, x: tuple[float, float, float, float], dx: float, dy: float,
+                      dt: float) -> tuple[float, float]:
+    """Constant torques that move the free arm's foot by (dx, dy) [m] in ``dt`` [s]
+    relative to the shoulder (taken as unaccelerated): Newton on :func:`predict_arm`
+    from the computed torques of that mean acceleration (after a fast lift-off the
+    rates change too much within a step for computed torques alone)."""
+    jx1, jx2, jy1, jy2 = model.jacobian(x[0], x[1])
+    fx0, fy0 = model.foot(0.0, x[0], x[1])
+    vx, vy = jx1 * x[2] + jx2 * x[3], jy1 * x[2] + jy2 * x[3]
+    goal = np.array([fx0 + dx, fy0 + dy])
+    t_max = model.params.tau_max
+
+    def residual(tau: np.ndarray) -> np.ndarray:
+        x1 = predict_arm(model, x, (float(tau[0]), float(tau[1])), dt)
+        if not math.isfinite(x1[0]):
+            raise FloatingPointError
+        return np.array(model.foot(0.0, x1[0], x1[1])) - goal
+
+    tau = np.array(foot_accel_torques(model, x, 2.0 * (dx - vx * dt) / (dt * dt), 2.0 * (dy - vy * dt) / (dt * dt)))
+    try:
+        r = residual(tau)
+        for _ in range(NEWTON_ITERATIONS + 1):
+            jac = np.empty((2, 2))
+            for i in range(2):
+                d = np.zeros(2)
+                d[i] = 1e-4
+                jac[:, i] = (residual(tau + d) - r) / 1e-4
+            tau_new = np.clip(tau - np.linalg.solve(jac, r), -t_max, t_max)
+            r_new = residual(tau_new)
+            if float(r_new @ r_new) >= float(r @ r):
+                break
+            tau, r = tau_new, r_new
+    except (FloatingPointError, ValueError, OverflowError, np.linalg.LinAlgError):
+        pass                          # keep the last iterate
+    return float(tau[0]), float(tau[1])
+
+
+def penetration_drift(model: RobotModel, th1: float, w1: float) -> float:
+    """How far [m] one env step at link-1 rate ``w1`` [rad/s] lifts a contact foot
+    out of its penetration on S1 (module docstring): link 2 turns at -w1 about its
+    centre, l/2 from the foot centre, so each substep h moves the foot centre
+    (l/2) sin(theta1) (w1 h)^2 / 2 up."""
+    p = model.params
+    return p.substeps * 0.5 * p.l * abs(math.sin(th1)) * 0.5 * (w1 * p.dt) ** 2
 
 
 def lift_control(control: "StrokeControl", s: float, v: float, s1: float, travel: Travel) -> tuple[float, bool]:
@@ -760,6 +864,7 @@ class DynamicReport:
     strokes: int = 0
     modes: list = field(default_factory=list)
     recoveries: int = 0               # swings that re-landed a foot lost in a stroke
+    refills: int = 0                  # stroke steps at REFILL_SHARE while the penetration runs out
 
 
 class DynamicExecutor:
@@ -792,6 +897,7 @@ class DynamicExecutor:
         self.t_swing = 0.0
         self.report = DynamicReport()
         self.last_mode = None
+        self.last_torques: tuple[float, float] | None = None   # [N m] the last action's
 
     # ---------------------------------------------------------------- helpers
     def _errors(self, f: Mapping[str, float]) -> dict[str, float]:
@@ -808,6 +914,7 @@ class DynamicExecutor:
         return (f.get("xi_dot", 0.0) - f.get("alpha_dot", 0.0)) * (rate - self.model.params.foot_radius) / rate
 
     def _action(self, tau1: float, tau2: float, mode: Mode | None) -> np.ndarray:
+        self.last_torques = (tau1, tau2)
         tm = self.model.params.tau_max
         a = [tau1 / tm, tau2 / tm]
         if self.model.name == "R3":
@@ -917,8 +1024,41 @@ class DynamicExecutor:
         if self.ramp:                 # the stroke's first step: half the s''
             self.ramp = False
             u *= RAMP
-        t1, t2, _ = table.torques(table.clamp(s + 0.5 * v * self.dt), u)
+        refill = self._penetration_runs_out(f, table, s, v)
+        if refill:
+            self.report.refills += 1
+            u *= REFILL_SHARE
+        s_mid = table.clamp(s + 0.5 * v * self.dt)
+        t1, t2, _ = table.torques(s_mid, u, REFILL_SHARE * CONE_SLACK if refill else CONE_SLACK)
+        if not refill:
+            t1, t2 = self._limit_unload(table, s_mid, t1, t2)
         return self._action(t1, t2, seg.mode)
+
+    def _limit_unload(self, table: LeafTable, s: float, t1: float, t2: float) -> tuple[float, float]:
+        """The stroke's torques moved from the last step's (along the line between them:
+        the contact force stays in the cone) so that the normal force drops by at most
+        UNLOAD_STEP: a step from braking at the bound (f_y ~ 3 N) to holding (~0.4 N)
+        releases the joints' stretch, which lifts the foot out of its penetration in a
+        substep."""
+        last = self.last_torques
+        if last is None:
+            return t1, t2
+        drop = table.normal_force(s, *last) - table.normal_force(s, t1, t2)
+        if drop <= UNLOAD_STEP:
+            return t1, t2
+        k = UNLOAD_STEP / drop
+        return last[0] + k * (t1 - last[0]), last[1] + k * (t2 - last[1])
+
+    def _penetration_runs_out(self, f: Mapping[str, float], table: LeafTable, s: float, v: float) -> bool:
+        """The foot's penetration may end within the next step at the stroke's fastest
+        next rate (module docstring)."""
+        if f["contact"] < 0.5:
+            return False
+        lo, hi = table.bounds(s)
+        rate = 2.0 * self.model.params.l * math.sin(f["theta1"])     # ds / dtheta1
+        w_next = (abs(v) + max(-lo, hi) * self.dt) / rate
+        drift = penetration_drift(self.model, f["theta1"], w_next)
+        return drift > REFILL_MIN_DRIFT and -f["foot_height"] < REFILL_MARGIN * drift + REFILL_FLOOR
 
     def _land(self, f: Mapping[str, float]) -> None:
         """A swing from wherever the arm is to the nearest contact point of its side."""
@@ -962,18 +1102,8 @@ class DynamicExecutor:
         return self._foot_torques(f, 0.0, accel)
 
     def _foot_torques(self, f: Mapping[str, float], ax: float, ay: float) -> tuple[float, float]:
-        """Computed torques for a foot acceleration (ax, ay) [m/s^2] relative to the
-        shoulder (taken as unaccelerated): q'' = J^-1 ((ax, ay) - J' q'), tau = M q'' + h."""
-        th1, th2, w1, w2 = f["theta1"], f["theta2"], f["theta1_dot"], f["theta2_dot"]
-        jx1, jx2, jy1, jy2 = self.model.jacobian(th1, th2)
-        cx, cy = self.model.foot_acceleration_bias(th1, th2, w1, w2)
-        bx, by = ax - cx, ay - cy
-        det = jx1 * jy2 - jx2 * jy1
-        qdd = np.array([(jy2 * bx - jx2 * by) / det, (jx1 * by - jy1 * bx) / det])
-        big_m, h = arm_dynamics(self.model, th1, th2, w1, w2)
-        tau = big_m @ qdd + h
-        t_max = self.model.params.tau_max
-        return float(np.clip(tau[0], -t_max, t_max)), float(np.clip(tau[1], -t_max, t_max))
+        """:func:`foot_accel_torques` at the observed arm state."""
+        return foot_accel_torques(self.model, (f["theta1"], f["theta2"], f["theta1_dot"], f["theta2_dot"]), ax, ay)
 
     def _press(self, f: Mapping[str, float], mode: Mode) -> np.ndarray:
         """Press the foot with SETTLE_PRESS preloads and no traction (tau = -J^T f)."""
@@ -981,17 +1111,16 @@ class DynamicExecutor:
         return self._action(t1, t2, mode)
 
     def _stop(self, f: Mapping[str, float]) -> np.ndarray:
-        """In the air, sliders braked: operational-space torques that stop the foot and
-        take it to STOP_HEIGHT (two-step deadbeat on its height; stopping the joint rates
-        alone let the foot fall back and slide along the surface)."""
-        th1, th2, w1, w2 = f["theta1"], f["theta2"], f["theta1_dot"], f["theta2_dot"]
-        jx1, jx2, jy1, jy2 = self.model.jacobian(th1, th2)
-        vx, vy = jx1 * w1 + jx2 * w2, jy1 * w1 + jy2 * w2
-        T = self.dt
-        ax = -vx / T
-        ay = (STOP_HEIGHT - f["foot_height"]) / (T * T) - 1.5 * vy / T
-        t1, t2 = self._foot_torques(f, ax, ay)
-        return self._action(t1, t2, None)
+        """In the air, sliders braked: torques that stop the foot and take it to
+        STOP_HEIGHT (two-step deadbeat on its height, the step's end no lower than
+        half of it; stopping the joint rates alone let the foot fall back and slide
+        along the surface)."""
+        x = (f["theta1"], f["theta2"], f["theta1_dot"], f["theta2_dot"])
+        jx1, jx2, jy1, jy2 = self.model.jacobian(x[0], x[1])
+        vx, vy = jx1 * x[2] + jx2 * x[3], jy1 * x[2] + jy2 * x[3]
+        T, h = self.dt, f["foot_height"]
+        h_end = max(0.5 * (h + STOP_HEIGHT) + 0.25 * vy * T, 0.5 * STOP_HEIGHT)
+        return self._action(*foot_step_torques(self.model, x, 0.5 * vx * T, h_end - h, T), None)
 
     def _hold(self, f: Mapping[str, float]) -> np.ndarray:
         """Nothing left to do: in the air stop the arm, on the surface press the foot

@@ -45,6 +45,7 @@ OBSTACLE_CATEGORY = 0b1000
 OBSTACLE_TYPE = 1             # collision type of the obstacle circles (their contact counter)
 GROOVE_HALF_LENGTH = RAIL_HALF_LENGTH
 PLATFORM_THICKNESS = 0.1
+COLLISION_SLOP = 1e-4         # [m] Chipmunk's allowed penetration: contacts shallower get no push-out bias
 ARBITER_NORMAL = 1            # Chipmunk's CP_ARBITER_STATE_NORMAL (FIRST_COLLISION is 0)
 
 
@@ -132,7 +133,7 @@ class Scene:
         space = pymunk.Space()
         space.iterations = p.iterations
         space.gravity = (0.0, -p.gravity)
-        space.collision_slop = 1e-4
+        space.collision_slop = COLLISION_SLOP
         space.damping = 1.0
         self.space = space
         static = space.static_body

@@ -8,7 +8,7 @@
 Episode k uses reset(seed=seed0 + k). Prints one line per episode and a Markdown
 summary: success rate, time-to-goal (simulated s; mean and p95 over successes),
 mode switches, slip events (info["slip_event"]: steps whose foot slip exceeds
-lm_envs.SLIP_EVENT = 1 mm), robot-obstacle collisions (obstacle ids: steps with
+lm_envs.SLIP_EVENT = 1 mm) and the share of episodes without any, robot-obstacle collisions (obstacle ids: steps with
 info["collision"], and the share of episodes without any) and the median and p95
 planning time per (re)plan.
 
@@ -53,7 +53,7 @@ def run_episode(env_id: str, method: str, seed: int, max_steps: int | None = Non
         if not hasattr(report, "stroke_time"):
             continue
         out.update(stroke_plan=report.stroke_time, swing_plan=report.swing_time, swings=report.swings,
-                   strokes=report.strokes, loco_manip="LOCO_MANIP" in report.modes)
+                   strokes=report.strokes, loco_manip="LOCO_MANIP" in report.modes, refills=report.refills)
     return out
 
 
@@ -66,14 +66,15 @@ def summarise(env_id: str, method: str, results: list[dict]) -> str:
     times = np.array([r["time"] for r in ok]) if ok else np.array([np.nan])
     plan = np.array([t for r in results for t in r["plan_times"]]) * 1e3
     hits = np.array([r.get("collisions", 0) for r in results])
+    slips = np.array([r["slip_events"] for r in results])
     rows = [
         "| env | method | episodes | success | time-to-goal mean [s] | p95 [s] | mode switches | slip events / ep | "
-        "collision steps / ep | collision-free episodes | median plan [ms] | p95 plan [ms] |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "slip-free episodes | collision steps / ep | collision-free episodes | median plan [ms] | p95 plan [ms] |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
         f"| {env_id} | {method} | {len(results)} | {100.0 * len(ok) / len(results):.1f} % | "
         f"{np.mean(times):.1f} | {np.percentile(times, 95):.1f} | "
         f"{np.mean([r['switches'] for r in results]):.1f} | "
-        f"{np.mean([r['slip_events'] for r in results]):.2f} | {np.mean(hits):.2f} | {100.0 * np.mean(hits == 0):.1f} % | "
+        f"{np.mean(slips):.2f} | {100.0 * np.mean(slips == 0):.1f} % | {np.mean(hits):.2f} | {100.0 * np.mean(hits == 0):.1f} % | "
         f"{f'{np.median(plan):.3f}' if len(plan) else '–'} | {f'{np.percentile(plan, 95):.1f}' if len(plan) else '–'} |",
     ]
     if ok and "stroke_plan" in ok[0]:
@@ -81,10 +82,10 @@ def summarise(env_id: str, method: str, results: list[dict]) -> str:
         swings = np.mean([r["swing_plan"] for r in ok])
         ratio = np.mean([r["time"] / (r["stroke_plan"] + r["swing_plan"]) for r in ok])
         rows += ["", "| planned strokes (brake-ended or rest_to_rest) [s] | planned swings, lift-off and touch-down [s] | "
-                 "time / planned | strokes / ep | swings / ep | episodes using LOCO_MANIP |",
-                 "|---|---|---|---|---|---|",
+                 "time / planned | strokes / ep | swings / ep | refill steps / ep | episodes using LOCO_MANIP |",
+                 "|---|---|---|---|---|---|---|",
                  f"| {strokes:.2f} | {swings:.2f} | {ratio:.3f} | {np.mean([r['strokes'] for r in ok]):.2f} | "
-                 f"{np.mean([r['swings'] for r in ok]):.2f} | "
+                 f"{np.mean([r['swings'] for r in ok]):.2f} | {np.mean([r['refills'] for r in ok]):.1f} | "
                  f"{100.0 * np.mean([r['loco_manip'] for r in ok]):.0f} % |"]
     return "\n".join(rows)
 
