@@ -25,6 +25,7 @@ import inspect
 import json
 import os
 import signal
+import threading
 import time
 from dataclasses import asdict, dataclass, field
 from typing import Any
@@ -318,9 +319,12 @@ def train(cfg: TrainConfig, callbacks: list[BaseCallback] | None = None) -> Trai
     model.set_logger(logger)
     print(f"run {run_dir}: {timesteps:,} steps, {n_envs} envs, hyperparameters {hp['ppo']}", flush=True)
     start_steps, t0, interrupted = model.num_timesteps, time.time(), False
-    previous = signal.signal(signal.SIGTERM, _interrupt) if _main_thread() else None
+    _STOP.clear()
+    previous = ({sig: signal.signal(sig, _interrupt) for sig in (signal.SIGTERM, signal.SIGINT)}
+                if _main_thread() else {})
     try:
-        model.learn(total_timesteps=timesteps, callback=_callbacks(cfg, hp, eval_env, n_envs, callbacks or []),
+        model.learn(total_timesteps=timesteps,
+                    callback=_callbacks(cfg, hp, eval_env, n_envs, callbacks or []) + [_StopOnSignal()],
                     progress_bar=cfg.progress_bar, reset_num_timesteps=not cfg.resume)
     except KeyboardInterrupt:
         interrupted = True
@@ -329,8 +333,8 @@ def train(cfg: TrainConfig, callbacks: list[BaseCallback] | None = None) -> Trai
         model.save(model_path)
         if isinstance(env, VecNormalize):
             env.save(os.path.join(run_dir, "vecnormalize.pkl"))
-        if previous is not None:
-            signal.signal(signal.SIGTERM, previous)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
     wall = time.time() - t0
     done = model.num_timesteps - start_steps
     print(f"saved {model_path} at {model.num_timesteps:,} steps; wall time {wall:.0f} s "
@@ -338,10 +342,26 @@ def train(cfg: TrainConfig, callbacks: list[BaseCallback] | None = None) -> Trai
     return TrainResult(run_dir, model, done, wall, interrupted)
 
 
+_STOP = threading.Event()     # set by SIGTERM / SIGINT during train()
+
+
 def _interrupt(signum, frame):
+    """Raise KeyboardInterrupt where the signal lands, and remember it: landing inside
+    a C callback (Pymunk's collision callbacks run through cffi) the exception is
+    printed and dropped, so _StopOnSignal raises it again at the next env step."""
+    _STOP.set()
     raise KeyboardInterrupt
 
 
+class _StopOnSignal(BaseCallback):
+    """Raises KeyboardInterrupt at the first env step after a signal whose own
+    KeyboardInterrupt was swallowed (:func:`_interrupt`)."""
+
+    def _on_step(self) -> bool:
+        if _STOP.is_set():
+            raise KeyboardInterrupt
+        return True
+
+
 def _main_thread() -> bool:
-    import threading
     return threading.current_thread() is threading.main_thread()

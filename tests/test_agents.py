@@ -137,6 +137,27 @@ def test_interrupted_training_saves_a_usable_model(tmp_path):
     assert 0 < model.num_timesteps < 10_000_000 and (run / "vecnormalize.pkl").exists()
 
 
+def test_a_signal_whose_interrupt_was_swallowed_still_stops_training(tmp_path):
+    """A SIGTERM landing inside a cffi callback (Pymunk's collision callbacks) has its
+    KeyboardInterrupt printed and dropped; train() stops at the next env step all the
+    same and saves a usable model. Simulated by what the handler leaves behind."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    from agents import train as T
+
+    class Swallowed(BaseCallback):
+        def _on_step(self) -> bool:
+            if self.num_timesteps >= 512:
+                T._STOP.set()             # _interrupt ran, its exception went nowhere
+            return True
+
+    cfg = T.TrainConfig(env_id="LMRobot-R1-v0", timesteps=100_000, n_envs=2, out=str(tmp_path),
+                        eval_freq=10**6, max_episode_steps=100, overrides={"n_steps": 256, "n_epochs": 1})
+    res = T.train(cfg, callbacks=[Swallowed()])
+    assert res.interrupted and 512 <= res.model.num_timesteps < 100_000
+    assert (tmp_path / "LMRobot-R1-v0" / "ppo" / "seed0" / "model.zip").exists()
+
+
 @pytest.fixture
 def demos(tmp_path, monkeypatch):
     pytest.importorskip("minari")
