@@ -158,14 +158,15 @@ def read_episodes(path: str) -> dict[str, list[Episode]]:
     return {name: list(eps.values()) for name, eps in out.items()}
 
 
-def relative_table(reference: list[Episode], policies: dict[str, list[Episode]]) -> str:
-    """Per policy group (a name's part before ':seed', sampled rows apart): success, time-to-goal, time
-    relative to ``reference`` on the tasks both solve (matched by task seed), slip
-    events and mode switches per episode."""
+def relative_table(reference: list[Episode], policies: dict[str, list[Episode]], per_seed: bool = False) -> str:
+    """Per policy group (a name's part before ':seed', sampled rows apart; each training
+    seed its own row if ``per_seed``): success, time-to-goal, time relative to
+    ``reference`` on the tasks both solve (the mean of the per-task ratios, tasks
+    matched by seed), slip events and mode switches per episode."""
     ref = {e.seed: e for e in reference}
     groups: dict[str, list[Episode]] = {}
     for name, eps in policies.items():
-        group = name.split(":seed")[0] + (" (sampled)" if name.endswith("(sampled)") else "")
+        group = name if per_seed else name.split(":seed")[0] + (" (sampled)" if name.endswith("(sampled)") else "")
         groups.setdefault(group, []).extend(eps)
     lines = ["| policy | episodes | success | time-to-goal [s] | time / reference | slip events / ep | "
              "mode switches / ep |", "|---|---|---|---|---|---|---|"]

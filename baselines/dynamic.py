@@ -263,21 +263,23 @@ class LeafTable:
 
     def stroke_drift(self, s: float, v: float, s1: float, points: int = STROKE_POINTS) -> float:
         """[m] of penetration the rest of a contact stroke spends (module docstring):
-        from s at speed v toward s1, at full acceleration up to the braking curve. A
-        substep h lifts the foot (l/2) sin(theta1) (w h)^2 / 2 with
-        w = s_dot / (2 l sin theta1), so the stroke spends
-        h / (16 l) * integral of s_dot / sin(theta1) ds."""
+        from s at speed v toward s1, at full acceleration up to the braking curve;
+        :func:`penetration_drift` summed over the profile's steps (dt = ds / s_dot,
+        theta1 from s = -2 l cos(theta1), w1 = s_dot / (2 l sin(theta1)))."""
         if abs(s1 - s) < 1e-9:
             return 0.0
         grid, acc, brake = self._magnitudes(s, s1, points)
         dx = abs(s1 - s) / (points - 1)
         up = np.sqrt(v * v + 2.0 * np.concatenate([[0.0], np.cumsum(0.5 * (acc[1:] + acc[:-1]) * dx)]))
         down = np.sqrt(2.0 * PLAN_BRAKE * np.concatenate([np.cumsum((0.5 * (brake[1:] + brake[:-1]) * dx)[::-1])[::-1], [0.0]]))
-        speed = np.minimum(up, down)
-        l = self.model.params.l
-        sin = np.sqrt(np.maximum(1.0 - (grid / (2.0 * l)) ** 2, 1e-6))     # s = -2 l cos(theta1)
-        f = speed / sin
-        return float(self.model.params.dt / (16.0 * l) * np.sum(0.5 * (f[1:] + f[:-1])) * dx)
+        p = self.model.params
+        per_metre = []                           # drift per metre of s travelled
+        for x, sd in zip(grid, np.minimum(up, down)):
+            th1 = math.acos(min(max(-x / (2.0 * p.l), -1.0), 1.0))
+            w1 = sd / max(self.model.leaf_s_rate(th1), 1e-9)
+            per_metre.append(penetration_drift(self.model, th1, w1) / (p.control_dt * sd) if sd > 0.0 else 0.0)
+        f = np.array(per_metre)
+        return float(np.sum(0.5 * (f[1:] + f[:-1])) * dx)
 
     def brake_speed(self, s: float, s1: float) -> float:
         """Speed [m/s] from which braking with PLAN_BRAKE of the bound stops at s1 (0
@@ -1055,8 +1057,7 @@ class DynamicExecutor:
         if f["contact"] < 0.5:
             return False
         lo, hi = table.bounds(s)
-        rate = 2.0 * self.model.params.l * math.sin(f["theta1"])     # ds / dtheta1
-        w_next = (abs(v) + max(-lo, hi) * self.dt) / rate
+        w_next = (abs(v) + max(-lo, hi) * self.dt) / self.model.leaf_s_rate(f["theta1"])
         drift = penetration_drift(self.model, f["theta1"], w_next)
         return drift > REFILL_MIN_DRIFT and -f["foot_height"] < REFILL_MARGIN * drift + REFILL_FLOOR
 

@@ -258,6 +258,10 @@ class RobotModel:
         the coordinate of the Sec. 5 bounds (accel_bounds)."""
         return -2.0 * self.params.l * math.cos(th1)
 
+    def leaf_s_rate(self, th1: float) -> float:
+        """d s / d theta1 = 2 l sin(theta1) on S1 (s: :meth:`leaf_s`)."""
+        return 2.0 * self.params.l * math.sin(th1)
+
     def foot_height(self, th1: float, th2: float) -> float:
         """Height of the foot centre above the contact line (0 on S1)."""
         l = self.params.l

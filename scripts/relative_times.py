@@ -30,6 +30,7 @@ def main() -> None:
     ap.add_argument("--episodes", nargs="+", required=True, help="episodes.csv files (their rows are pooled)")
     ap.add_argument("--reference", default="dynamic", choices=list(ORACLE_METHODS))
     ap.add_argument("--out", default=None, help="a folder for relative.md and the reference's episodes.csv")
+    ap.add_argument("--per-seed", action="store_true", help="a row per training seed as well as per group")
     args = ap.parse_args()
     policies: dict = {}
     for path in args.episodes:
@@ -43,6 +44,8 @@ def main() -> None:
                              f"oracle:{args.reference}", seeds=seeds)
     policies.pop(f"oracle:{args.reference}", None)
     table = relative_table(reference, policies)
+    if args.per_seed:
+        table += "\n\nPer training seed:\n\n" + relative_table(reference, policies, per_seed=True)
     print(table)
     if args.out:
         os.makedirs(args.out, exist_ok=True)

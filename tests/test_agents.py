@@ -440,6 +440,10 @@ def test_relative_table_matches_tasks_by_seed(tmp_path):
     row = next(line for line in table.splitlines() if line.startswith("| ppo |"))
     # ratios 3/2, 2/4 (seed0) and 4/2, 5/5 (seed1): mean 1.25; time over successes 3.5
     assert row == "| ppo | 6 | 66.7 % | 3.5 | 1.25 | 0.00 | 1.0 |"
+    per_seed = relative_table(ref, read, per_seed=True).splitlines()
+    # seed0: 3/2, 2/4 -> 1.00 over its 2 successes (time 2.5); seed1: 4/2, 5/5 -> 1.50 (time 4.5)
+    assert "| ppo:seed0 | 3 | 66.7 % | 2.5 | 1.00 | 0.00 | 1.0 |" in per_seed
+    assert "| ppo:seed1 | 3 | 66.7 % | 4.5 | 1.50 | 0.00 | 1.0 |" in per_seed
 
 
 def test_resume_keeps_saved_options_unless_asked_otherwise(tmp_path):
