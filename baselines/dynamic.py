@@ -120,6 +120,7 @@ REFILL_MARGIN = 1.2       # a stroke step refills when the foot's penetration is
 REFILL_FLOOR = 8.0e-6     # [m] ... plus this (the observed height reads up to ~8 um deeper than the contact under load)
 REFILL_MIN_DRIFT = 2.0e-8  # [m] ... and the next step drifts more than this (a foot at rest keeps its contact)
 REFILL_SHARE = 0.2        # share of the stroke's s'' and cone slack in a refill step (the contact force drops to ~1/5)
+REFILL_LEAD = 2           # refill steps a contact-ended stroke's braking keeps in reserve while one is to come ...
 UNLOAD_STEP = 1.0         # [N] largest drop of the normal force from one stroke step to the next (_limit_unload)
 
 
@@ -336,7 +337,10 @@ class StrokeControl:
     def __init__(self, table: LeafTable, dt: float):
         self.table, self.dt = table, dt
 
-    def u(self, s: float, v: float, s1: float) -> float:
+    def u(self, s: float, v: float, s1: float, lead: float = 0.0) -> float:
+        """s'' of the step from s at leaf speed v toward s1; ``lead`` [s] aims the
+        braking curve lead x (speed) short of s1 (a reserve for steps that will brake
+        less, REFILL_LEAD; it vanishes as the stroke stops)."""
         T, tb = self.dt, self.table
         e = s1 - s
         umin, umax = tb.bounds(tb.clamp(s + 0.5 * v * T))
@@ -351,9 +355,10 @@ class StrokeControl:
         def gap(ud: float) -> float:               # end-of-step speed above the braking curve
             x = s + d * (w * T + 0.5 * ud * T * T)
             w1 = w + ud * T
-            if d * (s1 - x) <= 0.0:
+            end = s1 - d * lead * max(w1, 0.0)
+            if d * (end - x) <= 0.0:
                 return w1 + 1.0                    # past the target: too fast
-            return w1 - tb.brake_speed(x, s1)
+            return w1 - tb.brake_speed(x, end)
 
         if w < 0.0 or gap(a_full) <= 0.0:
             return d * a_full
@@ -1022,7 +1027,7 @@ class DynamicExecutor:
                 self.unload = UNLOAD_STEPS + 1
                 return self.act(f)
         else:
-            u = self.controls[seg.mode].u(s, v, s1)
+            u = self.controls[seg.mode].u(s, v, s1, self._refill_lead(f, table, s, v, s1))
         if self.ramp:                 # the stroke's first step: half the s''
             self.ramp = False
             u *= RAMP
@@ -1050,6 +1055,14 @@ class DynamicExecutor:
             return t1, t2
         k = UNLOAD_STEP / drop
         return last[0] + k * (t1 - last[0]), last[1] + k * (t2 - last[1])
+
+    def _refill_lead(self, f: Mapping[str, float], table: LeafTable, s: float, v: float, s1: float) -> float:
+        """REFILL_LEAD steps of braking reserve [s] while the rest of the stroke spends
+        more penetration than the foot has (a refill is still to come, and it may fall
+        in the braking), else 0."""
+        if f["contact"] < 0.5 or table.stroke_drift(s, v, s1) <= -f["foot_height"] - REFILL_FLOOR:
+            return 0.0
+        return REFILL_LEAD * (1.0 - REFILL_SHARE) * self.dt
 
     def _penetration_runs_out(self, f: Mapping[str, float], table: LeafTable, s: float, v: float) -> bool:
         """The foot's penetration may end within the next step at the stroke's fastest

@@ -176,24 +176,39 @@ def test_a_brake_ended_stroke_stops_where_planned(robot, mode):
 def test_a_stroke_in_pymunk_takes_its_time_optimal_duration(robot, mode):
     """Issue acceptance: one stroke flown under the oracle's torques, without a slip
     event, ends slower than 1 cm/s, within 10 % of rest_to_rest(model="env").duration
-    where its time-optimal profile spends less penetration than the reset gives (the
-    collision slop; LeafTable.stroke_drift; measured within 4 %). A longer stroke
-    spends it and is flown through a refill: within 20 % (measured 7-15 %)."""
+    (measured 1-9 %). The long strokes' time-optimal profiles spend more penetration
+    than the reset gives (the collision slop; LeafTable.stroke_drift) and are flown
+    through refill steps, whose braking reserve (REFILL_LEAD) keeps them from
+    overshooting the end."""
     from lm_envs.physics import COLLISION_SLOP
 
     env = gym.make(f"LMRobot-{robot}-v0", control="torque")
     model = env.unwrapped.model
     table = DY.DynamicPlanner(model).tables[model.check_mode(mode)]
-    fitting = 0
+    drifts = []
     for th_a, th_b in ((0.45, 1.25), (2.75, 1.85), (0.8, 1.3), (2.5, 1.9)):
         run = DY.fly_stroke(env, mode, th_a, th_b)
-        fits = table.stroke_drift(model.leaf_s(th_a), 0.0, model.leaf_s(th_b)) < COLLISION_SLOP
-        fitting += fits
-        assert run.duration <= (1.10 if fits else 1.20) * run.planned, run
+        drifts.append(table.stroke_drift(model.leaf_s(th_a), 0.0, model.leaf_s(th_b)))
+        assert run.duration <= 1.10 * run.planned, run
         assert run.duration >= 0.97 * run.planned, run             # no faster than the bound allows
         assert run.final_speed < 0.01
         assert run.slip_events == 0, run
-    assert fitting >= 2
+    assert min(drifts) < COLLISION_SLOP
+    if robot != "R3" or mode == Mode.LOCO_MANIP:                    # the light sliders' long strokes refill
+        assert max(drifts) > COLLISION_SLOP
+
+
+@pytest.mark.parametrize("robot,mode", [("R2", Mode.MANIPULATION), ("R3", Mode.LOCO_MANIP)])
+def test_a_refill_in_the_braking_does_not_overshoot(monkeypatch, robot, mode):
+    """The long stroke whose refill steps fall in its braking: with the reserve
+    (REFILL_LEAD) it stays within 10 % of rest_to_rest; without it the refills leave it
+    above the braking curve, it overshoots its end and comes back (measured 12-15 %)."""
+    env = gym.make(f"LMRobot-{robot}-v0", control="torque")
+    th_a, th_b = (0.45, 1.25) if robot == "R2" else (2.75, 1.85)
+    with_lead = DY.fly_stroke(env, mode, th_a, th_b)
+    monkeypatch.setattr(DY, "REFILL_LEAD", 0)
+    without = DY.fly_stroke(env, mode, th_a, th_b)
+    assert with_lead.duration <= 1.10 * with_lead.planned < without.duration, (with_lead, without)
 
 
 def test_planner_uses_loco_manip_where_it_pays():
