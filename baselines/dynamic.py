@@ -19,7 +19,10 @@ Pieces, from the bottom up:
   traction, lift the foot straight up while the sliders coast, and let the brakes
   stop them (:class:`Travel`: R1/R2's stabiliser brakes once the foot is CONTACT_GAP
   up; R3's oracle brakes from the next step). The braking half of the stroke goes;
-  the stopping point is steered over a receding horizon of steps.
+  the stopping point is steered over a receding horizon of steps. R3 sets its own
+  brakes and its grooves are frictionless, so its sliders may coast on with the foot
+  held COAST_HEIGHT up for whole steps before braking (Travel.coasts): one stroke
+  reaches past its leaf, where R1/R2 need another stroke and a swing.
 * :class:`SwingPath`: a FREE swing: one smooth foot path (vertical lift-off,
   SWING_HEIGHT in the middle, vertical descent) time-scaled by a bang-bang profile
   whose inverse-dynamics torques use SWING_TORQUE of tau_max, then a hover, a slow
@@ -33,8 +36,9 @@ Pieces, from the bottom up:
   (R3: every decomposition into two of LOCOMOTION, MANIPULATION, LOCO_MANIP, both
   orders, with and without lifting off between the two), the first stroke from where
   the foot is or after a swing, the others placed on their side where they are
-  fastest, the number of swings that is fastest; strokes end on the brakes except
-  before a mode switch in contact.
+  fastest, the number of swings that is fastest, or (R3) one stroke across the side
+  that coasts the rest; strokes end on the brakes except before a mode switch in
+  contact.
 * :class:`DynamicExecutor`: one env's state machine (stroke, swing), re-planning
   from the measured state after every stroke and swing, and landing again when a
   stroke loses its foot.
@@ -102,6 +106,7 @@ LIFT_SLACK = 2.0e-3       # [m] a brake-ended stroke lifts off when its stop is 
 LIFT_HORIZON = 60         # [steps] the look-ahead of a brake-ended stroke's lift-off
 STOP_STEPS = 2            # env steps that stop the arm in the air after a brake-ended stroke ...
 STOP_HEIGHT = 0.015       # [m] ... with the foot this high
+COAST_HEIGHT = 0.04       # [m] ... or this high over coasting sliders (their brakes' jolt swings the arm down ~15 mm)
 UNLOAD_STEPS = 1          # env steps of pressing without traction before that lift-off (a torque step slides the foot)
 RAMP = 0.5                # share of s'' in a stroke's first step (the same)
 SWING_SETTLE = 0.4        # [s] the planner's allowance for release, lift-off and settle ...
@@ -243,18 +248,25 @@ class LeafTable:
         grid, acc, brake = self._magnitudes(s0, s1, STROKE_POINTS)
         return phase_plane(grid, acc, brake_share * brake, 0.0, 0.0).duration
 
-    def lift_duration(self, s0: float, s1: float, travel: "Travel") -> float:
+    def lift_duration(self, s0: float, s1: float, travel: "Travel", s_end: float | None = None) -> float:
         """Duration [s] of a brake-ended stroke from rest at s0 toward s1: full
         acceleration to the point where the lift-off and the brakes stop the slider at
-        s1 (``travel``), then the lift-off (``travel.time``)."""
+        s1 (``travel``), then the lift-off (``travel.time``). A coasting travel may aim
+        past the leaf's end ``s_end`` (same side, between s0 and s1): the stroke then
+        lifts off there and coasts the rest."""
         if abs(s1 - s0) < 1e-9:
             return 0.0
-        grid, acc, _ = self._magnitudes(s0, s1, STROKE_POINTS)
-        dx = abs(s1 - s0) / (len(grid) - 1)
+        coast = travel.coasts and s_end is not None and abs(s_end - s0) < abs(s1 - s0)
+        grid, acc, _ = self._magnitudes(s0, s_end if coast else s1, STROKE_POINTS)
+        dx = abs(grid[-1] - s0) / (len(grid) - 1)
         w = np.sqrt(2.0 * np.concatenate([[0.0], np.cumsum(0.5 * (acc[1:] + acc[:-1]) * dx)]))
         rest = np.abs(s1 - grid)
-        k = int(np.argmax(rest <= travel.distance(w)))        # the first grid point on the lift curve
         t = np.concatenate([[0.0], np.cumsum(2.0 * dx / np.maximum(w[1:] + w[:-1], 1e-300))])
+        on = rest <= travel.distance(w)
+        if not on.any():                                  # the leaf ends first: coast from there
+            gap = float(rest[-1] - travel.distance(w[-1]))
+            return float(t[-1]) + travel.time(float(w[-1]), gap / (travel.step * max(float(w[-1]), 1e-9)))
+        k = int(np.argmax(on))                            # the first grid point on the lift curve
         return float(t[k]) + travel.time(float(w[k]))
 
     def normal_force(self, s: float, tau1: float, tau2: float) -> float:
@@ -300,20 +312,31 @@ class Travel:
     lift-off: R1/R2 until the foot is CONTACT_GAP up and the stabiliser brakes, R3 the
     lift-off step, then the oracle brakes), then each moving slider brakes at
     brake_force / its mass. ``k_brake`` = sum of c_i^2 / (2 a_i)
-    over the moving sliders (c_i = d slider / d delta)."""
+    over the moving sliders (c_i = d slider / d delta). ``coasts``: the brakes can stay
+    off after the lift-off (R3 sets its brakes; the grooves are frictionless), so the
+    sliders coast on for whole steps with the foot in the air: a stroke's reach is not
+    bound by its leaf."""
 
     coast: float
     k_brake: float
     step: float                   # [s] the env step
+    coasts: bool = False
 
-    def distance(self, w):
-        """delta travelled [m] from the lift-off to rest (w >= 0; arrays too)."""
-        return w * self.coast + self.k_brake * w * w
+    def distance(self, w, steps: int = 0):
+        """delta travelled [m] from the lift-off to rest (w >= 0; arrays too), with
+        ``steps`` env steps of coasting before the brakes."""
+        return w * (self.coast + steps * self.step) + self.k_brake * w * w
 
-    def time(self, w: float) -> float:
+    def time(self, w: float, steps: float = 0.0) -> float:
         """[s] from the start of the end to the arm stopped in the air (the brakes pull
-        the sliders back to where they engaged, which the STOP_STEPS take)."""
-        return self.coast + STOP_STEPS * self.step
+        the sliders back to where they engaged, which the STOP_STEPS take), with
+        ``steps`` of coasting."""
+        return self.coast + (steps + STOP_STEPS) * self.step
+
+    def brake_now(self, rest: float, w: float) -> bool:
+        """A coasting slider (delta ``rest`` [m] short of its end, at w >= 0 toward it)
+        brakes at this step: braking from the next step would stop farther from the end."""
+        return rest - self.k_brake * w * w <= 0.5 * self.step * w
 
 
 def travel_of(model: RobotModel, mode: Mode) -> Travel | None:
@@ -327,7 +350,7 @@ def travel_of(model: RobotModel, mode: Mode) -> Travel | None:
     for c, mass in zip(model.split(mode), (model.base_mass, model.platform_mass)):
         if c:
             k += c * c / (2.0 * p.brake_force / mass)
-    return Travel(coast, k, p.control_dt)
+    return Travel(coast, k, p.control_dt, coasts=model.name == "R3")
 
 
 class StrokeControl:
@@ -471,7 +494,8 @@ def penetration_drift(model: RobotModel, th1: float, w1: float) -> float:
     return p.substeps * 0.5 * p.l * abs(math.sin(th1)) * 0.5 * (w1 * p.dt) ** 2
 
 
-def lift_control(control: "StrokeControl", s: float, v: float, s1: float, travel: Travel) -> tuple[float, bool]:
+def lift_control(control: "StrokeControl", s: float, v: float, s1: float, travel: Travel,
+                 s_end: float | None = None) -> tuple[float, bool]:
     """(s'', lift now) of a brake-ended stroke to s1 under the zero-order hold.
 
     A lift-off can only start at a step boundary, and a step moves the slider by w T
@@ -480,39 +504,69 @@ def lift_control(control: "StrokeControl", s: float, v: float, s1: float, travel
     steps k after which a lift-off stops the slider at s1 with one constant s'' in the
     bounds (the stopping point grows with s''), and that s'' for this step; lift now
     when k = 0 fits (within LIFT_SLACK) or no k does (the slider stops short: the
-    re-plan makes up the rest)."""
+    re-plan makes up the rest). A coasting travel adds whole coasting steps n after
+    the lift-off, which must come before the leaf's end ``s_end``: the fewest k + n."""
     T, tb = control.dt, control.table
     e = s1 - s
     d = 1.0 if e > 0 else -1.0
     rem, w = abs(e), d * v
+    room = d * (s_end - s) if s_end is not None else math.inf       # leaf left before the lift-off
     umin, umax = tb.bounds(tb.clamp(s + 0.5 * v * T))
     a_full, b_full = (umax, -umin) if d > 0 else (-umin, umax)
 
-    def over(ud: float, k: int) -> float:        # stopping point past s1 [m] after k steps at ud
+    def reach(ud: float, k: int) -> float:       # contact travel [m] of k steps at ud
         t = k * T
-        w_k = w + ud * t
+        return w * t + 0.5 * ud * t * t
+
+    def over(ud: float, k: int, n: int = 0) -> float:   # stopping point past s1 [m], n coasting steps
+        w_k = w + ud * k * T
         if w_k < 0.0:                              # it would stop (and turn) before the lift-off
             return -rem
-        return w * t + 0.5 * ud * t * t + travel.distance(w_k) - rem
+        return reach(ud, k) + travel.distance(w_k, n) - rem
+
+    def solve(k: int, n: int, u_hi: float) -> float:    # the s'' in [-b_full, u_hi] with over = 0
+        u_lo = -b_full
+        for _ in range(30):
+            mid = 0.5 * (u_lo + u_hi)
+            if over(mid, k, n) > 0.0:
+                u_hi = mid
+            else:
+                u_lo = mid
+        return u_lo
 
     if w > 0.0 and abs(over(0.0, 0)) <= LIFT_SLACK:
         return 0.0, True
+    coasts = travel.coasts and w > END_SPEED
+    best = None                                    # (k + n, k, n, u cap) of a coasting end
+    if coasts and d * (s1 - s) > 0.0:
+        n_now = max(0, round(-over(0.0, 0) / (T * w)))
+        if abs(over(0.0, 0, n_now)) <= LIFT_SLACK:
+            best = (n_now, 0, n_now, 0.0)
     for k in range(1, LIFT_HORIZON + 1):
-        hi, lo = over(a_full, k), over(-b_full, k)
+        if best is not None and k >= best[0]:
+            break
+        t, c = k * T, travel.coast                 # the foot stays on the leaf through the unload
+        a_cap = min(a_full, (room - w * (t + c)) / (0.5 * t * t + t * c))
+        if a_cap < -b_full:                        # the leaf ends within k steps whatever the s''
+            if k == 1:
+                return 0.0, True                   # ... even with one more step: lift off now
+            break
+        hi, lo = over(a_cap, k), over(-b_full, k)
         if hi < 0.0:
+            w_k = w + a_cap * k * T
+            if coasts and w_k > END_SPEED:
+                n = math.ceil(-hi / (T * w_k))
+                if best is None or k + n < best[0]:
+                    best = (k + n, k, n, a_cap)
             continue                               # even full acceleration stops short: more steps
         if lo > 0.0:                               # even full braking passes s1: too fast already
             if w > 0.0 and over(0.0, 0) < 0.0:
                 return 0.0, True                   # stop short of s1 rather than pass it
             return control.u(s, v, s1), False      # brake in contact
-        u_lo, u_hi = -b_full, a_full
-        for _ in range(30):
-            mid = 0.5 * (u_lo + u_hi)
-            if over(mid, k) > 0.0:
-                u_hi = mid
-            else:
-                u_lo = mid
-        return d * u_lo, False
+        return d * solve(k, 0, a_cap), False
+    if best is not None:
+        _, k, n, a_cap = best
+        return (0.0, True) if k == 0 else (d * solve(k, n, a_cap), False)
     return d * a_full, False                       # the lift-off is beyond the horizon: accelerate
 
 
@@ -670,7 +724,8 @@ class SwingPath:
 class Stroke:
     """A contact stroke in ``mode`` changing delta by ``d_delta`` [m] from theta1 ``th_a``
     to ``th_b``; ``duration`` its estimate [s]: rest to rest in contact, or, if
-    ``brake_end``, accelerating to a lift-off whose brakes stop the sliders at th_b."""
+    ``brake_end``, accelerating to a lift-off whose brakes stop the sliders at th_b, or
+    (``coast`` > 0) lifting off by th_b, the side's end, and coasting ``coast`` on."""
 
     mode: Mode
     th_a: float
@@ -678,6 +733,7 @@ class Stroke:
     d_delta: float
     duration: float
     brake_end: bool = False
+    coast: float = 0.0            # [m] of d_delta past th_b, coasting with the foot in the air
 
 
 @dataclass(frozen=True)
@@ -722,12 +778,18 @@ class DynamicPlanner:
     def s_of(self, th: float) -> float:
         return self.model.leaf_s(th)
 
-    def stroke_time(self, mode: Mode, th_a: float, th_b: float, brake_end: bool = False) -> float:
-        """Estimated duration [s] of a stroke (brake-ended if asked and possible)."""
+    def stroke_time(self, mode: Mode, th_a: float, th_b: float, brake_end: bool = False,
+                    coast: float = 0.0) -> float:
+        """Estimated duration [s] of a stroke (brake-ended if asked and possible); a
+        coasting stroke lifts off by th_b and coasts ``coast`` [m] of delta on."""
         travel = self.travels[mode] if brake_end else None
+        s_a, s_b = self.s_of(th_a), self.s_of(th_b)
         if travel is not None:
-            return self.tables[mode].lift_duration(self.s_of(th_a), self.s_of(th_b), travel)
-        return self.tables[mode].duration(self.s_of(th_a), self.s_of(th_b))
+            if coast > 0.0:
+                s1 = s_b + math.copysign(coast * self.model.leaf_s_rate(th_b) / self.model.leaf_rate(th_b), s_b - s_a)
+                return self.tables[mode].lift_duration(s_a, s1, travel, s_end=s_b)
+            return self.tables[mode].lift_duration(s_a, s_b, travel)
+        return self.tables[mode].duration(s_a, s_b)
 
     def swing_time(self, th_a: float, th_b: float, airborne: bool = False) -> float:
         key = (round(th_a, 2), round(th_b, 2))
@@ -789,7 +851,34 @@ class DynamicPlanner:
                 total = sum(s.duration for s in segs)
                 if total < best_t:
                     best, best_t = segs, total
+        travel = self.travels[mode]
+        if end_brake and travel is not None and travel.coasts:
+            for segs in self._coasting(th, mode, side, d, airborne):
+                total = sum(s.duration for s in segs)
+                if total < best_t:
+                    best, best_t = segs, total
         return best
+
+    def _coasting(self, th: float, mode: Mode, side: int, d: float, airborne: bool) -> list[list]:
+        """Candidate one-stroke pieces whose stroke reaches past its leaf by coasting
+        (Travel.coasts): from where the foot is to its side's end, or after a swing
+        across the whole side (PLACE_MARGIN from its ends)."""
+        lo, hi = self.sides[side]
+        sgn = 1.0 if d > 0 else -1.0
+        end = hi if d > 0 else lo
+        u_start = (self.kin.U(lo) + PLACE_MARGIN) if d > 0 else (self.kin.U(hi) - PLACE_MARGIN)
+        out = []
+        for th_a, swing in ((th, False), (self.kin.U_inv(u_start, lo, hi), True)):
+            if not swing and airborne:
+                continue
+            contact = abs(self.kin.U(end) - self.kin.U(th_a))
+            if abs(d) <= contact + MIN_STROKE:
+                continue                         # the leaf reaches: the strokes above
+            segs = [Swing(th, th_a, self.swing_time(th, th_a, airborne), airborne)] if swing else []
+            coast = abs(d) - contact
+            segs.append(Stroke(mode, th_a, end, d, self.stroke_time(mode, th_a, end, True, coast), True, coast))
+            out.append(segs)
+        return out
 
     def _strokes(self, th: float, mode: Mode, side: int, sgn: float, lengths: list, direct: bool,
                  airborne: bool, end_brake: bool) -> list:
@@ -810,8 +899,10 @@ class DynamicPlanner:
             cur, air = th_b, segs[-1].brake_end
         return segs
 
-    def pieces(self, errors: Mapping[str, float]) -> list[list[tuple[Mode, float]]]:
-        """Candidate (mode, delta change) sequences that reach the goal errors."""
+    def pieces(self, errors: Mapping[str, float], hold: float = 0.0) -> list[list[tuple[Mode, float]]]:
+        """Candidate (mode, delta change) sequences that reach the goal errors: two modes
+        that reach them exactly, and (R3) one mode whose least-squares delta change
+        leaves every slider within ``hold`` [m] of its goal."""
         m = self.model
         if m.name == "R1":
             return [[(Mode.LOCOMOTION, errors["xi"])]]
@@ -829,16 +920,23 @@ class DynamicPlanner:
                 x = np.linalg.solve(mat, e)
                 seq = [(md, float(v)) for md, v in zip((a, b), x) if abs(v) > MIN_STROKE]
                 out += [seq, seq[::-1]] if len(seq) == 2 else [seq]
+        for md in modes if hold > 0.0 else ():
+            c = np.array(m.split(md))
+            x = float(c @ e / (c @ c))
+            if abs(x) > MIN_STROKE and np.all(np.abs(e - c * x) <= hold):
+                out.append([(md, x)])
         return out
 
-    def plan(self, th1: float, errors: Mapping[str, float], airborne: bool = False) -> DynamicPlan:
+    def plan(self, th1: float, errors: Mapping[str, float], airborne: bool = False,
+             hold: float = 0.0) -> DynamicPlan:
         """The fastest plan from theta1 (at rest; the foot on the surface, or above it
-        if ``airborne``) for the goal errors (goal - position per slider). Between two
-        modes' pieces the foot either stays in contact (the first piece's last stroke
-        stops in contact) or lifts off on the brakes and swings: both are tried."""
+        if ``airborne``) for the goal errors (goal - position per slider), each slider
+        ending within ``hold`` [m] of its goal (:meth:`pieces`). Between two modes'
+        pieces the foot either stays in contact (the first piece's last stroke stops in
+        contact) or lifts off on the brakes and swings: both are tried."""
         best = DynamicPlan()
         best_t = math.inf
-        for seq in self.pieces(errors):
+        for seq in self.pieces(errors, hold):
             for keep_contact in ((False, True) if len(seq) > 1 else (False,)):
                 segs, th, air = [], th1, airborne
                 for i, (mode, d) in enumerate(seq):
@@ -872,6 +970,7 @@ class DynamicReport:
     modes: list = field(default_factory=list)
     recoveries: int = 0               # swings that re-landed a foot lost in a stroke
     refills: int = 0                  # stroke steps at REFILL_SHARE while the penetration runs out
+    coast_steps: int = 0              # steps the sliders coasted with the foot in the air (R3)
 
 
 class DynamicExecutor:
@@ -898,6 +997,8 @@ class DynamicExecutor:
         self.rebuild = False          # the swing's path is re-planned from the lifted foot
         self.stopping = 0             # steps left that stop the arm in the air after a brake-ended stroke
         self.unload = 0               # steps left of a brake-ended stroke's end (unload, lift-off)
+        self.coasting: tuple[Mode, float] | None = None   # (mode, direction) of sliders coasting after a lift-off
+        self.stop_height = STOP_HEIGHT  # [m] foot height the arm stops at in the air
         self.ramp = False             # the next stroke step is the stroke's first
         self.target_delta = 0.0
         self.swing: SwingPath | None = None
@@ -935,7 +1036,7 @@ class DynamicExecutor:
     def _next(self, f: Mapping[str, float]) -> None:
         """Re-plan from the measured state and begin the plan's first segment."""
         t0 = time.perf_counter()
-        plan = self.planner.plan(f["theta1"], self._errors(f), airborne=self._airborne(f))
+        plan = self.planner.plan(f["theta1"], self._errors(f), airborne=self._airborne(f), hold=self.hold)
         self.report.plan_time += time.perf_counter() - t0
         self.report.plans += 1
         self.begin(f, plan.segments[0] if plan.segments else None, final=len(plan.segments) == 1)
@@ -975,6 +1076,8 @@ class DynamicExecutor:
 
     # -------------------------------------------------------------------- act
     def act(self, f: Mapping[str, float]) -> np.ndarray:
+        if self.coasting is not None:
+            return self._coast(f)
         if self.stopping > 0:         # a brake-ended stroke lifted off: brake, stop the arm
             self.stopping -= 1
             return self._stop(f)
@@ -989,13 +1092,24 @@ class DynamicExecutor:
 
     def _stroke_target(self, f: Mapping[str, float], seg: Stroke) -> float:
         """s at the end of the stroke from the remaining delta change (so that slip and
-        rolling are corrected as the stroke goes)."""
+        rolling are corrected as the stroke goes); a coasting stroke's end may lie past
+        its side's end (s extended by ds/d(delta) there)."""
         pl = self.planner
         side = _side(self.model, seg.th_b)
         lo, hi = pl.sides[side]
         th = min(max(f["theta1"], lo), hi)
-        th_end = pl.kin.U_inv(pl.kin.U(th) + self.target_delta - self._delta(f), lo, hi)
-        return pl.s_of(th_end)
+        u_end = pl.kin.U(th) + self.target_delta - self._delta(f)
+        th_end = pl.kin.U_inv(u_end, lo, hi)
+        return pl.s_of(th_end) + (u_end - pl.kin.U(th_end)) * self._s_per_delta(th_end)
+
+    def _s_per_delta(self, th1: float) -> float:
+        return self.model.leaf_s_rate(th1) / self.model.leaf_rate(th1)
+
+    def _leaf_end(self, seg: Stroke) -> float:
+        """s of the end of the stroke's side in its direction (a coasting stroke lifts off
+        before it)."""
+        lo, hi = self.planner.sides[_side(self.model, seg.th_b)]
+        return self.planner.s_of(hi if seg.d_delta > 0 else lo)
 
     def _act_stroke(self, f: Mapping[str, float], seg: Stroke) -> np.ndarray:
         th1 = f["theta1"]
@@ -1019,10 +1133,14 @@ class DynamicExecutor:
             if self.unload:
                 return self._press(f, seg.mode)
             self.segment, self.stopping = None, STOP_STEPS
+            coasts = self.planner.travels[seg.mode].coasts
+            self.coasting = (seg.mode, 1.0 if seg.d_delta > 0 else -1.0) if coasts else None
+            self.stop_height = COAST_HEIGHT if coasts else STOP_HEIGHT
             t1, t2 = self._lift_torques(f, LIFT_UP)   # straight up, the sliders coasting; then the brakes
             return self._action(t1, t2, seg.mode)
         if seg.brake_end:
-            u, lift = lift_control(self.controls[seg.mode], s, v, s1, self.planner.travels[seg.mode])
+            u, lift = lift_control(self.controls[seg.mode], s, v, s1, self.planner.travels[seg.mode],
+                                   self._leaf_end(seg))
             if lift:
                 self.unload = UNLOAD_STEPS + 1
                 return self.act(f)
@@ -1124,17 +1242,30 @@ class DynamicExecutor:
         t1, t2 = self.model.contact_torques(f["theta1"], f["theta2"], 0.0, SETTLE_PRESS * self.model.params.preload)
         return self._action(t1, t2, mode)
 
-    def _stop(self, f: Mapping[str, float]) -> np.ndarray:
-        """In the air, sliders braked: torques that stop the foot and take it to
-        STOP_HEIGHT (two-step deadbeat on its height, the step's end no lower than
-        half of it; stopping the joint rates alone let the foot fall back and slide
-        along the surface)."""
+    def _coast(self, f: Mapping[str, float]) -> np.ndarray:
+        """After a coasting travel's lift-off: the arm held in the air (:meth:`_stop`),
+        the mode's sliders coasting until braking now stops them closer to the stroke's
+        end than braking a step later (Travel.brake_now); then the STOP_STEPS."""
+        mode, d = self.coasting
+        rest = d * (self.target_delta - self._delta(f))
+        w = d * (f.get("xi_dot", 0.0) - f.get("alpha_dot", 0.0))
+        if w <= END_SPEED or self.planner.travels[mode].brake_now(rest, w):
+            self.coasting = None
+            return self.act(f)
+        self.report.coast_steps += 1
+        return self._stop(f, mode)
+
+    def _stop(self, f: Mapping[str, float], mode: Mode | None = None) -> np.ndarray:
+        """In the air, sliders braked (or coasting in ``mode``): torques that stop the
+        foot and take it to ``self.stop_height`` (two-step deadbeat on its height, the
+        step's end no lower than half of it; stopping the joint rates alone let the foot
+        fall back and slide along the surface)."""
         x = (f["theta1"], f["theta2"], f["theta1_dot"], f["theta2_dot"])
         jx1, jx2, jy1, jy2 = self.model.jacobian(x[0], x[1])
         vx, vy = jx1 * x[2] + jx2 * x[3], jy1 * x[2] + jy2 * x[3]
-        T, h = self.dt, f["foot_height"]
-        h_end = max(0.5 * (h + STOP_HEIGHT) + 0.25 * vy * T, 0.5 * STOP_HEIGHT)
-        return self._action(*foot_step_torques(self.model, x, 0.5 * vx * T, h_end - h, T), None)
+        T, h, goal = self.dt, f["foot_height"], self.stop_height
+        h_end = max(0.5 * (h + goal) + 0.25 * vy * T, 0.5 * goal)
+        return self._action(*foot_step_torques(self.model, x, 0.5 * vx * T, h_end - h, T), mode)
 
     def _hold(self, f: Mapping[str, float]) -> np.ndarray:
         """Nothing left to do: in the air stop the arm, on the surface press the foot
@@ -1165,13 +1296,15 @@ class StrokeRun:
 
 
 def fly_stroke(env: Any, mode: Mode | int | str, th_a: float, th_b: float, speed_tol: float = 0.01,
-               max_steps: int = 400, seed: int = 0, brake_end: bool = False) -> StrokeRun:
+               max_steps: int = 400, seed: int = 0, brake_end: bool = False, coast: float = 0.0) -> StrokeRun:
     """Reset a ``control="torque"`` env at rest with theta1 = th_a (sliders at 0) and fly
     the contact stroke to th_b in ``mode`` with the dynamic oracle's stroke control
     (the executor's own code path, the stroke its last segment). Contact-ended: done
     within END_TOL of th_b slower than ``speed_tol``, ``planned`` is
     rest_to_rest(model="env"); ``brake_end``: done when the sliders are slower than
-    ``speed_tol`` after the lift-off, ``planned`` the planner's estimate."""
+    ``speed_tol`` after the lift-off, ``planned`` the planner's estimate; ``coast`` [m]
+    (brake-ended, where Travel.coasts): the goal lies that much past th_b, reached by
+    coasting with the foot in the air."""
     from baselines.dynamics import rest_to_rest
     from lm_envs.observation import decode_observation
 
@@ -1181,13 +1314,14 @@ def fly_stroke(env: Any, mode: Mode | int | str, th_a: float, th_b: float, speed
     model = u.model
     mode = model.check_mode(mode)
     d_delta = model.delta_change(th_a, th_b)
+    d_delta += math.copysign(coast, d_delta)
     dx, da = model.split(mode)
     goal = {k: c * d_delta for k, c in zip(("xi", "alpha"), (dx, da)) if k in model.sliders}
     start = {"theta1": th_a, **{k: 0.0 for k in model.sliders}}
     obs, _ = env.reset(seed=seed, options={"start": start, "goal": goal})
     ex = DynamicExecutor(DynamicPlanner(model), 0.0)
     f = {k: float(v) for k, v in decode_observation(model, obs).items()}
-    seg = Stroke(mode, th_a, th_b, d_delta, 0.0, brake_end and ex.planner.travels[mode] is not None)
+    seg = Stroke(mode, th_a, th_b, d_delta, 0.0, brake_end and ex.planner.travels[mode] is not None, coast)
     ex.begin(f, seg, final=True)
     s1 = model.leaf_s(th_b)
     slips, done_at, lifted, err, v = 0, None, False, 0.0, 0.0
@@ -1210,7 +1344,7 @@ def fly_stroke(env: Any, mode: Mode | int | str, th_a: float, th_b: float, speed
             done_at = k + 1
             break
     if seg.brake_end:
-        planned = ex.planner.stroke_time(mode, th_a, th_b, brake_end=True)
+        planned = ex.planner.stroke_time(mode, th_a, th_b, brake_end=True, coast=coast)
     else:
         planned = rest_to_rest(model, model.leaf_s(th_a), s1, mode, model=ENV_MODEL).duration
     steps = done_at or max_steps

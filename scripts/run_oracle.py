@@ -53,7 +53,8 @@ def run_episode(env_id: str, method: str, seed: int, max_steps: int | None = Non
         if not hasattr(report, "stroke_time"):
             continue
         out.update(stroke_plan=report.stroke_time, swing_plan=report.swing_time, swings=report.swings,
-                   strokes=report.strokes, loco_manip="LOCO_MANIP" in report.modes, refills=report.refills)
+                   strokes=report.strokes, loco_manip="LOCO_MANIP" in report.modes, refills=report.refills,
+                   coast_steps=report.coast_steps)
     return out
 
 
@@ -82,11 +83,12 @@ def summarise(env_id: str, method: str, results: list[dict]) -> str:
         swings = np.mean([r["swing_plan"] for r in ok])
         ratio = np.mean([r["time"] / (r["stroke_plan"] + r["swing_plan"]) for r in ok])
         rows += ["", "| planned strokes (brake-ended or rest_to_rest) [s] | planned swings, lift-off and touch-down [s] | "
-                 "time / planned | strokes / ep | swings / ep | refill steps / ep | episodes using LOCO_MANIP |",
-                 "|---|---|---|---|---|---|---|",
+                 "time / planned | strokes / ep | swings / ep | refill steps / ep | coasting steps / ep | "
+                 "episodes using LOCO_MANIP |",
+                 "|---|---|---|---|---|---|---|---|",
                  f"| {strokes:.2f} | {swings:.2f} | {ratio:.3f} | {np.mean([r['strokes'] for r in ok]):.2f} | "
                  f"{np.mean([r['swings'] for r in ok]):.2f} | {np.mean([r['refills'] for r in ok]):.1f} | "
-                 f"{100.0 * np.mean([r['loco_manip'] for r in ok]):.0f} % |"]
+                 f"{np.mean([r['coast_steps'] for r in ok]):.1f} | {100.0 * np.mean([r['loco_manip'] for r in ok]):.0f} % |"]
     return "\n".join(rows)
 
 

@@ -222,6 +222,23 @@ def test_planner_uses_loco_manip_where_it_pays():
     assert sum(s.d_delta for s in strokes) == pytest.approx(0.6)
 
 
+def test_planner_leaves_an_error_inside_the_hold_tolerance():
+    """R3, xi 6 mm and alpha 0.4 m off: holding within 8 mm, one MANIPULATION piece
+    (xi left where it is) is faster than correcting xi with a second mode; without a
+    hold tolerance both sliders are corrected."""
+    model = RobotModel("R3", RobotParams())
+    pl = DY.DynamicPlanner(model)
+    errors = {"xi": -0.006, "alpha": -0.4}
+    held = pl.plan(1.7, errors, hold=0.008)
+    exact = pl.plan(1.7, errors)
+    modes = lambda plan: {s.mode for s in plan.segments if isinstance(s, DY.Stroke)}
+    assert modes(held) == {Mode.MANIPULATION}
+    assert len(modes(exact)) == 2
+    assert held.duration < exact.duration
+    assert pl.plan(1.7, {"xi": -0.012, "alpha": -0.4}, hold=0.008).duration == pytest.approx(
+        pl.plan(1.7, {"xi": -0.012, "alpha": -0.4}).duration)        # 12 mm: outside the hold, corrected
+
+
 def test_planner_chooses_the_faster_of_a_direct_stroke_and_a_swing():
     """The plan is never slower than either a brake-ended stroke from where the foot
     stands or a swing to the best placed one; from next to the fold a short stroke
@@ -251,6 +268,55 @@ def test_brake_ended_strokes_are_faster_than_rest_to_rest():
     assert 0.7 < ratio < 0.95
     assert DY.travel_of(RobotModel("R1", RobotParams(stabiliser=False)), Mode.LOCOMOTION) is None
     assert DY.travel_of(RobotModel("R3", RobotParams(stabiliser=False)), Mode.LOCO_MANIP) is not None
+
+
+def test_travel_coasts_only_where_the_brakes_can_stay_off():
+    """R3 sets its own brakes on frictionless grooves: its sliders can coast after a
+    lift-off; R1/R2's stabiliser brakes as the foot leaves. The coast adds w T per step,
+    and a coasting slider brakes at the step whose stop lands closer to its end."""
+    r1 = DY.travel_of(RobotModel("R1", RobotParams()), Mode.LOCOMOTION)
+    tr = DY.travel_of(RobotModel("R3", RobotParams()), Mode.LOCOMOTION)
+    assert tr.coasts and not r1.coasts
+    w = 0.4
+    assert tr.distance(w, 3) - tr.distance(w) == pytest.approx(3 * tr.step * w)
+    assert tr.time(w, 3) - tr.time(w) == pytest.approx(3 * tr.step)
+    stop = tr.k_brake * w * w
+    assert tr.brake_now(stop + 0.4 * tr.step * w, w)         # braking now misses by 0.4 w T, later by 0.6
+    assert not tr.brake_now(stop + 0.6 * tr.step * w, w)
+
+
+def test_planner_coasts_past_the_leaf_instead_of_a_second_stroke():
+    """R3, a 2 m LOCOMOTION goal: one stroke that lifts off at its side's end and coasts
+    the rest, no swing between strokes; without coasting the plan needs a second
+    stroke and a swing and takes longer."""
+    import dataclasses
+
+    model = RobotModel("R3", RobotParams())
+    pl = DY.DynamicPlanner(model)
+    plan = pl.plan(0.5, {"xi": 2.0, "alpha": 0.0})
+    strokes = [s for s in plan.segments if isinstance(s, DY.Stroke)]
+    assert len(strokes) == 1 and strokes[0].coast > 0.3 and plan.swings <= 1
+    assert strokes[0].d_delta == pytest.approx(2.0)
+    stiff = DY.DynamicPlanner(model)
+    stiff.travels = {m: dataclasses.replace(tr, coasts=False) for m, tr in stiff.travels.items()}
+    no_coast = stiff.plan(0.5, {"xi": 2.0, "alpha": 0.0})
+    assert sum(isinstance(s, DY.Stroke) for s in no_coast.segments) >= 2
+    assert plan.duration < 0.9 * no_coast.duration
+
+
+@pytest.mark.parametrize("mode", ["LOCOMOTION", "MANIPULATION", "LOCO_MANIP"])
+def test_a_coasting_stroke_stops_where_planned(mode):
+    """A brake-ended R3 stroke whose goal lies 0.3 m past its leaf: it lifts off before
+    the side's end, the sliders coast with the foot held COAST_HEIGHT up (the brakes'
+    jolt swings it down ~15 mm), brake at the step that stops them closest, and come to
+    rest within 1 cm of the goal, without a slip event, in at most 1.1 x the planned
+    time (measured 1.02-1.04 x, 0.3-0.9 cm)."""
+    env = gym.make("LMRobot-R3-v0", control="torque")
+    for th_a, th_b in ((0.45, 1.25), (2.75, 1.85)):
+        run = DY.fly_stroke(env, mode, th_a, th_b, brake_end=True, coast=0.3)
+        assert run.stop_error < 0.01, run
+        assert run.duration <= 1.1 * run.planned, run
+        assert run.slip_events == 0, run
 
 
 def test_dynamic_oracle_needs_torque_control():
