@@ -124,6 +124,8 @@ MIN_STROKE = 2.0e-3       # [m] of delta: shorter shares of a goal are left to t
 REFILL_MARGIN = 1.2       # a stroke step refills when the foot's penetration is below this many next-step drifts ...
 REFILL_FLOOR = 8.0e-6     # [m] ... plus this (the observed height reads up to ~8 um deeper than the contact under load)
 REFILL_MIN_DRIFT = 2.0e-8  # [m] ... and the next step drifts more than this (a foot at rest keeps its contact)
+REFILL_FLOOR_RATE = 0.2   # [rad/s] ... at this link-1 rate, in proportion to it (the reading's offset grows with the rate) ...
+REFILL_FLOOR_LOW = 2.0e-6  # [m] ... and no less than this (slow strokes' readings are within ~1 um of the contact)
 REFILL_SHARE = 0.2        # share of the stroke's s'' and cone slack in a refill step (the contact force drops to ~1/5)
 REFILL_LEAD = 2           # refill steps a contact-ended stroke's braking keeps in reserve while one is to come ...
 UNLOAD_STEP = 1.0         # [N] largest drop of the normal force from one stroke step to the next (_limit_unload)
@@ -504,8 +506,8 @@ def lift_control(control: "StrokeControl", s: float, v: float, s1: float, travel
     steps k after which a lift-off stops the slider at s1 with one constant s'' in the
     bounds (the stopping point grows with s''), and that s'' for this step; lift now
     when k = 0 fits (within LIFT_SLACK) or no k does (the slider stops short: the
-    re-plan makes up the rest). A coasting travel adds whole coasting steps n after
-    the lift-off, which must come before the leaf's end ``s_end``: the fewest k + n."""
+    re-plan makes up the rest). Every lift-off comes before the leaf's end ``s_end``;
+    a coasting travel adds whole coasting steps n after it: the fewest k + n."""
     T, tb = control.dt, control.table
     e = s1 - s
     d = 1.0 if e > 0 else -1.0
@@ -538,10 +540,11 @@ def lift_control(control: "StrokeControl", s: float, v: float, s1: float, travel
         return 0.0, True
     coasts = travel.coasts and w > END_SPEED
     best = None                                    # (k + n, k, n, u cap) of a coasting end
-    if coasts and d * (s1 - s) > 0.0:
+    if coasts:
         n_now = max(0, round(-over(0.0, 0) / (T * w)))
         if abs(over(0.0, 0, n_now)) <= LIFT_SLACK:
             best = (n_now, 0, n_now, 0.0)
+    closest = None                                 # (shortfall, u cap) of the largest k that stops short
     for k in range(1, LIFT_HORIZON + 1):
         if best is not None and k >= best[0]:
             break
@@ -553,14 +556,20 @@ def lift_control(control: "StrokeControl", s: float, v: float, s1: float, travel
             break
         hi, lo = over(a_cap, k), over(-b_full, k)
         if hi < 0.0:
+            closest = (hi, a_cap)
             w_k = w + a_cap * k * T
             if coasts and w_k > END_SPEED:
                 n = math.ceil(-hi / (T * w_k))
                 if best is None or k + n < best[0]:
                     best = (k + n, k, n, a_cap)
             continue                               # even full acceleration stops short: more steps
-        if lo > 0.0:                               # even full braking passes s1: too fast already
-            if w > 0.0 and over(0.0, 0) < 0.0:
+        if lo > 0.0:                               # s1 lies between k - 1 and k steps' reach
+            if best is not None:
+                break                              # a coasting end reaches it
+            now = over(0.0, 0) if w > 0.0 else -math.inf
+            if closest is not None and now < closest[0] < 0.0:
+                return d * closest[1], False       # accelerate on: the next lift-off stops closer
+            if now < 0.0:
                 return 0.0, True                   # stop short of s1 rather than pass it
             return control.u(s, v, s1), False      # brake in contact
         return d * solve(k, 0, a_cap), False
@@ -1190,7 +1199,8 @@ class DynamicExecutor:
         lo, hi = table.bounds(s)
         w_next = (abs(v) + max(-lo, hi) * self.dt) / self.model.leaf_s_rate(f["theta1"])
         drift = penetration_drift(self.model, f["theta1"], w_next)
-        return drift > REFILL_MIN_DRIFT and -f["foot_height"] < REFILL_MARGIN * drift + REFILL_FLOOR
+        floor = max(REFILL_FLOOR_LOW, REFILL_FLOOR * abs(v) / self.model.leaf_s_rate(f["theta1"]) / REFILL_FLOOR_RATE)
+        return drift > REFILL_MIN_DRIFT and -f["foot_height"] < REFILL_MARGIN * drift + floor
 
     def _land(self, f: Mapping[str, float]) -> None:
         """A swing from wherever the arm is to the nearest contact point of its side."""

@@ -176,7 +176,7 @@ def test_a_brake_ended_stroke_stops_where_planned(robot, mode):
 def test_a_stroke_in_pymunk_takes_its_time_optimal_duration(robot, mode):
     """Issue acceptance: one stroke flown under the oracle's torques, without a slip
     event, ends slower than 1 cm/s, within 10 % of rest_to_rest(model="env").duration
-    (measured 1-9 %). The long strokes' time-optimal profiles spend more penetration
+    (measured 1-5 %). The long strokes' time-optimal profiles spend more penetration
     than the reset gives (the collision slop; LeafTable.stroke_drift) and are flown
     through refill steps, whose braking reserve (REFILL_LEAD) keeps them from
     overshooting the end."""
@@ -198,17 +198,43 @@ def test_a_stroke_in_pymunk_takes_its_time_optimal_duration(robot, mode):
         assert max(drifts) > COLLISION_SLOP
 
 
-@pytest.mark.parametrize("robot,mode", [("R2", Mode.MANIPULATION), ("R3", Mode.LOCO_MANIP)])
-def test_a_refill_in_the_braking_does_not_overshoot(monkeypatch, robot, mode):
-    """The long stroke whose refill steps fall in its braking: with the reserve
-    (REFILL_LEAD) it stays within 10 % of rest_to_rest; without it the refills leave it
-    above the braking curve, it overshoots its end and comes back (measured 12-15 %)."""
+@pytest.mark.parametrize("floor", ["rate", "flat"])
+def test_a_slow_stroke_on_a_shallow_contact_refills_briefly(monkeypatch, floor):
+    """R1 reset(seed=6): the stroke after the first swing starts on ~10 um of
+    penetration and slowly (the drift ~0.1 um a step). The refill floor scales with the
+    link rate (REFILL_FLOOR_RATE): 6 refill steps at a fifth of the force; a flat 8 um
+    floor flew 26, and the episode took 6.3 s instead of its 4.4 s plan."""
+    if floor == "flat":
+        monkeypatch.setattr(DY, "REFILL_FLOOR_LOW", DY.REFILL_FLOOR)
+        monkeypatch.setattr(DY, "REFILL_FLOOR", 0.0)
+    env = gym.make("LMRobot-R1-v0", control="torque")
+    oracle = make_oracle(env, "dynamic")
+    obs, _ = env.reset(seed=6)
+    for k in range(env.spec.max_episode_steps):
+        obs, _, term, trunc, info = env.step(oracle.predict(obs)[0])
+        assert not info["slip_event"]
+        if term or trunc:
+            break
+    assert term
+    refills = oracle.reports[0].refills
+    assert (refills <= 8) if floor == "rate" else (refills >= 20), refills
+
+
+@pytest.mark.parametrize("robot,mode,th_a,th_b", [("R1", Mode.LOCOMOTION, 0.45, 1.25),
+                                                 ("R2", Mode.MANIPULATION, 0.45, 1.25),
+                                                 ("R3", Mode.LOCO_MANIP, 2.75, 1.85)])
+def test_a_refill_in_the_braking_does_not_overshoot(monkeypatch, robot, mode, th_a, th_b):
+    """The long strokes whose refill steps fall in their braking: with the reserve
+    (REFILL_LEAD) within 6 % of rest_to_rest (measured 3-5 %); without it the refills
+    leave them above the braking curve, they overshoot their end and come back, three
+    steps later (measured 7-10 %)."""
     env = gym.make(f"LMRobot-{robot}-v0", control="torque")
-    th_a, th_b = (0.45, 1.25) if robot == "R2" else (2.75, 1.85)
     with_lead = DY.fly_stroke(env, mode, th_a, th_b)
     monkeypatch.setattr(DY, "REFILL_LEAD", 0)
     without = DY.fly_stroke(env, mode, th_a, th_b)
-    assert with_lead.duration <= 1.10 * with_lead.planned < without.duration, (with_lead, without)
+    assert with_lead.duration <= 1.06 * with_lead.planned, with_lead
+    assert with_lead.duration <= without.duration - 0.25, (with_lead, without)
+    assert with_lead.slip_events == 0
 
 
 def test_planner_uses_loco_manip_where_it_pays():
@@ -268,6 +294,27 @@ def test_brake_ended_strokes_are_faster_than_rest_to_rest():
     assert 0.7 < ratio < 0.95
     assert DY.travel_of(RobotModel("R1", RobotParams(stabiliser=False)), Mode.LOCOMOTION) is None
     assert DY.travel_of(RobotModel("R3", RobotParams(stabiliser=False)), Mode.LOCO_MANIP) is not None
+
+
+def test_a_lift_off_between_two_steps_reach_takes_the_closer_stop():
+    """R1 at 0.36 m/s: the end lies 1 mm past what one more step at full s'' and a
+    lift-off reach, and two steps overshoot it even braking. Accelerating one more step
+    stops 1 mm short; lifting off now would stop ~4 cm short (a swing and a correction
+    stroke: R1 reset(seed=20) 3.1 -> 1.5 s)."""
+    model = RobotModel("R1", RobotParams())
+    pl = DY.DynamicPlanner(model)
+    control = DY.StrokeControl(pl.tables[Mode.LOCOMOTION], model.params.control_dt)
+    travel = pl.travels[Mode.LOCOMOTION]
+    T, s, v = control.dt, -0.62, 0.355
+    a = control.table.bounds(control.table.clamp(s + 0.5 * v * T))[1]
+    rem = v * T + 0.5 * a * T * T + travel.distance(v + a * T) + 0.001
+    b = -control.table.bounds(s)[0]
+    assert 2 * v * T - 2 * b * T * T + travel.distance(v - 2 * b * T) > rem      # two steps: too fast
+    assert travel.distance(v) < rem - 0.03                                        # lifting now: 3+ cm short
+    u, lift = DY.lift_control(control, s, v, s + rem, travel)
+    assert not lift and u == pytest.approx(a)
+    u, lift = DY.lift_control(control, s + v * T + 0.5 * a * T * T, v + a * T, s + rem, travel)
+    assert lift                                                                   # the next step lifts off
 
 
 def test_travel_coasts_only_where_the_brakes_can_stay_off():
