@@ -69,7 +69,8 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from baselines.dynamics import arm_dynamics, arm_terms, env_dynamics, extreme, phase_plane, s_limits
+from baselines.dynamics import (arm_dynamics, arm_terms, env_dynamics, extreme, phase_plane, s_limits,
+                                sliding_normal_force)
 from baselines.planner import KinematicPlanner
 from lm_envs.controller import CONTACT_GAP
 from lm_envs.robot import Mode, RobotModel, wrap_angle
@@ -79,6 +80,7 @@ TABLE_POINTS = 161        # grid points of the bounds table per side of the fold
 STROKE_POINTS = 41        # grid points of a duration estimate (the planner's)
 ENV_MODEL = "env"         # the bounds model the oracle plans with (baselines.dynamics.MODELS)
 CONE_SLACK = 0.3          # [N] friction-cone slack the stroke torques keep (more where the box forces it)
+SLIDE_HOLD = 0.1          # [N] least normal force the torques keep with the foot free to slide (where the cone allows)
 PLAN_BRAKE = 0.95         # share of the braking bound in the braking curve (the rest: feedback reserve)
 END_TOL = 1.5e-3          # [m] a stroke ends this close to its target ...
 END_SPEED = 5.0e-3        # [m/s] ... and this slow
@@ -153,8 +155,9 @@ class LeafTable:
         rows = []
         for s in self.grid:
             dyn = env_dynamics(model, mode, float(s))
+            slide = sliding_normal_force(model, mode, float(s))
             rows.append([*dyn.s_ddot.a, dyn.s_ddot.c, *dyn.fx.a, dyn.fx.c, *dyn.fy.a, dyn.fy.c,
-                         extreme(dyn, -1.0)[0], extreme(dyn, 1.0)[0]])
+                         extreme(dyn, -1.0)[0], extreme(dyn, 1.0)[0], *slide.a, slide.c])
         self.coef = np.array(rows)
         self.mu_eff, self.preload, self.tau_max = dyn.mu_eff, dyn.preload, dyn.tau_max
 
@@ -211,8 +214,36 @@ class LeafTable:
                 else:
                     outside = mid
             lam = inside
+        lam = self._hold_down(row, p, n, lam, lam_lo, lam_hi, slack)
         tau = np.clip(p + lam * n, -self.tau_max, self.tau_max)
         return float(tau[0]), float(tau[1]), float(u)
+
+    def _hold_down(self, row: np.ndarray, p: np.ndarray, n: np.ndarray, lam: float, lam_lo: float,
+                   lam_hi: float, slack) -> float:
+        """lam moved along the torque line (same s'') until the sliding normal force
+        (:func:`baselines.dynamics.sliding_normal_force`) is SLIDE_HOLD, staying inside
+        the cone: where it is lower the bilateral contact holds the foot down only
+        through its friction, and Pymunk may lift it off (docs/experiments.md)."""
+        def held(x: float) -> float:
+            tau = p + x * n
+            return row[11] * tau[0] + row[12] * tau[1] + row[13] - SLIDE_HOLD
+
+        grad = row[11] * n[0] + row[12] * n[1]
+        if held(lam) >= 0.0 or abs(grad) < 1e-12:
+            return lam
+        target = min(max(lam - held(lam) / grad, lam_lo), lam_hi)
+        if slack(target) >= 0.0:
+            return target
+        inside, outside = lam, target            # the cone's edge between them
+        if slack(inside) < 0.0:
+            return lam
+        for _ in range(40):
+            mid = 0.5 * (inside + outside)
+            if slack(mid) >= 0.0:
+                inside = mid
+            else:
+                outside = mid
+        return inside
 
     def _torque_line(self, row: np.ndarray, u: float) -> tuple[np.ndarray, np.ndarray, float, float]:
         """The torques with s'' = u inside the torque box: tau = p + lam n for lam in

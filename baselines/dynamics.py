@@ -172,13 +172,14 @@ def arm_dynamics(model: RobotModel, th1: float, th2: float, w1: float, w2: float
     return np.array([[m11, m12], [m12, m22]]), np.array([h1, h2])
 
 
-def env_dynamics(model: RobotModel, mode: Mode, s: float) -> LeafDynamics:
-    """The environment's model at rest on the leaf (see the module docstring)."""
+def _contact_system(model: RobotModel, mode: Mode, s: float):
+    """(mass matrix, contact Jacobian, gravity forces, kept coordinates) of the env's
+    model at rest on the leaf: coordinates (xi, alpha, theta1, theta2) without the
+    braked sliders, the contact at the disc's lowest material point."""
     p = model.params
     l, r, m, g = p.l, p.foot_radius, p.link_mass, p.gravity
     th1 = math.acos(max(-1.0, min(1.0, -s / (2.0 * l))))
     c1, c12 = math.cos(th1), math.cos(th1)        # theta1 + theta2 = -theta1 on S1
-    # generalized coordinates (xi, alpha, theta1, theta2); braked sliders are removed below
     mass = arm_mass_matrix(model, th1, -2.0 * th1)
     base_rel, plat_rel = model.released(mode)
     if base_rel:
@@ -190,25 +191,49 @@ def env_dynamics(model: RobotModel, mode: Mode, s: float) -> LeafDynamics:
     jc = np.array([[1.0, -1.0, jx1 + r, jx2 + r], [0.0, 0.0, jy1, jy2]])
     gravity = -g * m * np.array([0.0, 0.0, 0.5 * l * c1 + l * c1 + 0.5 * l * c12, 0.5 * l * c12])
     keep = [i for i, free in enumerate((base_rel, plat_rel, True, True)) if free]
-    mass, jc, gravity = mass[np.ix_(keep, keep)], jc[:, keep], gravity[keep]
-    n = len(keep)
-    kkt = np.zeros((n + 2, n + 2))
-    kkt[:n, :n], kkt[:n, n:], kkt[n:, :n] = mass, -jc.T, jc
-    i_xi = keep.index(0) if base_rel else None
-    i_al = keep.index(1) if plat_rel else None
+    return mass[np.ix_(keep, keep)], jc[:, keep], gravity[keep], keep
 
-    def solve(tau1: float, tau2: float) -> tuple[float, float, float]:
-        rhs = np.zeros(n + 2)
+
+def _torque_response(mass, jc, gravity, keep):
+    """solve(tau1, tau2) -> (s'', the contact forces) of the constrained dynamics
+    M q'' - jc^T f = Q + gravity, jc q'' = 0."""
+    n, k = len(keep), jc.shape[0]
+    kkt = np.zeros((n + k, n + k))
+    kkt[:n, :n], kkt[:n, n:], kkt[n:, :n] = mass, -jc.T, jc
+    i_xi = keep.index(0) if 0 in keep else None
+    i_al = keep.index(1) if 1 in keep else None
+
+    def solve(tau1: float, tau2: float) -> tuple:
+        rhs = np.zeros(n + k)
         rhs[:n] = gravity
         rhs[n - 2] += tau1
         rhs[n - 1] += tau2
         x = np.linalg.solve(kkt, rhs)
         sdd = (x[i_xi] if i_xi is not None else 0.0) - (x[i_al] if i_al is not None else 0.0)
-        return sdd, x[n], x[n + 1]
+        return (sdd, *x[n:])
 
+    return solve
+
+
+def _affine_maps(solve, count: int) -> list:
     c0, e1, e2 = solve(0.0, 0.0), solve(1.0, 0.0), solve(0.0, 1.0)
-    maps = [Affine((e1[k] - c0[k], e2[k] - c0[k]), c0[k]) for k in range(3)]
+    return [Affine((e1[k] - c0[k], e2[k] - c0[k]), c0[k]) for k in range(count)]
+
+
+def env_dynamics(model: RobotModel, mode: Mode, s: float) -> LeafDynamics:
+    """The environment's model at rest on the leaf (see the module docstring)."""
+    p = model.params
+    maps = _affine_maps(_torque_response(*_contact_system(model, mode, s)), 3)
     return LeafDynamics(*maps, (1.0 - p.cone_margin) * p.mu, p.preload, p.tau_max)
+
+
+def sliding_normal_force(model: RobotModel, mode: Mode, s: float) -> Affine:
+    """f_y [N] as an affine function of the torques if the contact held the foot only
+    vertically (the foot free to slide). Where it is small the bilateral solution
+    holds the foot down only through its friction, and Chipmunk's sequential impulses
+    may find the other one: the foot slides and lifts off (docs/experiments.md)."""
+    mass, jc, gravity, keep = _contact_system(model, mode, s)
+    return _affine_maps(_torque_response(mass, jc[1:], gravity, keep), 2)[1]
 
 
 def leaf_dynamics(model: RobotModel, mode: Mode, s: float, which: str = "paper") -> LeafDynamics:

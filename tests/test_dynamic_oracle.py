@@ -317,6 +317,27 @@ def test_a_lift_off_between_two_steps_reach_takes_the_closer_stop():
     assert lift                                                                   # the next step lifts off
 
 
+def test_stroke_torques_hold_the_foot_down_without_friction_where_the_cone_allows():
+    """At mu = 0.8 the smallest cone-slack torques of R3's first LOCOMOTION step next
+    to the fold (theta1 = 1.41) hold the foot down only through friction (the sliding
+    normal force < 0: Pymunk lifted the foot ~3 cm, 29 slip events in 20 episodes);
+    LeafTable.torques moves them along the same s'' until it is SLIDE_HOLD, inside the
+    cone. A single stroke from there: no slip event (2 before)."""
+    model = RobotModel("R3", RobotParams(mu=0.8))
+    table = DY.DynamicPlanner(model).tables[Mode.LOCOMOTION]
+    s = model.leaf_s(1.41)
+    row = table._row(s)
+    u = 0.5 * table.bounds(s)[0]
+    t1, t2, u_out = table.torques(s, u)
+    assert u_out == pytest.approx(u)
+    assert row[0] * t1 + row[1] * t2 + row[2] == pytest.approx(u, abs=1e-9)
+    assert row[11] * t1 + row[12] * t2 + row[13] >= DY.SLIDE_HOLD - 1e-9
+    fx, fy = row[3] * t1 + row[4] * t2 + row[5], row[6] * t1 + row[7] * t2 + row[8]
+    assert fy - table.preload - abs(fx) / table.mu_eff >= -1e-9
+    env = gym.make("LMRobot-R3-v0", control="torque", params=RobotParams(mu=0.8))
+    assert DY.fly_stroke(env, Mode.LOCOMOTION, 1.41, 1.0, brake_end=True).slip_events == 0
+
+
 def test_travel_coasts_only_where_the_brakes_can_stay_off():
     """R3 sets its own brakes on frictionless grooves: its sliders can coast after a
     lift-off; R1/R2's stabiliser brakes as the foot leaves. The coast adds w T per step,

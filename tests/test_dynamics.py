@@ -7,6 +7,7 @@ import pytest
 
 from baselines import dynamics as D
 from lm_envs import RobotModel, RobotParams
+from lm_envs.robot import Mode
 from lm_envs.controller import LowLevelController, Phase
 from lm_envs.physics import Scene
 
@@ -172,3 +173,29 @@ def test_env_model_follows_the_params():
     heavy = D.accel_bounds("R1", 0.9, params={"m0": 4.0}, model="env")[1]
     assert heavy == pytest.approx(base / 2, rel=0.02)
     assert RobotModel("R1", RobotParams()).accel_bounds(0.9, 2.0)[1] > base   # the margin only shrinks
+
+
+def test_the_sliding_normal_force_predicts_pymunk_lift_offs():
+    """R3 on its LOCOMOTION leaf at theta1 = 1.41, one env step of tau = (-0.5, tau2)
+    tau_max from rest: where the normal force of a frictionless contact
+    (sliding_normal_force) is well positive the foot stays; where it is negative
+    Pymunk lifts the foot off, although the bilateral model's f_y stays ~1.6 N (it holds
+    the foot down through friction)."""
+    import gymnasium as gym
+    from lm_envs.observation import decode_observation
+
+    env = gym.make("LMRobot-R3-v0", control="torque")
+    model = env.unwrapped.model
+    s = model.leaf_s(1.41)
+    slide = D.sliding_normal_force(model, Mode.LOCOMOTION, s)
+    bilateral = D.env_dynamics(model, Mode.LOCOMOTION, s).fy
+    tm = model.params.tau_max
+    for tau2, lifts in ((0.0, False), (0.3, False), (0.5, True), (0.7, True)):
+        tau = (-0.5 * tm, tau2 * tm)
+        f_slide = slide.a[0] * tau[0] + slide.a[1] * tau[1] + slide.c
+        assert bilateral.a[0] * tau[0] + bilateral.a[1] * tau[1] + bilateral.c > 1.4
+        assert (f_slide < 0.0) == lifts, (tau2, f_slide)
+        env.reset(seed=0, options={"start": {"theta1": 1.41, "xi": 0.0, "alpha": 0.0}, "goal": {"xi": 0.5, "alpha": 0.0}})
+        obs, *_ = env.unwrapped.step(np.array([-0.5, tau2, -1.0, 1.0], dtype=np.float32))
+        height = float(decode_observation(model, obs)["foot_height"])
+        assert (height > 1e-3) == lifts, (tau2, height)
