@@ -518,6 +518,11 @@ def foot_step_torques(model: RobotModel, x: tuple[float, float, float, float], d
     return float(tau[0]), float(tau[1])
 
 
+def s_per_delta(model: RobotModel, th1: float) -> float:
+    """ds/d(delta) on S1 at theta1: a coasting stroke's end past its leaf, in s."""
+    return model.leaf_s_rate(th1) / model.leaf_rate(th1)
+
+
 def penetration_drift(model: RobotModel, th1: float, w1: float) -> float:
     """How far [m] one env step at link-1 rate ``w1`` [rad/s] lifts a contact foot
     out of its penetration on S1 (module docstring): link 2 turns at -w1 about its
@@ -826,7 +831,7 @@ class DynamicPlanner:
         s_a, s_b = self.s_of(th_a), self.s_of(th_b)
         if travel is not None:
             if coast > 0.0:
-                s1 = s_b + math.copysign(coast * self.model.leaf_s_rate(th_b) / self.model.leaf_rate(th_b), s_b - s_a)
+                s1 = s_b + math.copysign(coast * s_per_delta(self.model, th_b), s_b - s_a)
                 return self.tables[mode].lift_duration(s_a, s1, travel, s_end=s_b)
             return self.tables[mode].lift_duration(s_a, s_b, travel)
         return self.tables[mode].duration(s_a, s_b)
@@ -1140,10 +1145,7 @@ class DynamicExecutor:
         th = min(max(f["theta1"], lo), hi)
         u_end = pl.kin.U(th) + self.target_delta - self._delta(f)
         th_end = pl.kin.U_inv(u_end, lo, hi)
-        return pl.s_of(th_end) + (u_end - pl.kin.U(th_end)) * self._s_per_delta(th_end)
-
-    def _s_per_delta(self, th1: float) -> float:
-        return self.model.leaf_s_rate(th1) / self.model.leaf_rate(th1)
+        return pl.s_of(th_end) + (u_end - pl.kin.U(th_end)) * s_per_delta(self.model, th_end)
 
     def _leaf_end(self, seg: Stroke) -> float:
         """s of the end of the stroke's side in its direction (a coasting stroke lifts off
