@@ -27,16 +27,8 @@ import torch
 from stable_baselines3.common.policies import ActorCriticPolicy
 from stable_baselines3.common.running_mean_std import RunningMeanStd
 
+from agents.netformat import FrozenRunningMeanStd  # noqa: F401  (the saved-agent format's; re-exported)
 from agents.policies import NormalisedPolicy, save_policy
-
-
-class FrozenRunningMeanStd(RunningMeanStd):
-    """Observation statistics that no longer update: a PPO run warm-started from a
-    cloned policy keeps the inputs that policy was fitted on (VecNormalize would
-    otherwise drift them and degrade the policy before PPO can adapt)."""
-
-    def update(self, arr: np.ndarray) -> None:
-        pass
 
 
 @dataclass

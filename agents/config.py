@@ -2,7 +2,7 @@
 data) and the env_wrapper / callback lists they name."""
 from __future__ import annotations
 
-import importlib
+import ast
 import os
 from typing import Any, Callable
 
@@ -41,31 +41,106 @@ def load_hyperparams(env_id: str, path: str = DEFAULT_HYPERPARAMS, control: str 
     entry = dict(table[key])
     ppo = {k: v for k, v in entry.items() if k not in ZOO_ONLY_KEYS}
     if isinstance(ppo.get("policy_kwargs"), str):
-        import torch
-        ppo["policy_kwargs"] = eval(ppo["policy_kwargs"], {"dict": dict, "nn": torch.nn})  # zoo syntax
+        ppo["policy_kwargs"] = parse_policy_kwargs(ppo["policy_kwargs"], f"{path} [{key}] policy_kwargs")
     return {"n_envs": int(entry.get("n_envs", 1)), "n_timesteps": int(float(entry.get("n_timesteps", 1e6))),
             "policy": entry.get("policy", "MlpPolicy"), "normalize": bool(entry.get("normalize", False)),
             "env_wrapper": entry.get("env_wrapper") or [], "callback": entry.get("callback") or [], "ppo": ppo}
 
 
-def _classes(spec: list | str) -> list[tuple[type, dict]]:
-    """[(class, kwargs)] of a zoo list ([{'module.Class': kwargs} or 'module.Class', ...])."""
+# Activations a conf file may name in policy_kwargs (``nn.Tanh``), by their torch.nn names.
+ACTIVATIONS = ("Tanh", "ReLU", "ELU", "LeakyReLU", "GELU", "SiLU")
+
+
+def parse_policy_kwargs(text: str, where: str = "policy_kwargs") -> dict[str, Any]:
+    """The zoo's ``policy_kwargs`` string (``"dict(net_arch=[64, 64], activation_fn=nn.ReLU)"``)
+    as a dict, read as data: ``dict(...)`` calls, lists, tuples, numbers, strings,
+    booleans and ``nn.<activation>`` of :data:`ACTIVATIONS`; anything else (a call,
+    a name, an attribute) raises ValueError naming it. Nothing is evaluated."""
+    try:
+        tree = ast.parse(text, mode="eval").body
+    except SyntaxError as e:
+        raise ValueError(f"{where}: {text!r} is not a Python literal ({e.msg})") from None
+    return _literal(tree, where)
+
+
+def _literal(node: ast.AST, where: str) -> Any:
+    if isinstance(node, ast.Constant) and isinstance(node.value, (int, float, str, bool, type(None))):
+        return node.value
+    if isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.USub) and isinstance(node.operand, ast.Constant) \
+            and isinstance(node.operand.value, (int, float)) and not isinstance(node.operand.value, bool):
+        return -node.operand.value
+    if isinstance(node, (ast.List, ast.Tuple)):
+        items = [_literal(x, where) for x in node.elts]
+        return items if isinstance(node, ast.List) else tuple(items)
+    if isinstance(node, ast.Dict) and all(k is not None for k in node.keys):
+        return {_literal(k, where): _literal(v, where) for k, v in zip(node.keys, node.values)}
+    if isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id == "dict" and not node.args:
+        return {kw.arg: _literal(kw.value, where) for kw in node.keywords if kw.arg is not None}
+    if isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name) and node.value.id in ("nn", "torch.nn") \
+            and node.attr in ACTIVATIONS:
+        import torch
+        return getattr(torch.nn, node.attr)
+    raise ValueError(f"{where}: {ast.unparse(node)!r} is not allowed; use dict(...), lists, numbers, strings and "
+                     f"nn.<{'|'.join(ACTIVATIONS)}>")
+
+
+def wrapper_classes() -> dict[str, type]:
+    """The env wrappers an env_wrapper list (conf file, agent.json) may name: this
+    project's agent interface, nothing else (a name is never imported)."""
+    from agents import wrappers as w
+    return {f"agents.wrappers.{c.__name__}": c for c in (w.ContactCommand, w.MirrorSymmetry, w.RelativeObservation)}
+
+
+def callback_classes() -> dict[str, type]:
+    """The training callbacks a conf file's callback list may name."""
+    from agents import callbacks as c
+    return {f"agents.callbacks.{k.__name__}": k for k in (c.GoalCurriculum, c.CriticWarmup)}
+
+
+def check_zoo_list(spec: Any, allowed: dict[str, type], what: str) -> list[tuple[str, dict]]:
+    """[(name, kwargs)] of a zoo list ([{'module.Class': kwargs} or 'module.Class', ...]),
+    each name one of ``allowed`` and each kwargs a dict of plain data; ValueError otherwise."""
+    items = [spec] if isinstance(spec, (str, dict)) else spec
+    if not isinstance(items, (list, tuple)):
+        raise ValueError(f"{what} must be a list of 'module.Class' or {{'module.Class': {{kwargs}}}}, got {spec!r}")
     out = []
-    for item in ([spec] if isinstance(spec, (str, dict)) else spec):
-        (name, kwargs), = item.items() if isinstance(item, dict) else ((item, {}),)
-        module, cls = name.rsplit(".", 1)
-        out.append((getattr(importlib.import_module(module), cls), kwargs or {}))
+    for item in items:
+        if isinstance(item, dict) and len(item) == 1:
+            (name, kwargs), = item.items()
+        elif isinstance(item, str):
+            name, kwargs = item, {}
+        else:
+            raise ValueError(f"{what}: entry {item!r} must be 'module.Class' or {{'module.Class': {{kwargs}}}}")
+        if name not in allowed:
+            raise ValueError(f"{what}: {name!r} is not one of this project's classes; valid: {sorted(allowed)}")
+        kwargs = kwargs or {}
+        if not isinstance(kwargs, dict) or not all(isinstance(k, str) for k in kwargs) or not all(
+                _plain(v) for v in kwargs.values()):
+            raise ValueError(f"{what}: the arguments of {name} must be a dict of numbers, strings, booleans and "
+                             f"lists, got {kwargs!r}")
+        out.append((name, dict(kwargs)))
     return out
 
 
+def _plain(value: Any) -> bool:
+    if isinstance(value, (list, tuple)):
+        return all(_plain(v) for v in value)
+    return value is None or isinstance(value, (bool, int, float, str))
+
+
+def _classes(spec: list | str, allowed: dict[str, type], what: str) -> list[tuple[type, dict]]:
+    return [(allowed[name], kwargs) for name, kwargs in check_zoo_list(spec, allowed, what)]
+
+
 def callbacks_from(spec: list | str) -> list:
-    """The zoo's callback list, instantiated."""
-    return [cls(**kwargs) for cls, kwargs in _classes(spec)]
+    """The zoo's callback list, instantiated (names from :func:`callback_classes`)."""
+    return [cls(**kwargs) for cls, kwargs in _classes(spec, callback_classes(), "callback")]
 
 
 def wrapper_fn(spec: list) -> Callable[[gym.Env], gym.Env]:
-    """Build the zoo's env_wrapper list ([{'module.Class': kwargs}, ...]) as one callable."""
-    wrappers = _classes(spec)
+    """Build the zoo's env_wrapper list ([{'module.Class': kwargs}, ...]) as one callable
+    (names from :func:`wrapper_classes`)."""
+    wrappers = _classes(spec, wrapper_classes(), "env_wrapper")
 
     def wrap(env: gym.Env) -> gym.Env:
         for cls, kwargs in wrappers:

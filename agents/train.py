@@ -202,17 +202,38 @@ class ContinuedCSV(CSVOutputFormat):
 def warm_start(policy: Any, clone_dir: str, env_wrapper: list, std: float) -> None:
     """Load a saved clone's weights into ``policy``, its action std raised to >= ``std``."""
     import torch
-    from stable_baselines3.common.policies import ActorCriticPolicy
+
+    from agents.policies import load_policy
 
     clone_wrapper = read_agent_json(clone_dir).get("env_wrapper") or []
     if clone_wrapper != (env_wrapper or []):
         raise ValueError(f"bc_warmstart: {clone_dir} acts through env_wrapper {clone_wrapper}, this run through "
                          f"{env_wrapper}; clone with the same conf file")
-    weights = ActorCriticPolicy.load(os.path.join(clone_dir, "policy.zip"), device="cpu").state_dict()
+    weights = load_policy(clone_dir).policy.state_dict()
     policy.load_state_dict(weights, strict=False)
     if std > 0:
         with torch.no_grad():
             policy.log_std.clamp_(min=float(np.log(std)))
+
+
+def _write_safe_agent(run_dir: str, model: Any, env: Any, cfg: TrainConfig, hp: dict, limit: int) -> None:
+    """The run as a saved agent beside its pickles (agents.policies): the policy's
+    architecture and steps in agent.json, policy.safetensors, obs_rms.npz; so the run
+    loads without unpickling anything."""
+    from agents.policies import write_policy_files
+
+    rms = env.obs_rms if isinstance(env, VecNormalize) else _identity_rms(model.policy.observation_space.shape)
+    config = write_policy_files(run_dir, model.policy, rms)
+    write_agent_json(run_dir, "ppo", cfg.env_id, hp["env_wrapper"], limit, env_kwargs=cfg.env_kwargs,
+                     policy=config, timesteps=int(model.num_timesteps))
+
+
+def _identity_rms(shape: tuple) -> Any:
+    """Statistics that leave observations as they are (a run without VecNormalize)."""
+    from stable_baselines3.common.running_mean_std import RunningMeanStd
+    rms = RunningMeanStd(shape=shape)
+    rms.mean, rms.var, rms.count = np.zeros(shape), np.ones(shape) - 1e-8, 1.0
+    return rms
 
 
 def _restore_options(cfg: TrainConfig) -> TrainConfig:
@@ -333,6 +354,7 @@ def train(cfg: TrainConfig, callbacks: list[BaseCallback] | None = None) -> Trai
         model.save(model_path)
         if isinstance(env, VecNormalize):
             env.save(os.path.join(run_dir, "vecnormalize.pkl"))
+        _write_safe_agent(run_dir, model, env, cfg, hp, limit)
         for sig, handler in previous.items():
             signal.signal(sig, handler)
     wall = time.time() - t0

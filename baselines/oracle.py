@@ -33,7 +33,7 @@ from baselines.geometric import GeometricPlanner
 from baselines.planner import SIZINGS, KinematicPlanner
 from lm_envs.env import DEFAULT_TOLERANCE
 from lm_envs.obstacles import obstacles_from_fields
-from lm_envs.observation import decode_observation, robot_name
+from lm_envs.observation import decode_observation, obs_fields, robot_name, state_fields
 from lm_envs.params import RobotParams
 from lm_envs.robot import ROBOT_NAMES
 from lm_envs.robot import RobotModel
@@ -75,6 +75,32 @@ class BatchedOracle:
         self.hold_tolerance = min(HOLD_TOLERANCE, 0.4 * tolerance)
         self.executors: list[Any] = []
         self._goals: list[tuple] = []
+        # the observation layout of the env it was made for (make_oracle sets it): with
+        # obstacle slots (True), without (False), or either (None: built directly)
+        self.obstacles: bool | None = None
+
+    def _check_observation(self, observation: Any) -> None:
+        """Observations of another layout than the env's, and non-finite ones, raise."""
+        state = observation["observation"] if isinstance(observation, dict) else observation
+        try:
+            arr = np.asarray(state, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise ValueError(f"observation must be numeric, got {type(state).__name__}") from None
+        goal_format = isinstance(observation, dict)
+        if self.obstacles is not None and arr.ndim >= 1:
+            fields = state_fields if goal_format else obs_fields
+            want = len(fields(self.model.name, self.obstacles))
+            if arr.shape[-1] != want:
+                other = len(fields(self.model.name, not self.obstacles))
+                what = ("an env with obstacle slots (an -Obstacles-v0 id)" if arr.shape[-1] == other and
+                        not self.obstacles else "an env without obstacle slots" if arr.shape[-1] == other else
+                        "another env")
+                raise ValueError(f"this {self.method} oracle was made for {self.model.name} "
+                                 f"{'with' if self.obstacles else 'without'} obstacles ({want} observation fields); "
+                                 f"the observation has {arr.shape[-1]}: it comes from {what}; make the oracle for "
+                                 f"that env (make_oracle(env))")
+        if not np.all(np.isfinite(arr)):
+            raise ValueError("observation contains NaN or inf")
 
     def _executor(self) -> Any:
         raise NotImplementedError
@@ -93,6 +119,7 @@ class BatchedOracle:
 
     def predict(self, observation: Any, state: Any = None, episode_start: Any = None,
                 deterministic: bool = True) -> tuple[np.ndarray, Any]:
+        self._check_observation(observation)
         fields = decode_observation(self.model, observation)
         single = np.ndim(fields["theta1"]) == 0
         n = 1 if single else len(fields["theta1"])
@@ -201,6 +228,20 @@ class DynamicOracle(BatchedOracle):
         return [ex.report for ex in self.executors]
 
 
+def env_obstacles(env: Any) -> bool | None:
+    """Whether an env id, env or vector env has obstacle slots in its observation (None: unknown)."""
+    if isinstance(env, str):
+        name = env.split(":")[-1] if env not in ROBOT_NAMES else f"LMRobot-{env}-v0"
+        return (gym.spec(name).kwargs or {}).get("obstacles") is not None
+    unwrapped = getattr(env, "unwrapped", None)
+    if hasattr(unwrapped, "has_obstacles"):
+        return bool(unwrapped.has_obstacles)
+    try:
+        return bool(env.get_attr("has_obstacles")[0])
+    except (AttributeError, ValueError, TypeError):
+        return None
+
+
 def env_facts(env: Any) -> tuple[RobotModel, float, str, tuple]:
     """(robot model, success tolerance, control, single-env action shape) of an env
     id, a Gymnasium env, a Gymnasium vector env (sync, async, or this project's) or an
@@ -237,7 +278,15 @@ def make_oracle(env: Any, method: str = "stroke", sizing: str = "exact") -> Batc
     (``control="mode"``; the geometric one reads the circles of an obstacle env from
     its observation), the dynamic one through torques (``control="torque"``),
     always the raw env's action space (not an agent wrapper's). An env id with the
-    dynamic oracle is taken in torque control (``oracle_env_kwargs``)."""
+    dynamic oracle is taken in torque control (``oracle_env_kwargs``).
+    The oracle checks each observation: one of another layout (with or without the
+    obstacle slots of the env it was made for) or with NaN / inf raises ValueError."""
+    oracle = _make_oracle(env, method, sizing)
+    oracle.obstacles = env_obstacles(env)
+    return oracle
+
+
+def _make_oracle(env: Any, method: str = "stroke", sizing: str = "exact") -> BatchedOracle:
     if method not in ORACLE_METHODS:
         raise ValueError(f"method={method!r} is not valid; choose one of {list(ORACLE_METHODS)}")
     model, tolerance, control, shape = env_facts(env)

@@ -28,6 +28,8 @@ Python code needs it (reset, ``call``, rendering).
 from __future__ import annotations
 
 import math
+import os
+import warnings
 
 import numpy as np
 
@@ -50,7 +52,50 @@ from lm_envs.actions import clearance_rate_of
 from lm_envs.robot import (Mode, allocate, contact_torques_of, jacobian_of, max_contact_fx_of, theta2_at_height_of,
                            theta2_rate_at_constant_height_of, wrap_angle)
 
-_JIT = dict(cache=True)
+def _cache_probe(x):
+    return x
+
+
+def _cache_available() -> bool:
+    """numba can cache this module's compiled code: a writable cache directory next to
+    it, in ``NUMBA_CACHE_DIR`` or in the user's cache (a read-only install with a
+    read-only home has none)."""
+    try:
+        numba.njit(cache=True)(_cache_probe)
+    except RuntimeError:
+        return False
+    return True
+
+
+CACHE = _cache_available()
+if not CACHE:
+    warnings.warn("lm_envs: numba finds no writable cache for the batched env's compiled controller (read-only "
+                  "install and home); it compiles in every process (~10 s). Set NUMBA_CACHE_DIR to a writable "
+                  "directory to keep it.", RuntimeWarning, stacklevel=2)
+_JIT = dict(cache=CACHE)
+COMPILE_SECONDS = 10      # [s] a cold compile of step_batch on a loaded 2-core machine (measured)
+_told = False
+
+
+def tell_if_cold() -> None:
+    """Say once per process, before the first compile, that a cold compile is coming."""
+    global _told
+    if _told:
+        return
+    _told = True
+    cached = False
+    try:
+        cached = CACHE and os.path.exists(step_batch._cache._cache_file._index_path)
+    except AttributeError:          # another numba's internals: say nothing
+        cached = True
+    if not cached:
+        warnings.warn(f"lm_envs: compiling the batched env's controller (numba), about {COMPILE_SECONDS} s once"
+                      f"{' per install; cached after' if CACHE else ' per process (no writable cache)'}",
+                      CompileNotice, stacklevel=3)
+
+
+class CompileNotice(UserWarning):
+    """The one notice of a cold compile (filter it with warnings.simplefilter)."""
 
 
 @overload(math.fmod)

@@ -1,6 +1,7 @@
 """Gymnasium environments LMRobot-R1/R2/R3-v0 (one base class, one class per robot)."""
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Any, Mapping, Sequence
 
@@ -16,7 +17,7 @@ from lm_envs.observation import obs_fields, state_fields
 from lm_envs.params import RobotParams
 from lm_envs.physics import Scene
 from lm_envs.robot import Mode, RobotModel
-from lm_envs.state import check_start, check_state
+from lm_envs.state import check_seed, check_start, check_state, finite
 
 CONTROLS = ("mode", "torque")
 OBS_FORMATS = ("flat", "goal")
@@ -189,6 +190,17 @@ class LMRobotEnv(gym.Env):
         self._renderer = None
         self._last_info: dict[str, Any] = {}
         self._contact = (False, 0.0, 0.0)
+        self._elapsed = 0
+        self._episode_steps = 0         # steps since the last reset (truncation; set_state keeps it)
+        self._version = 0               # bumped by every change of scene or controller (the batch reloads)
+        self._owner: tuple | None = None  # (weakref to an LMRobotVectorEnv, index) of a batch holding this env
+
+    def _pull(self) -> None:
+        """Bring this env up to date with the batch that steps it (if any) before Python reads it."""
+        if self._owner is not None:
+            batch = self._owner[0]()
+            if batch is not None:
+                batch._sync_env(self._owner[1])
 
     def set_goal_range(self, goal_range: Sequence[float]) -> None:
         """Range (low, high) [m] of the sampled goal displacement |goal - start| per
@@ -244,6 +256,10 @@ class LMRobotEnv(gym.Env):
 
     # ================================================================== reset
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        self._pull()
+        check_seed(seed)
+        if options is not None and not isinstance(options, Mapping):
+            raise ValueError(f"options must be a dict with keys from {list(RESET_OPTIONS)} or None, got {options!r}")
         super().reset(seed=seed)
         start, goal, circles = self._task(options)
         th1 = start["theta1"]
@@ -260,6 +276,7 @@ class LMRobotEnv(gym.Env):
             raise RuntimeError(f"reset left the foot off its surface (start {start}); please report the seed")
         self._prev_distance = self._distance()
         self._elapsed = 0
+        self._episode_steps = 0
         obs = self._obs()
         info = self._info(StepStats())
         self._last_info = info
@@ -332,37 +349,42 @@ class LMRobotEnv(gym.Env):
         for k, v in value.items():
             if k not in valid:
                 raise ValueError(f"options[{name!r}] key {k!r} is not valid for {self.robot}; valid: {list(valid)}")
-            try:
-                fv = float(v)
-            except (TypeError, ValueError):
-                raise ValueError(f"options[{name!r}][{k!r}] must be a number, got {v!r}") from None
-            if not math.isfinite(fv):
-                raise ValueError(f"options[{name!r}][{k!r}] must be finite, got {v!r}")
+            fv = finite(v, f"options[{name!r}][{k!r}]")
             out[k] = fv
         return out
 
     def _build(self, state: dict[str, Any]) -> None:
+        """Build the scene and controller of ``state`` aside, then swap them in: if the
+        build or the restore of its ``physics`` raises, the env keeps its old scene."""
         mode = self.model.check_mode(state["mode"])
         phase = Phase(int(state.get("phase", Phase.CONTACT)))
         braked = brakes_for(self.model, mode, phase)
         build_state = dict(state)
         build_state["base_braked"], build_state["platform_braked"] = braked
+        obstacles = tuple(state.get("obstacles", ()))
+        scene = Scene(self.model, build_state, obstacles)
+        try:
+            ctl = LowLevelController(scene, mode, phase, state.get("touchdown_x"))
+            if "physics" in state:
+                scene.restore(state["physics"])
+                ctl.fx_filtered = float(state["physics"]["fx_filtered"])
+        except BaseException:
+            scene.dispose()
+            raise
+        self._version += 1
         if self._scene is not None:
             self._scene.dispose()
-        self.obstacles = tuple(state.get("obstacles", ()))
-        self._scene = Scene(self.model, build_state, self.obstacles)
-        self._ctl = LowLevelController(self._scene, mode, phase, state.get("touchdown_x"))
-        if "physics" in state:
-            self._scene.restore(state["physics"])
-            self._ctl.fx_filtered = float(state["physics"]["fx_filtered"])
+        self._scene, self._ctl, self.obstacles = scene, ctl, obstacles
         self._goal = np.array([float(state["goal"][s]) for s in self.sliders])
         self._goal_list = [float(v) for v in self._goal]
 
     # =================================================================== step
     def step(self, action: Any):
+        self._pull()
         if self._scene is None:
             raise RuntimeError("call reset() before step()")
         a = self._check_action(action)
+        self._version += 1
         ctl = self._ctl
         touches = self._scene.obstacle_contacts
         if self.control == "mode":
@@ -379,6 +401,7 @@ class LMRobotEnv(gym.Env):
             else:
                 stats = ctl.step_torque(t1, t2, None, None)
         self._elapsed += 1
+        self._episode_steps += 1
         self._contact = self._scene.contact()
         obs = self._obs()
         info = self._info(stats)
@@ -494,6 +517,7 @@ class LMRobotEnv(gym.Env):
     # ================================================================= state
     def get_state(self) -> dict[str, Any]:
         """Positions, velocities, mode, phase, goal and brake anchors (named fields)."""
+        self._pull()
         if self._scene is None:
             raise RuntimeError("call reset() before get_state()")
         s = dict(self._scene.read())
@@ -506,7 +530,8 @@ class LMRobotEnv(gym.Env):
                  brake_anchors=self._scene.brake_anchors(), elapsed_steps=self._elapsed)
         if self.has_obstacles:
             s["obstacles"] = [list(c) for c in self.obstacles]
-        s["physics"] = dict(self._scene.snapshot(), fx_filtered=self._ctl.fx_filtered)
+        s["physics"] = dict(self._scene.snapshot(), fx_filtered=self._ctl.fx_filtered,
+                            params=dataclasses.asdict(self.params))
         return s
 
     def set_state(self, state: Mapping[str, Any]) -> None:
@@ -517,11 +542,13 @@ class LMRobotEnv(gym.Env):
 
         The whole state is validated first: a bad field raises ``ValueError`` naming it,
         and the env is left as it was.
+
+        Truncation (``TimeLimit``, and ``gym.make_vec``'s own) counts the steps since the
+        last ``reset()``, as Gymnasium's ``TimeLimit`` does: ``set_state`` restores
+        ``elapsed_steps`` (what ``get_state`` reports) but not that count.
         """
-        checked = check_state(self.model, state, {p.name: int(p) for p in Phase})
-        if checked["obstacles"] and not self.has_obstacles:
-            raise ValueError("state['obstacles'] needs an env made with obstacles (obstacles=[] or 'random', or an "
-                             "-Obstacles-v0 id)")
+        self._pull()
+        checked = check_state(self.model, state, {p.name: int(p) for p in Phase}, self.has_obstacles)
         self._build(checked)
         self._elapsed = checked["elapsed_steps"]
         self._contact = self._scene.contact()
@@ -532,11 +559,12 @@ class LMRobotEnv(gym.Env):
         """Pickle / deepcopy support (Ray, vector-env back-ends and tree search ship
         envs): the constructor arguments, the current goal range, the RNG and
         :meth:`get_state`; the copy continues the original bit for bit."""
+        self._pull()
         return {"init": dict(self._init_kwargs), "goal_range": self.goal_range,
                 "np_random": self.np_random.bit_generator.state if self._np_random is not None else None,
                 "np_random_seed": self._np_random_seed,
                 "state": self.get_state() if self._scene is not None else None,
-                "last_info": self._last_info, "spec": self.spec}
+                "episode_steps": self._episode_steps, "last_info": self._last_info, "spec": self.spec}
 
     def __setstate__(self, saved: dict[str, Any]) -> None:
         self.__init__(**saved["init"])
@@ -549,9 +577,11 @@ class LMRobotEnv(gym.Env):
         if saved["state"] is not None:
             self.set_state(saved["state"])
             self._last_info = saved["last_info"]
+            self._episode_steps = int(saved.get("episode_steps", self._elapsed))
 
     # ================================================================ render
     def render(self):
+        self._pull()
         if self.render_mode is None:
             gym.logger.warn("render() called with render_mode=None; pass render_mode='rgb_array' or 'human'")
             return None
@@ -565,6 +595,7 @@ class LMRobotEnv(gym.Env):
                                    mode, self._last_info, self.params.control_hz, self.obstacles)
 
     def close(self) -> None:
+        self._version += 1
         if self._scene is not None:
             self._scene.dispose()
             self._scene = None

@@ -23,7 +23,8 @@ import functools
 import math
 from collections import deque
 from dataclasses import dataclass
-from typing import Any, Sequence
+from numbers import Real
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 
@@ -36,6 +37,8 @@ MIN_GROUND_GAP = 0.05       # [m] a circle's lowest point must be this far above
 START_MARGIN = 0.05         # [m] a circle must keep this from the arm at the start (and lifted from it)
 COLLISION_WEIGHT = 1.0      # reward penalty per step with a robot-obstacle contact (env kwarg)
 NO_OBSTACLE = 1.0e3         # [m] obstacle_clearance reported when there are no circles
+MAX_EXTENT = 100.0          # [m] bound of a circle's |x|, y and r: far beyond any rail and arm (< 10 m),
+                            # close enough that every observation stays finite in float32
 
 # solvability check (ObstacleLayout): grid and the margin that makes a path between
 # adjacent free cell centres collision-free (a cell step moves any arm point by at
@@ -48,22 +51,34 @@ MIN_STROKE_SPAN = 0.15      # [m of delta] a usable contact stroke moves the sli
 SOLVABLE_CLEARANCE = 0.03   # [m] clearance beyond the grid's own margin (the geometric planner's PLAN_MARGIN)
 
 
+def _number(v: Any) -> float:
+    """A circle coordinate: a real number (not a bool or a string)."""
+    if isinstance(v, (bool, np.bool_, str, bytes)) or not isinstance(v, Real):
+        raise TypeError(v)
+    return float(v)
+
+
 def check_obstacles(circles: Any, name: str = "obstacles") -> tuple[tuple[float, float, float], ...]:
     """Validated circles as a tuple of (x, y, r) floats.
 
     Raises ValueError for anything but a sequence of at most ``MAX_OBSTACLES`` finite
     triples with r > 0 and the circle above the contact line (y - r >= MIN_GROUND_GAP).
     """
+    if isinstance(circles, (str, bytes, Mapping)):
+        raise ValueError(f"{name} must be a sequence of (x, y, r) circles [m], got {circles!r}")
     try:
-        items = [tuple(float(v) for v in c) for c in circles]
+        items = [tuple(_number(v) for v in c) for c in circles]
     except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a sequence of (x, y, r) circles [m], got {circles!r}") from None
+        raise ValueError(f"{name} must be a sequence of (x, y, r) circles [m] of numbers, got {circles!r}") from None
     if len(items) > MAX_OBSTACLES:
         raise ValueError(f"{name} has {len(items)} circles; at most {MAX_OBSTACLES} (the observation's slots)")
     for c in items:
         if len(c) != 3 or not all(math.isfinite(v) for v in c):
             raise ValueError(f"{name}: each circle is three finite numbers (x, y, r) [m], got {c!r}")
         x, y, r = c
+        if max(abs(x), abs(y), r) > MAX_EXTENT:
+            raise ValueError(f"{name}: circle {c!r} lies beyond {MAX_EXTENT} m of the shoulder (|x|, y, r <= "
+                             f"{MAX_EXTENT}): no robot reaches there")
         if r <= 0.0:
             raise ValueError(f"{name}: circle {c!r} needs a radius r > 0")
         if y - r < MIN_GROUND_GAP:
@@ -313,6 +328,12 @@ class ObstacleLayout:
     tries: int = 200
 
     def __post_init__(self) -> None:
+        for name in ("count", "radius", "along"):
+            v = getattr(self, name)
+            if isinstance(v, (str, bytes)) or not isinstance(v, (tuple, list)) or len(v) != 2:
+                raise ValueError(f"ObstacleLayout.{name} must be a pair (min, max), got {v!r}")
+            if not all(isinstance(x, Real) and not isinstance(x, bool) for x in v):
+                raise ValueError(f"ObstacleLayout.{name} must be a pair of numbers, got {v!r}")
         lo, hi = self.count
         if not (isinstance(lo, int) and isinstance(hi, int) and 1 <= lo <= hi <= MAX_OBSTACLES):
             raise ValueError(f"ObstacleLayout.count must be integers 1 <= min <= max <= {MAX_OBSTACLES}, "

@@ -46,6 +46,8 @@ OBSTACLE_TYPE = 1             # collision type of the obstacle circles (their co
 GROOVE_HALF_LENGTH = RAIL_HALF_LENGTH
 PLATFORM_THICKNESS = 0.1
 COLLISION_SLOP = 1e-4         # [m] Chipmunk's allowed penetration: contacts shallower get no push-out bias
+COLLISION_PERSISTENCE = 3     # substeps Chipmunk keeps a separated pair's arbiter cached (its default)
+MAX_CONTACTS = 2              # contact points per arbiter (Chipmunk's CP_MAX_CONTACTS_PER_ARBITER)
 ARBITER_NORMAL = 1            # Chipmunk's CP_ARBITER_STATE_NORMAL (FIRST_COLLISION is 0)
 
 
@@ -116,6 +118,40 @@ def _replay_cache(cached: dict, names: dict, stamp0: int, persistence: int, spac
     return pre_solve
 
 
+def constraint_sizes(model: RobotModel) -> dict[str, int]:
+    """The constraints a scene of ``model`` has, by name, with the size of their
+    accumulated impulse (2 for pivots and grooves, 1 for motors): the keys and
+    lengths of ``Scene.snapshot()["impulses"]``."""
+    out = {"base_groove": 2} if model.has_base else {}
+    out.update(shoulder=2, elbow=2, motor1=1, motor2=1)
+    if model.has_platform:
+        out["platform_groove"] = 2
+    out.update({name: 2 for name in brake_names(model)})
+    return out
+
+
+def brake_names(model: RobotModel) -> tuple[str, ...]:
+    """The brakes of a scene of ``model`` (``Scene.snapshot()["brakes"]``'s keys)."""
+    return (("base_brake",) if model.has_base else ()) + (("platform_brake",) if model.has_platform else ())
+
+
+def rail_heights(model: RobotModel) -> dict[str, float]:
+    """The groove height [m] of each slider body (the y its groove and brake hold)."""
+    out = {"base": 0.0} if model.has_base else {}
+    if model.has_platform:
+        out["platform"] = -model.params.foot_radius - 0.5 * PLATFORM_THICKNESS
+    return out
+
+
+def contact_pairs(n_obstacles: int) -> set[tuple[str, str]]:
+    """The shape pairs that can touch in a scene with ``n_obstacles`` circles (sorted
+    name pairs, as ``Scene.snapshot()["arbiters"]`` names them)."""
+    pairs = {("foot", "surface")}
+    for i in range(n_obstacles):
+        pairs |= {tuple(sorted((shape, f"obstacle{i}"))) for shape in ("foot", "link1", "link2")}
+    return pairs
+
+
 class Scene:
     """A Pymunk space holding one robot, built from a state dictionary.
 
@@ -134,6 +170,7 @@ class Scene:
         space.iterations = p.iterations
         space.gravity = (0.0, -p.gravity)
         space.collision_slop = COLLISION_SLOP
+        space.collision_persistence = COLLISION_PERSISTENCE
         space.damping = 1.0
         self.space = space
         static = space.static_body
@@ -200,7 +237,7 @@ class Scene:
         # --- surface
         if model.has_platform:
             plat = pymunk.Body(model.platform_mass, math.inf)
-            yc = -r - 0.5 * PLATFORM_THICKNESS
+            yc = rail_heights(model)["platform"]
             plat.position = (alpha, yc)
             plat.velocity = (alpha_dot, 0.0)
             shape = pymunk.Poly.create_box(plat, (p.platform_length, PLATFORM_THICKNESS))

@@ -13,11 +13,13 @@ for bit, in all three autoreset modes (``tests/test_vector.py``).
 from __future__ import annotations
 
 import math
+import weakref
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any, Sequence
 
 import gymnasium as gym
 import numpy as np
+from gymnasium.error import ClosedEnvironmentError
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
@@ -26,6 +28,7 @@ from lm_envs.controller import CONTACT_GAP
 from lm_envs.env import SLIP_EVENT, LMRobotEnv, action_array
 from lm_envs.obstacles import arm_clearance, obstacle_features
 from lm_envs.robot import Mode
+from lm_envs.state import check_seed
 
 _PHASE_NAMES = np.array(["CONTACT", "FREE", "TOUCHDOWN", "LIFTOFF"], dtype=object)
 _MODES = np.array(list(Mode), dtype=object)
@@ -68,15 +71,20 @@ class LMRobotVectorEnv(VectorEnv):
                              f"{[m.value for m in AutoresetMode]}") from None
         if threads not in (1, 2) or isinstance(threads, bool):
             raise ValueError(f"threads must be 1 or 2 (the physics of two halves of the batch at once), got {threads!r}")
+        K.tell_if_cold()
         K.check_layout()
+        self._init_args = dict(num_envs=int(num_envs), max_episode_steps=max_episode_steps,
+                               autoreset_mode=AutoresetMode(autoreset_mode).value, threads=threads, **env_kwargs)
         self.num_envs = int(num_envs)
         self.threads = threads if num_envs > 1 else 1
         self._pool = ThreadPoolExecutor(1) if self.threads == 2 else None
         self.max_episode_steps = None if max_episode_steps is None else int(max_episode_steps)
         render_mode = env_kwargs.pop("render_mode", None)
-        self.envs = [self.env_class(render_mode=render_mode if i == 0 else None, **env_kwargs)
-                     for i in range(self.num_envs)]
-        e = self.envs[0]
+        self._envs = [self.env_class(render_mode=render_mode if i == 0 else None, **env_kwargs)
+                      for i in range(self.num_envs)]
+        for i, env in enumerate(self._envs):
+            env._owner = (weakref.ref(self), i)
+        e = self._envs[0]
         self.render_mode = render_mode
         self.metadata = dict(e.metadata, autoreset_mode=self.autoreset_mode)
         self.single_observation_space = e.observation_space
@@ -95,9 +103,14 @@ class LMRobotVectorEnv(VectorEnv):
         self._goal = np.zeros((n, len(self.sliders)))
         self._prev_distance = np.zeros(n)
         self._elapsed = np.zeros(n, dtype=np.int64)
+        self._tsteps = np.zeros(n, dtype=np.int64)      # steps since each robot's reset (truncation)
         self._started = np.zeros(n, dtype=bool)
         self._autoreset = np.zeros(n, dtype=bool)
-        self._stale = False            # the single envs' Python state lags the arrays
+        self._stale = np.zeros(n, dtype=bool)           # robot i's single env lags the arrays
+        # the scene whose Chipmunk pointers row i of _H holds (kept alive here) and the
+        # env's _version when they were read: any other scene or version reloads the row
+        self._scenes: list = [None] * n
+        self._versions = [-1] * n
         self._last_infos: dict | None = None
         self._slider_cols = [{"xi": K.X_XI, "alpha": K.X_ALPHA}[s] for s in self.sliders]
         self._vel_cols = [{"xi": K.X_XI_DOT, "alpha": K.X_ALPHA_DOT}[s] for s in self.sliders]
@@ -110,33 +123,67 @@ class LMRobotVectorEnv(VectorEnv):
                    w["collision_weight"])
 
     # ------------------------------------------------------------ sync with the envs
+    @property
+    def envs(self) -> list[LMRobotEnv]:
+        """The N single envs (brought up to date with the batch first). Changing one
+        (reset, set_state, step, close) is safe: the batch reloads that robot before
+        its next step."""
+        self._sync_envs()
+        return self._envs
+
     def _load(self, i: int) -> None:
         """Arrays of robot i from its single env (after a reset, a set_state or a call)."""
-        env = self.envs[i]
+        env = self._envs[i]
         self._H[i] = K.handles_row(env._scene)
+        self._scenes[i], self._versions[i] = env._scene, env._version
         K.read_controller(env._ctl, self._C[i])
         self._goal[i] = env._goal
         self._prev_distance[i] = env._prev_distance
         self._elapsed[i] = env._elapsed
+        self._tsteps[i] = env._episode_steps
         self._started[i] = True
+        self._stale[i] = False
         K.read_state(self._H[i], self._P, self._X[i])
 
-    def _sync_envs(self) -> None:
-        """Write the arrays back into the single envs (before Python code reads them)."""
-        if not self._stale:
+    def _refresh(self) -> None:
+        """Before a compiled step: reload every robot whose single env changed (another
+        scene, or any step, reset, set_state or close since the batch read it), so that
+        no row of _H points to a scene the env has dropped; a closed env stops its row."""
+        for i, env in enumerate(self._envs):
+            if env._scene is not self._scenes[i] or env._version != self._versions[i]:
+                if env._scene is None:
+                    self._started[i], self._stale[i] = False, False
+                    self._scenes[i], self._H[i] = None, 0
+                else:
+                    self._load(i)
+
+    def _sync_env(self, i: int) -> None:
+        """Write robot i's arrays back into its single env (before Python code reads it)."""
+        if not self._stale[i]:
             return
-        for i, env in enumerate(self.envs):
-            if not self._started[i]:
-                continue
-            K.write_controller(self._C[i], env._ctl)
-            x = self._X[i]
-            env._elapsed = int(self._elapsed[i])
-            env._prev_distance = float(self._prev_distance[i])
-            env._contact = (bool(x[K.X_TOUCH]), float(x[K.X_FT]), float(x[K.X_FN]))
-            env._state_now = env._scene.read()
-            if self._last_infos is not None:
-                env._last_info = self._env_info(self._last_infos, i)
-        self._stale = False
+        env = self._envs[i]
+        self._stale[i] = False
+        if env._scene is not self._scenes[i] or env._version != self._versions[i]:
+            return                      # the env changed on its own since: the batch reloads it
+        K.write_controller(self._C[i], env._ctl)
+        x = self._X[i]
+        env._elapsed = int(self._elapsed[i])
+        env._episode_steps = int(self._tsteps[i])
+        env._prev_distance = float(self._prev_distance[i])
+        env._contact = (bool(x[K.X_TOUCH]), float(x[K.X_FT]), float(x[K.X_FN]))
+        env._state_now = env._scene.read()
+        if self._last_infos is not None:
+            env._last_info = self._env_info(self._last_infos, i)
+
+    def _sync_envs(self) -> None:
+        """Write the arrays back into every single env that lags them."""
+        for i in np.flatnonzero(self._stale):
+            self._sync_env(int(i))
+
+    def _check_open(self) -> None:
+        if self.closed:
+            raise ClosedEnvironmentError(f"this {type(self).__name__} is closed; make a new one with "
+                                         f"gym.make_vec(...)")
 
     @staticmethod
     def _env_info(infos: dict, i: int) -> dict:
@@ -151,15 +198,23 @@ class LMRobotVectorEnv(VectorEnv):
 
     # ------------------------------------------------------------------ reset
     def reset(self, *, seed: int | Sequence[int | None] | None = None, options: dict[str, Any] | None = None):
+        self._check_open()
         n = self.num_envs
         if seed is None:
             seeds = [None] * n
-        elif isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
+        elif isinstance(seed, (int, np.integer)) and not isinstance(seed, (bool, np.bool_)):
+            check_seed(seed)
             seeds = [int(seed) + i for i in range(n)]
-        else:
+        elif isinstance(seed, (list, tuple, np.ndarray)):
             seeds = list(seed)
             if len(seeds) != n:
                 raise ValueError(f"seed as a list must have num_envs={n} entries, got {len(seeds)}")
+            for i, sd in enumerate(seeds):
+                check_seed(sd, f"seed[{i}]")
+        else:
+            raise ValueError(f"seed must be None, an int >= 0 or a list of num_envs={n} such seeds, got {seed!r}")
+        if options is not None and not isinstance(options, dict):
+            raise ValueError(f"options must be a dict or None, got {options!r}")
         options = dict(options or {})
         mask = options.pop("reset_mask", None)
         if mask is None:
@@ -169,8 +224,9 @@ class LMRobotVectorEnv(VectorEnv):
                              f"True entry, got {mask!r}")
         infos: dict[str, Any] = {}
         obs_list = {}
+        self._refresh()
         for i in np.flatnonzero(mask):
-            obs_list[i], info = self.envs[i].reset(seed=seeds[i], options=options or None)
+            obs_list[i], info = self._envs[i].reset(seed=seeds[i], options=options or None)
             self._load(i)
             infos = self._add_info(infos, info, i)
         self._autoreset[mask] = False
@@ -213,7 +269,9 @@ class LMRobotVectorEnv(VectorEnv):
                 cmd[:, 2:4] = -1.0
 
     def step(self, actions: Any):
+        self._check_open()
         a = self._check_actions(actions)
+        self._refresh()
         if not self._started.all():
             raise RuntimeError("call reset() before step()")
         if self.autoreset_mode == AutoresetMode.DISABLED and self._autoreset.any():
@@ -222,11 +280,12 @@ class LMRobotVectorEnv(VectorEnv):
         n = self.num_envs
         resetting = self._autoreset.copy() if self.autoreset_mode == AutoresetMode.NEXT_STEP else np.zeros(n, bool)
         stepping = ~resetting
-        touches = [e._scene.obstacle_contacts for e in self.envs] if self.has_obstacles else None
+        touches = [e._scene.obstacle_contacts for e in self._envs] if self.has_obstacles else None
         self._commands(a)
         self._physics(stepping)
         self._elapsed[stepping] += 1
-        self._stale = True
+        self._tsteps[stepping] += 1
+        self._stale[:] = True
         if not np.all(np.isfinite(self._X[stepping])):
             bad = np.flatnonzero(stepping & ~np.all(np.isfinite(self._X), axis=1)).tolist()
             raise RuntimeError(f"physics diverged in env(s) {bad} (non-finite state); please report the seeds and "
@@ -236,7 +295,7 @@ class LMRobotVectorEnv(VectorEnv):
         terminated = success & stepping
         truncated = np.zeros(n, dtype=bool)
         if self.max_episode_steps is not None:
-            truncated = (self._elapsed >= self.max_episode_steps) & stepping
+            truncated = (self._tsteps >= self.max_episode_steps) & stepping
         rewards[resetting] = 0.0
         self._last_infos = infos
         if resetting.any():
@@ -279,7 +338,7 @@ class LMRobotVectorEnv(VectorEnv):
         self._mask_out(infos, rows)
         single = {}
         for i in np.flatnonzero(rows):
-            single[i], info = self.envs[i].reset()
+            single[i], info = self._envs[i].reset()
             self._load(i)
             infos = self._add_info(infos, info, i)
         return self._batch_obs(single), infos
@@ -302,7 +361,7 @@ class LMRobotVectorEnv(VectorEnv):
         pos = X[:, self._slider_cols]
         cols = [pos, X[:, self._vel_cols], X[:, [K.X_TH1, K.X_TH2, K.X_W1, K.X_W2, K.X_H, K.X_TOUCH]],
                 (self._C[:, [K.C_MODE]] == self._mode_index[None, :]).astype(np.float64)]
-        extra = (np.array([obstacle_features(e.obstacles, x) for e, x in zip(self.envs, X[:, K.X_XI])])
+        extra = (np.array([obstacle_features(e.obstacles, x) for e, x in zip(self._envs, X[:, K.X_XI])])
                  if self.has_obstacles else None)
         if self.obs_format == "flat":
             cols += [self._goal, self._goal - pos]
@@ -315,7 +374,7 @@ class LMRobotVectorEnv(VectorEnv):
                 "achieved_goal": pos.astype(np.float32), "desired_goal": self._goal.astype(np.float32)}
 
     def _step_infos(self, obs: Any, touches: list | None) -> tuple[np.ndarray, np.ndarray, dict]:
-        X, S, e0, n = self._X, self._S, self.envs[0], self.num_envs
+        X, S, e0, n = self._X, self._S, self._envs[0], self.num_envs
         err = self._goal - X[:, self._slider_cols]
         vel = X[:, self._vel_cols]
         success = np.all(np.abs(err) <= e0.tolerance, axis=1) & np.all(np.abs(vel) <= e0.velocity_tolerance, axis=1)
@@ -337,10 +396,10 @@ class LMRobotVectorEnv(VectorEnv):
             "effort": S[:, K.S_EFFORT].copy(),
         }
         if self.has_obstacles:
-            info["collision"] = np.array([e._scene.obstacle_contacts > t for e, t in zip(self.envs, touches)])
+            info["collision"] = np.array([e._scene.obstacle_contacts > t for e, t in zip(self._envs, touches)])
             info["obstacle_clearance"] = np.array([float(arm_clearance(self.model, x[K.X_XI], x[K.X_TH1],
                                                                          x[K.X_TH2], e.obstacles))
-                                                   for e, x in zip(self.envs, X)])
+                                                   for e, x in zip(self._envs, X)])
         wp, ws, wsl, we, wc = self._w
         terms = {"reward_progress": wp * (self._prev_distance - dist),
                  "reward_success": np.where(success, ws, 0.0),
@@ -372,44 +431,79 @@ class LMRobotVectorEnv(VectorEnv):
 
     # --------------------------------------------------- Gymnasium's vector API
     def call(self, name: str, *args: Any, **kwargs: Any) -> tuple[Any, ...]:
-        """Call ``name`` on every single env (or read it, if not callable)."""
+        """Call ``name`` on every single env (or read it, if not callable).
+
+        All or none: if the call raises in any env, every env is put back as it was
+        before the call (its state, RNG and settings) and the error is raised."""
+        self._check_open()
         self._sync_envs()
-        out = []
-        for e in self.envs:
-            attr = getattr(e, name)
-            out.append(attr(*args, **kwargs) if callable(attr) else attr)
-        for i in range(self.num_envs):
-            if self._started[i] and self.envs[i]._scene is not None:
-                self._load(i)
-        return tuple(out)
+        if not callable(getattr(self._envs[0], name)):
+            return tuple(getattr(e, name) for e in self._envs)
+        saved = [e.__getstate__() for e in self._envs]
+        try:
+            out = tuple(getattr(e, name)(*args, **kwargs) for e in self._envs)
+        except BaseException:
+            for i, (env, st) in enumerate(zip(self._envs, saved)):
+                env.__setstate__(st)
+                env._owner = (weakref.ref(self), i)
+            self._refresh()
+            raise
+        self._refresh()
+        return out
 
     def get_attr(self, name: str) -> tuple[Any, ...]:
+        self._check_open()
         self._sync_envs()
-        return tuple(getattr(e, name) for e in self.envs)
+        return tuple(getattr(e, name) for e in self._envs)
 
     def set_attr(self, name: str, values: Any) -> None:
         """Set ``name`` on every env: one value for all, or a list/tuple of num_envs values."""
+        self._check_open()
         if not isinstance(values, (list, tuple)):
             values = [values] * self.num_envs
         if len(values) != self.num_envs:
             raise ValueError(f"set_attr needs one value or num_envs={self.num_envs} values, got {len(values)}")
         self._sync_envs()
-        for e, v in zip(self.envs, values):
+        for e, v in zip(self._envs, values):
             setattr(e, name, v)
 
     def render(self):
         """Env 0's frame (``render_mode`` of the batch)."""
+        self._check_open()
         if self.render_mode is None:
             gym.logger.warn("render() called with render_mode=None; pass render_mode='rgb_array' or 'human'")
             return None
         self._sync_envs()
-        return self.envs[0].render()
+        return self._envs[0].render()
 
     def close_extras(self, **kwargs: Any) -> None:
-        for e in self.envs:
+        for e in self._envs:
             e.close()
+        self._scenes = [None] * self.num_envs
+        self._H[:] = 0
+        self._started[:] = False
         if self._pool is not None:
             self._pool.shutdown()
+
+    # ---------------------------------------------------------------- copies
+    def __getstate__(self) -> dict[str, Any]:
+        """Pickle / deepcopy: the constructor arguments and each single env's own
+        pickled state; the copy builds its own scenes and continues bit for bit."""
+        self._check_open()
+        self._sync_envs()
+        return {"init": dict(self._init_args), "envs": [e.__getstate__() for e in self._envs],
+                "started": self._started.copy(), "autoreset": self._autoreset.copy(),
+                "spec": getattr(self, "spec", None)}
+
+    def __setstate__(self, saved: dict[str, Any]) -> None:
+        self.__init__(**saved["init"])
+        self.spec = saved["spec"]
+        for i, (env, st) in enumerate(zip(self._envs, saved["envs"])):
+            env.__setstate__(st)
+            env._owner = (weakref.ref(self), i)
+            if saved["started"][i] and env._scene is not None:
+                self._load(i)
+        self._autoreset[:] = saved["autoreset"]
 
 
 def _robot_vector_env(robot_cls: type[LMRobotEnv]) -> type[LMRobotVectorEnv]:

@@ -39,13 +39,16 @@ def main() -> None:
     ap.add_argument("--tasks", type=int, default=100)
     ap.add_argument("--task-set", type=int, default=0)
     ap.add_argument("--max-steps", type=int, default=None, help="default: the RL episode limit (agents.config)")
-    ap.add_argument("--out", default="results")
+    ap.add_argument("--out", default="runs/eval", help="output directory (default runs/eval; results/ holds only "
+                    "what the README cites)")
+    ap.add_argument("--trusted", action="store_true", help="also read agents saved only as SB3 pickles (runs of "
+                    "older versions): unpickling runs code, so only for files you made yourself")
     ap.add_argument("--video", action="store_true")
     ap.add_argument("--sampled", action="store_true",
                     help="also run every learned agent with sampled (stochastic) actions, as extra rows")
     args = ap.parse_args()
     try:
-        entries = parse_policy_specs(args.policies, args.env)
+        entries = parse_policy_specs(args.policies, args.env, trusted=args.trusted)
     except ValueError as err:
         ap.error(str(err))
     os.makedirs(args.out, exist_ok=True)

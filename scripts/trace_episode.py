@@ -35,11 +35,12 @@ def main() -> None:
     ap.add_argument("--task", type=int, default=0, help="task k of --task-set (reset seed as evaluate.py)")
     ap.add_argument("--task-set", type=int, default=0)
     ap.add_argument("--every", type=int, default=25, help="print every N steps")
+    ap.add_argument("--trusted", action="store_true", help="also read agents saved only as SB3 pickles")
     ap.add_argument("--sampled", action="store_true", help="sample the agent's actions (torch seeded by the task)")
     args = ap.parse_args()
 
     try:
-        entries = parse_policy_specs([args.policy], args.env)
+        entries = parse_policy_specs([args.policy], args.env, trusted=args.trusted)
     except ValueError as err:
         ap.error(str(err))
     if len(entries) != 1 or entries[0].agent is None:

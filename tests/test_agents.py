@@ -88,7 +88,8 @@ def test_smoke_training_loads_and_evaluates(tmp_path):
     from agents.policies import make_agent_env, read_agent_json
     meta = read_agent_json(str(run))
     assert meta["env_wrapper"] == load_hyperparams("LMRobot-R1-v0")["env_wrapper"]
-    assert meta["algo"] == "ppo" and meta["format_version"] == 1 and meta["lm_envs_version"] == lm_envs.__version__
+    assert meta["algo"] == "ppo" and meta["format_version"] == 2 and meta["lm_envs_version"] == lm_envs.__version__
+    assert meta["timesteps"] == model.num_timesteps and (run / "policy.safetensors").exists()
     env = make_agent_env("LMRobot-R1-v0", str(run), max_episode_steps=50)
     assert model.action_space == env.action_space and model.observation_space == env.observation_space
     mean, _ = evaluate_policy(model, env, n_eval_episodes=2)
@@ -301,7 +302,7 @@ def test_warm_start_keeps_the_cloned_actor_during_critic_warmup(demos, tmp_path)
     from agents.bc import behaviour_clone, save_bc
     from agents.config import load_hyperparams
     from agents.demos import load_pairs
-    from agents.policies import make_agent_env
+    from agents.policies import load_policy, make_agent_env
     from agents.wrappers import AgentInterface
 
     obs, act = load_pairs("lm_envs/R1/oracle-stroke-v0")
@@ -326,7 +327,7 @@ def test_warm_start_keeps_the_cloned_actor_during_critic_warmup(demos, tmp_path)
     run = tmp_path / "LMRobot-R1-v0" / "ppo_bc" / "seed0"
     assert "curriculum/goal_max" not in (run / "progress.csv").read_text().splitlines()[0]
     ppo = PPO.load(run / "model.zip", device="cpu").policy.state_dict()
-    bc = ActorCriticPolicy.load(os.path.join(bc_dir, "policy.zip"), device="cpu").state_dict()
+    bc = load_policy(bc_dir).policy.state_dict()
     actor = [k for k in bc if k.startswith(("mlp_extractor.policy_net", "action_net", "log_std"))]
     critic = [k for k in bc if k.startswith(("mlp_extractor.value_net", "value_net"))]
     assert actor and critic

@@ -1,5 +1,6 @@
-"""The built wheel, installed (not editable) in a fresh venv, is the whole product:
-the quick start, the hyperparameters and the shipped agent work from it."""
+"""The built wheel, installed (not editable) into a directory of its own, is the whole
+product: the quick start, the hyperparameters and the shipped agent work from it. The
+dependencies are those of the interpreter running the tests (a venv or the system's)."""
 import glob
 import os
 import subprocess
@@ -16,9 +17,9 @@ CHECK = textwrap.dedent("""
     from agents.evaluation import run_episodes
     from agents.policies import load_policy, make_agent_env
     from baselines import make_oracle
-    venv = sys.prefix
+    site = os.environ["WHEEL_SITE"]
     for mod in (lm_envs, baselines, agents):
-        assert mod.__file__.startswith(venv), (mod.__file__, venv)
+        assert mod.__file__.startswith(site), (mod.__file__, site)
     # quick start (README)
     env = gym.make("LMRobot-R3-v0")
     oracle = make_oracle(env, "stroke")
@@ -30,8 +31,10 @@ CHECK = textwrap.dedent("""
     assert info["is_success"], info
     for env_id in lm_envs.ENV_IDS:
         assert load_hyperparams(env_id)["env_wrapper"]
-    path = os.path.join(os.path.dirname(agents.__file__), "pretrained", "LMRobot-R3-v0")
-    agent = load_policy(path)
+    import agents.pretrained
+    assert "LMRobot-R3-v0" in agents.pretrained.names()
+    agent = load_policy("LMRobot-R3-v0")                  # a shipped agent, by name
+    assert agent.path.startswith(site)
     eps = run_episodes(lambda: make_agent_env("LMRobot-R3-v0", agent, max_episode_steps=800), agent, "shipped", 2)
     assert all(e.success for e in eps), eps
     print("wheel ok", agent.algo, agent.meta["timesteps"])
@@ -43,14 +46,15 @@ def test_installed_wheel_runs_the_quick_start_and_the_shipped_agent(tmp_path):
                            capture_output=True, text=True, timeout=600)
     assert build.returncode == 0, build.stderr[-3000:]
     wheel, = glob.glob(str(tmp_path / "dist" / "lm_envs-*.whl"))
-    venv = tmp_path / "venv"
-    subprocess.run([sys.executable, "-m", "venv", "--system-site-packages", str(venv)], check=True, timeout=300)
-    py = str(venv / "bin" / "python")
-    inst = subprocess.run([py, "-m", "pip", "install", "-q", "--no-deps", wheel], capture_output=True, text=True,
-                          timeout=300)
+    # a target directory first on the path, not a venv: a venv made from inside a venv
+    # would see the base interpreter's packages, not this one's
+    site = tmp_path / "site"
+    inst = subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--target", str(site), wheel],
+                          capture_output=True, text=True, timeout=300)
     assert inst.returncode == 0, inst.stderr[-3000:]
-    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
-    run = subprocess.run([py, "-c", CHECK], capture_output=True, text=True, timeout=600, cwd=str(tmp_path), env=env)
+    env = dict(os.environ, PYTHONPATH=str(site), WHEEL_SITE=str(site))
+    run = subprocess.run([sys.executable, "-c", CHECK], capture_output=True, text=True, timeout=600,
+                         cwd=str(tmp_path), env=env)
     assert run.returncode == 0 and "wheel ok ppo" in run.stdout, run.stderr[-3000:]
 
 

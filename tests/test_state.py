@@ -142,13 +142,15 @@ def _bad_states(env):
         "unknown field": dict(st, colour=3),
     }
     named = {k: v for k, v in st.items() if k != "physics"}
-    cases["below its surface"] = dict(named, theta2=-2 * named["theta1"] - 0.2)
+    model = env.unwrapped.model
+    cases["below its surface"] = dict(named, theta2=model.theta2_at_height(named["theta1"], -0.05))
     return cases
 
 
 def test_bad_states_raise_before_anything_changes():
     env = gym.make("LMRobot-R1-v0").unwrapped
     env.reset(seed=2)
+    env.action_space.seed(2)
     for _ in range(5):
         env.step(env.action_space.sample())
     before = env.get_state()

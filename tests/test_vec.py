@@ -75,10 +75,11 @@ def test_ppo_trains_on_the_train_env_and_the_curriculum_reaches_the_batch():
     assert np.isfinite(mean)
 
 
-def test_unsupported_wrapper_is_named():
+def test_a_wrapper_outside_the_allow_list_is_named_and_never_imported():
+    """env_wrapper names resolve only to this project's wrappers (agents.config.wrapper_classes)."""
     hp = dict(load_hyperparams("LMRobot-R1-v0"))
     hp["env_wrapper"] = [{"gymnasium.wrappers.ClipAction": {}}]
-    with pytest.raises(ValueError, match="ClipAction.*env_backend='dummy'"):
+    with pytest.raises(ValueError, match="ClipAction.*not one of this project's classes.*ContactCommand"):
         make_train_env("LMRobot-R1-v0", 2, 0, hp)
 
 

@@ -1,0 +1,127 @@
+"""The network part of the saved-agent format (:mod:`agents.policies`): an SB3
+``ActorCriticPolicy`` as an architecture in plain JSON and its weights in
+safetensors, and back. Loading builds the network from the JSON (every field
+checked, classes named from allow-lists) and fills it with tensors only: no file
+is unpickled, so no file can run code.
+"""
+from __future__ import annotations
+
+import math
+import os
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import torch
+from safetensors import SafetensorError
+from safetensors.torch import load_file, save_file
+from stable_baselines3.common.policies import ActorCriticPolicy
+from stable_baselines3.common.running_mean_std import RunningMeanStd
+from stable_baselines3.common.torch_layers import FlattenExtractor
+
+from agents.config import ACTIVATIONS
+
+POLICY_CLASS = "ActorCriticPolicy"
+BOOL_FIELDS = ("squash_output", "full_std", "use_expln", "ortho_init", "share_features_extractor", "normalize_images")
+
+
+class FrozenRunningMeanStd(RunningMeanStd):
+    """Observation statistics that no longer update: a PPO run warm-started from a
+    cloned policy keeps the inputs that policy was fitted on (VecNormalize would
+    otherwise drift them and degrade the policy before PPO can adapt)."""
+
+    def update(self, arr: np.ndarray) -> None:
+        pass
+
+
+def _box(space: gym.spaces.Box) -> dict[str, Any]:
+    return {"shape": list(space.shape), "low": space.low.astype(np.float64).ravel().tolist(),
+            "high": space.high.astype(np.float64).ravel().tolist()}
+
+
+def policy_config(policy: ActorCriticPolicy) -> dict[str, Any]:
+    """The architecture of ``policy`` as JSON data (agent.json's ``policy`` entry)."""
+    p = policy._get_constructor_parameters()
+    if not isinstance(policy, ActorCriticPolicy) or p["use_sde"] or p["features_extractor_class"] is not FlattenExtractor:
+        raise ValueError("the saved-agent format holds SB3 ActorCriticPolicy MLPs with a FlattenExtractor and no gSDE")
+    if p["activation_fn"].__name__ not in ACTIVATIONS:
+        raise ValueError(f"activation {p['activation_fn'].__name__} is not one of {list(ACTIVATIONS)}")
+    return {"class": POLICY_CLASS, "observation_space": _box(p["observation_space"]),
+            "action_space": _box(p["action_space"]), "net_arch": p["net_arch"],
+            "activation_fn": p["activation_fn"].__name__, "log_std_init": float(p["log_std_init"]),
+            **{k: bool(p[k]) if k in p else bool(getattr(policy, k)) for k in BOOL_FIELDS}}
+
+
+def save_weights(policy: ActorCriticPolicy, path: str) -> None:
+    """The policy's state dict as a safetensors file."""
+    save_file({k: v.detach().cpu().contiguous() for k, v in policy.state_dict().items()}, path)
+
+
+def _space(value: Any, where: str) -> gym.spaces.Box:
+    if not isinstance(value, dict) or set(value) != {"shape", "low", "high"}:
+        raise ValueError(f"{where} must be {{shape, low, high}}, got {value!r}"[:300])
+    shape = value["shape"]
+    if not (isinstance(shape, list) and len(shape) == 1 and isinstance(shape[0], int) and 1 <= shape[0] <= 4096):
+        raise ValueError(f"{where}: shape must be [n] with 1 <= n <= 4096, got {shape!r}")
+    try:
+        low, high = (np.array(value[k], dtype=np.float64) for k in ("low", "high"))
+    except (TypeError, ValueError):
+        raise ValueError(f"{where}: low and high must be lists of numbers") from None
+    if low.shape != tuple(shape) or high.shape != tuple(shape) or np.any(np.isnan(low)) or np.any(low > high):
+        raise ValueError(f"{where}: low and high must be {shape[0]} numbers each with low <= high")
+    return gym.spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32)
+
+
+def _net_arch(value: Any, where: str) -> Any:
+    def sizes(v: Any) -> bool:
+        return isinstance(v, list) and len(v) <= 16 and all(
+            isinstance(n, int) and not isinstance(n, bool) and 1 <= n <= 4096 for n in v)
+    if sizes(value) or (isinstance(value, dict) and set(value) <= {"pi", "vf"} and all(sizes(v) for v in value.values())):
+        return value
+    raise ValueError(f"{where}: net_arch must be a list of layer sizes or {{pi: [...], vf: [...]}}, got {value!r}")
+
+
+def build_policy(config: Any, where: str) -> ActorCriticPolicy:
+    """An untrained ActorCriticPolicy of a :func:`policy_config` (checked field by field)."""
+    fields = {"class", "observation_space", "action_space", "net_arch", "activation_fn", "log_std_init", *BOOL_FIELDS}
+    if not isinstance(config, dict) or set(config) != fields:
+        got = sorted(config) if isinstance(config, dict) else type(config).__name__
+        raise ValueError(f"{where}: 'policy' must have the fields {sorted(fields)}, got {got} (an agent saved before "
+                         f"format_version 2 needs scripts/export_policy.py --trusted)")
+    if config["class"] != POLICY_CLASS:
+        raise ValueError(f"{where}: policy class {config['class']!r} is not {POLICY_CLASS!r}")
+    if config["activation_fn"] not in ACTIVATIONS:
+        raise ValueError(f"{where}: activation_fn {config['activation_fn']!r} is not one of {list(ACTIVATIONS)}")
+    std = config["log_std_init"]
+    if isinstance(std, bool) or not isinstance(std, (int, float)) or not math.isfinite(std):
+        raise ValueError(f"{where}: log_std_init must be a finite number, got {std!r}")
+    for k in BOOL_FIELDS:
+        if not isinstance(config[k], bool):
+            raise ValueError(f"{where}: policy {k} must be true or false, got {config[k]!r}")
+    return ActorCriticPolicy(_space(config["observation_space"], f"{where}: observation_space"),
+                             _space(config["action_space"], f"{where}: action_space"), lambda _: 0.0,
+                             net_arch=_net_arch(config["net_arch"], where),
+                             activation_fn=getattr(torch.nn, config["activation_fn"]), log_std_init=float(std),
+                             **{k: config[k] for k in BOOL_FIELDS})
+
+
+def load_weights(config: Any, path: str, where: str) -> ActorCriticPolicy:
+    """The policy of ``config`` with the weights of the safetensors file ``path``: every
+    tensor the network has, of its shape, finite; nothing else."""
+    policy = build_policy(config, where)
+    if os.path.getsize(path) > 1 << 30:
+        raise ValueError(f"{path} is over 1 GiB: not a policy of this format")
+    try:
+        weights = load_file(path, device="cpu")
+    except (SafetensorError, OSError, ValueError) as e:
+        raise ValueError(f"{path} is not a safetensors file ({e})") from None
+    want = policy.state_dict()
+    if set(weights) != set(want):
+        raise ValueError(f"{path}: tensors {sorted(set(weights) ^ set(want))[:6]} differ from the network of {where}")
+    for k, v in want.items():
+        if weights[k].shape != v.shape or weights[k].dtype != v.dtype or not torch.isfinite(weights[k]).all():
+            raise ValueError(f"{path}: tensor {k!r} must be finite {v.dtype} of shape {tuple(v.shape)}, got "
+                             f"{weights[k].dtype} {tuple(weights[k].shape)}")
+    policy.load_state_dict(weights, strict=True)
+    policy.set_training_mode(False)
+    return policy
