@@ -34,6 +34,7 @@ MAX_OBSTACLES = 3           # slots of the observation (padded and flagged)
 OBSTACLE_FIELDS = ("dx", "y", "r", "present")   # per slot: x - xi (relative to the shoulder), y, r, 1/0
 LINK_RADIUS = 0.01          # [m] collision radius of the link segments (thin rods)
 MIN_GROUND_GAP = 0.05       # [m] a circle's lowest point must be this far above the contact line
+GAP_ROUNDING = 1.0e-12      # [m] rounding of y - r allowed in the check (a layout raised to y = r + gap)
 START_MARGIN = 0.05         # [m] a circle must keep this from the arm at the start (and lifted from it)
 COLLISION_WEIGHT = 1.0      # reward penalty per step with a robot-obstacle contact (env kwarg)
 NO_OBSTACLE = 1.0e3         # [m] obstacle_clearance reported when there are no circles
@@ -81,7 +82,7 @@ def check_obstacles(circles: Any, name: str = "obstacles") -> tuple[tuple[float,
                              f"{MAX_EXTENT}): no robot reaches there")
         if r <= 0.0:
             raise ValueError(f"{name}: circle {c!r} needs a radius r > 0")
-        if y - r < MIN_GROUND_GAP:
+        if y - r < MIN_GROUND_GAP - GAP_ROUNDING:
             raise ValueError(f"{name}: circle {c!r} reaches below y = {MIN_GROUND_GAP} m: circles must lie above "
                              f"the ground, the grooves and the platform (y - r >= {MIN_GROUND_GAP})")
     return tuple(items)

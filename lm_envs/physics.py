@@ -271,6 +271,8 @@ class Scene:
             self._add_obstacles(l)
         # contact pairs that separated but that Chipmunk still caches (see snapshot)
         self._separated: dict[tuple[str, str], Any] = {}
+        self._pending: dict[tuple[str, str], tuple] = {}     # restored pairs not yet touched again (restore)
+        self._pending_stamp = 0
         space.on_collision(None, None, separate=_track_separation(self._separated, self.shape_names))
         anchors = state.get("brake_anchors") or {}
         self.set_brakes(bool(state.get("base_braked", False)),
@@ -355,6 +357,12 @@ class Scene:
             contacts = [(int(arb.contacts[i].hash), arb.contacts[i].jnAcc, arb.contacts[i].jtAcc)
                         for i in range(arb.count)]
             arbiters[pair] = {"age": int(age), "state": int(arb.state), "contacts": contacts}
+        # pairs a restore handed over that have not touched again since (still cached in
+        # the scene the snapshot came from): aged by the substeps stepped since the restore
+        for pair, (age, st, contacts) in self._pending.items():
+            age_now = age + int(head.stamp) - self._pending_stamp
+            if pair not in arbiters and age_now < head.collisionPersistence:
+                arbiters[pair] = {"age": int(age_now), "state": int(st), "contacts": list(contacts)}
         return {
             "bodies": {k: (b.position.x, b.position.y, b.angle, b.velocity.x, b.velocity.y, b.angular_velocity)
                        + _chipmunk.get_bias(b) for k, b in self.bodies.items()},
@@ -388,6 +396,7 @@ class Scene:
         head = _chipmunk.space_head(self.space)
         head.curr_dt = snap["dt"]
         cached = {tuple(sorted((a, b))): (age, state, contacts) for a, b, age, state, contacts in snap["arbiters"]}
+        self._pending, self._pending_stamp = cached, int(head.stamp)
         if cached:
             # a fresh space has no arbiters: the first collision of each pair recreates
             # one, and this one-shot pre-solve gives it what Chipmunk's cache would have
