@@ -96,7 +96,10 @@ def check_state(model: RobotModel, state: Any, phases: Mapping[str, int], has_ob
     for s in model.sliders:
         if abs(out[s]) > model.position_limit():
             raise ValueError(f"state[{s!r}] = {out[s]} is off its rail: |{s}| must be <= {model.position_limit():.6g} m")
-    out["mode"] = model.check_mode(state["mode"])
+    try:
+        out["mode"] = model.check_mode(state["mode"])
+    except ValueError as e:
+        raise ValueError(f"state['mode']: {e}") from None
     free = out["mode"] == Mode.FREE
     out["phase"] = _phase(state.get("phase", phases["FREE" if free else "CONTACT"]), phases)
     allowed = ("FREE", "LIFTOFF") if free else ("CONTACT", "TOUCHDOWN")

@@ -335,3 +335,136 @@ def test_the_batch_compiles_without_a_writable_cache(tmp_path):
                  XDG_CACHE_HOME="/dev/null/cache", HOME="/dev/null"))
     assert out.returncode == 0 and out.stdout.strip() == "ok", out.stderr[-3000:]
     assert "no writable cache" in out.stderr and "compiling the batched env" in out.stderr
+
+
+# ---------------------------------------------------------------- fuzzing call sequences
+def _fuzz(env_id: str, cases: int, seed: int) -> None:
+    out = subprocess.run([sys.executable, os.path.join(ROOT, "tests", "fuzz_calls.py"), "--env", env_id,
+                          "--cases", str(cases), "--seed", str(seed)], capture_output=True, text=True,
+                         timeout=3600, cwd=ROOT, env=dict(os.environ, PYTHONPATH=ROOT))
+    assert out.returncode == 0, (out.returncode, out.stderr[-3000:])
+    assert "no crash" in out.stdout
+
+
+@pytest.mark.parametrize("env_id", ["LMRobot-R2-v0", "LMRobot-R3-Obstacles-v0"])
+def test_fuzzed_call_sequences_never_crash(env_id):
+    """A 200-case slice (100 per id) of the seeded fuzzer (tests/fuzz_calls.py)."""
+    _fuzz(env_id, 100, 0)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("env_id", list(lm_envs.ENV_IDS + lm_envs.OBSTACLE_ENV_IDS))
+def test_fuzzed_call_sequences_never_crash_2000_cases(env_id):
+    _fuzz(env_id, 2000, 10_000)
+
+
+# ---------------------------------------------------------------- nothing loaded runs code
+class _Payload:
+    """Unpickling this creates the file ``path``."""
+
+    def __init__(self, path):
+        self.path = path
+
+    def __reduce__(self):
+        return (os.system, (f"touch {self.path}",))
+
+
+def _shipped_copy(tmp_path, name="agent"):
+    import shutil
+
+    import agents.pretrained
+    dst = tmp_path / name
+    shutil.copytree(agents.pretrained.path("LMRobot-R3-v0"), dst)
+    return dst
+
+
+def test_pickled_payloads_in_saved_agents_and_runs_never_run(tmp_path):
+    torch = pytest.importorskip("torch")
+    from agents.policies import load_policy
+
+    pwned = tmp_path / "PWNED"
+    legacy = _shipped_copy(tmp_path, "legacy")              # format 1: policy.zip
+    (legacy / "policy.safetensors").unlink()
+    torch.save({"state_dict": _Payload(pwned)}, legacy / "policy.zip")
+    run = _shipped_copy(tmp_path, "run")                    # a run of an older version: model.zip + vecnormalize.pkl
+    (run / "policy.safetensors").unlink()
+    (run / "model.zip").write_bytes(b"PK")
+    (run / "vecnormalize.pkl").write_bytes(pickle.dumps(_Payload(pwned)))
+    for path in (legacy, run):
+        with pytest.raises(ValueError, match="trusted=True"):
+            load_policy(str(path))
+    assert not pwned.exists()
+    with pytest.warns(UserWarning, match="unpickling"), pytest.raises(Exception):
+        load_policy(str(legacy), trusted=True)              # the explicit opt-in does unpickle (and warns)
+    assert pwned.exists()
+
+
+def test_an_agent_json_naming_other_callables_runs_nothing(tmp_path):
+    from agents.policies import load_policy, make_agent_env
+
+    pwned = tmp_path / "PWNED"
+    agent = _shipped_copy(tmp_path)
+    meta = json.loads((agent / "agent.json").read_text())
+    meta["env_wrapper"] = [{"builtins.vars": {}}, {"builtins.dict": {f"~;touch {pwned};#": 1}}, {"builtins.max": {}},
+                           {"os.system": {}}]
+    (agent / "agent.json").write_text(json.dumps(meta))
+    for load in (load_policy, lambda p: make_agent_env("LMRobot-R3-v0", p)):
+        with pytest.raises(ValueError, match="not one of this project's classes"):
+            load(str(agent))
+    assert not pwned.exists()
+
+
+def test_policy_kwargs_of_a_conf_file_are_read_as_data(tmp_path):
+    from agents.config import load_hyperparams
+
+    pwned = tmp_path / "PWNED"
+    conf = tmp_path / "ppo.yml"
+    conf.write_text(f"LMRobot-R1-v0:\n  policy_kwargs: \"__import__('os').system('touch {pwned}')\"\n")
+    with pytest.raises(ValueError, match="not allowed"):
+        load_hyperparams("LMRobot-R1-v0", str(conf))
+    assert not pwned.exists()
+
+
+def _meta_case(agent, edit):
+    meta = json.loads((agent / "agent.json").read_text())
+    edit(meta)
+    (agent / "agent.json").write_text(json.dumps(meta))
+
+
+@pytest.mark.parametrize("case,match", [
+    ("another env", "the policy takes observations"), ("truncated", "not valid JSON"),
+    ("a list", "JSON object"), ("format_version '2'", "format_version"), ("format x", "format"),
+    ("algo sac", "algo"), ("no obs_rms", "obs_rms"), ("obs_rms of another shape", "obs_rms"),
+    ("unknown env", "not an lm_envs id"), ("bad tensor", "tensor"),
+])
+def test_bad_saved_agents_are_refused_at_load_with_the_path(tmp_path, case, match):
+    pytest.importorskip("torch")
+    from agents.policies import load_policy
+
+    agent = _shipped_copy(tmp_path)
+    if case == "another env":
+        _meta_case(agent, lambda m: m.update(env="LMRobot-R1-v0"))
+    elif case == "truncated":
+        (agent / "agent.json").write_text((agent / "agent.json").read_text()[:40])
+    elif case == "a list":
+        (agent / "agent.json").write_text("[1, 2]")
+    elif case == "format_version '2'":
+        _meta_case(agent, lambda m: m.update(format_version="2"))
+    elif case == "format x":
+        _meta_case(agent, lambda m: m.update(format="x"))
+    elif case == "algo sac":
+        _meta_case(agent, lambda m: m.update(algo="sac"))
+    elif case == "no obs_rms":
+        (agent / "obs_rms.npz").unlink()
+    elif case == "obs_rms of another shape":
+        np.savez(agent / "obs_rms.npz", mean=np.zeros(3), var=np.ones(3), count=1.0)
+    elif case == "unknown env":
+        _meta_case(agent, lambda m: m.update(env="CartPole-v1"))
+    elif case == "bad tensor":
+        from safetensors.torch import load_file, save_file
+        w = load_file(agent / "policy.safetensors")
+        w["log_std"] = w["log_std"][:1].clone()
+        save_file(w, agent / "policy.safetensors")
+    with pytest.raises(ValueError, match=match) as err:
+        load_policy(str(agent))
+    assert str(agent) in str(err.value)
