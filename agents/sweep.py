@@ -36,6 +36,7 @@ import itertools
 import json
 import os
 import re
+import secrets
 import shutil
 import time
 from dataclasses import asdict, dataclass, field
@@ -51,6 +52,8 @@ ALGO_KEYS = {"name", "trainer", "timesteps", "hyperparams", "bc", "warmstart_std
              "controls"}
 CLONING = ("ppo_bc", "bc")      # trainers that clone the (mode-control) feedback oracle
 EVAL_KEYS = {"oracles", "random", "tasks", "task_set", "sampled", "max_steps"}
+RESOURCE_KEYS = {"cpu", "gpu"}
+OPTUNA_KEYS = {"num_samples", "space", "metric", "mode"}
 BC_KEYS = {"demos", "dagger", "dagger_episodes", "epochs", "refit_epochs", "expert"}
 DONE_FILE = "trial.json"
 
@@ -98,6 +101,9 @@ def load_sweep(path: str, out: str | None = None) -> SweepSpec:
     for e in raw["envs"]:
         e = {"id": e} if isinstance(e, str) else dict(e)
         _unknown(set(e), {"id", "kwargs"}, f"{path}: envs entry {e}")
+        _check_env_id(e.get("id"), path)
+        if not isinstance(e.get("kwargs") or {}, dict):
+            raise ValueError(f"{path}: envs entry {e['id']}: kwargs must be a mapping, got {e['kwargs']!r}")
         kwargs = dict(e.get("kwargs") or {})
         from agents.config import CONTROLS
         if kwargs.get("control", "mode") not in CONTROLS:
@@ -117,9 +123,17 @@ def load_sweep(path: str, out: str | None = None) -> SweepSpec:
             unknown_ids = sorted(set(steps) - {e["id"] for e in envs})
             if unknown_ids:
                 raise ValueError(f"{path}: {a['name']}: timesteps for {unknown_ids}, which are not among the envs")
-        elif steps is not None and not isinstance(steps, int):
-            raise ValueError(f"{path}: {a['name']}: timesteps must be an int or a mapping env id -> int")
+        for v in (steps.values() if isinstance(steps, dict) else [steps]):
+            if v is not None and (isinstance(v, bool) or not isinstance(v, int) or v < 1):
+                raise ValueError(f"{path}: {a['name']}: timesteps must be an int >= 1 or a mapping env id -> int, "
+                                 f"got {v!r}")
         a["controls"] = list(a.get("controls") or (["mode"] if a["trainer"] in CLONING else ["mode", "torque"]))
+        from agents.config import CONTROLS
+        bad = [c for c in a["controls"] if c not in CONTROLS]
+        if bad:
+            raise ValueError(f"{path}: {a['name']}: controls {bad} are not valid; choose from {list(CONTROLS)}")
+        if not isinstance(a.get("hyperparams") or {}, dict):
+            raise ValueError(f"{path}: {a['name']}: hyperparams must be a mapping of PPO arguments")
         if a["trainer"] in CLONING and a["controls"] != ["mode"]:
             raise ValueError(f"{path}: {a['name']}: the {a['trainer']} trainer clones the mode-control oracle; "
                              f"its controls can only be ['mode']")
@@ -128,26 +142,79 @@ def load_sweep(path: str, out: str | None = None) -> SweepSpec:
     if len(set(pairs)) != len(pairs):
         raise ValueError(f"{path}: two algorithms share a name and a control; names must be unique per control")
     seeds = raw["seeds"]
-    if not (isinstance(seeds, list) and all(isinstance(s, int) and s >= 0 for s in seeds)):
+    if not (isinstance(seeds, list) and all(isinstance(s, int) and not isinstance(s, bool) and s >= 0
+                                            for s in seeds)):
         raise ValueError(f"{path}: seeds must be a list of ints >= 0, got {seeds!r}")
+    if len(set(seeds)) != len(seeds):
+        raise ValueError(f"{path}: seeds {seeds!r} repeat a seed: two trials would write one run directory")
     evaluation = {"oracles": ["stroke"], "random": True, "tasks": 100, "task_set": 0, "sampled": False,
                   "max_steps": None, **(raw.get("evaluation") or {})}
     _unknown(set(evaluation), EVAL_KEYS, f"{path}: evaluation")
+    _check_evaluation(evaluation, path)
     search = dict(raw.get("search") or {})
     _unknown(set(search), {"grid", "optuna"}, f"{path}: search")
+    _check_search(search, path)
+    resources = dict(raw.get("resources") or {})
+    _unknown(set(resources), RESOURCE_KEYS, f"{path}: resources")
+    for k, v in resources.items():
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not v > 0:
+            raise ValueError(f"{path}: resources {k} must be a number > 0, got {v!r}")
     if "grid" in search and "optuna" in search:
         raise ValueError(f"{path}: search takes a grid or an optuna space, not both")
     if "optuna" in search and (len(envs) != 1 or len(algos) != 1):
         raise ValueError(f"{path}: an optuna search needs exactly one env and one algorithm")
     spec = SweepSpec(name=str(raw["name"]), out=out or raw.get("out") or "sweeps_out", envs=envs, algorithms=algos,
                      seeds=list(seeds), train=dict(raw.get("train") or {}), search=search, evaluation=evaluation,
-                     resources={"cpu": 1, **(raw.get("resources") or {})})
+                     resources={"cpu": 1, **resources})
     trials = trial_configs(spec)
     if not trials:
         raise ValueError(f"{path}: no trial: no algorithm applies to any env's control")
     for trial in trials:       # every trial must be a valid training config
         train_config(trial)
     return spec
+
+
+def _check_env_id(env_id: Any, path: str) -> None:
+    import gymnasium as gym
+
+    import lm_envs
+    try:
+        gym.spec(str(env_id))
+    except gym.error.Error:
+        raise ValueError(f"{path}: env id {env_id!r} is not registered; lm_envs ids: "
+                         f"{list(lm_envs.ENV_IDS + lm_envs.OBSTACLE_ENV_IDS)}") from None
+
+
+def _check_evaluation(ev: dict, path: str) -> None:
+    from baselines import ORACLE_METHODS
+
+    if not isinstance(ev["oracles"], list) or any(o not in ORACLE_METHODS for o in ev["oracles"]):
+        raise ValueError(f"{path}: evaluation oracles {ev['oracles']!r} must be a list from {list(ORACLE_METHODS)}")
+    for k in ("random", "sampled"):
+        if not isinstance(ev[k], bool):
+            raise ValueError(f"{path}: evaluation {k} must be true or false, got {ev[k]!r}")
+    for k, lo in (("tasks", 1), ("task_set", 0), ("max_steps", 1)):
+        v = ev[k]
+        if (v is not None or k != "max_steps") and (isinstance(v, bool) or not isinstance(v, int) or v < lo):
+            raise ValueError(f"{path}: evaluation {k} must be an int >= {lo}, got {v!r}")
+
+
+def _check_search(search: dict, path: str) -> None:
+    from agents.train import check_ppo_values
+
+    for key, values in (search.get("grid") or {}).items():
+        if not isinstance(values, list) or not values:
+            raise ValueError(f"{path}: search grid {key} must be a non-empty list of values, got {values!r}")
+        for v in values:
+            check_ppo_values({key: v})
+    if "optuna" in search:
+        opt = search["optuna"]
+        if not isinstance(opt, dict):
+            raise ValueError(f"{path}: search optuna must be a mapping with keys {sorted(OPTUNA_KEYS)}")
+        _unknown(set(opt), OPTUNA_KEYS, f"{path}: search optuna")
+        n = opt.get("num_samples", 4)
+        if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+            raise ValueError(f"{path}: search optuna num_samples must be an int >= 1, got {n!r}")
 
 
 def _grid_points(spec: SweepSpec) -> list[dict]:
@@ -451,10 +518,10 @@ def run_sweep(spec: SweepSpec, address: str | None = None, resume: bool = False,
     with open(os.path.join(root, "sweep.json"), "w") as fh:          # what this sweep ran
         json.dump(asdict(spec), fh, indent=1)
     if not ray.is_initialized():
-        # no address: a new Ray instance of this process ("local"), never one that
-        # happens to run on the machine
-        ray.init(address=address or "local", include_dashboard=False, log_to_driver=verbose > 1,
-                 **({} if address else {"num_cpus": os.cpu_count()}))
+        if address:
+            ray.init(address=address, include_dashboard=False, log_to_driver=verbose > 1)
+        else:
+            init_local_ray(log_to_driver=verbose > 1)
     trainable = tune.with_resources(run_trial, {"cpu": float(spec.resources.get("cpu", 1))})
     param_space: dict[str, Any] = {"trial": tune.grid_search(trials)}
     tune_config = tune.TuneConfig(max_concurrent_trials=max_concurrent, reuse_actors=False)
@@ -478,6 +545,25 @@ def run_sweep(spec: SweepSpec, address: str | None = None, resume: bool = False,
                   and os.path.getmtime(done) >= started)
     report = write_sweep_report(spec, _evaluate_all(spec), errors)
     return SweepResult(root, report, len(trials), trained, errors)
+
+
+def init_local_ray(num_cpus: int | None = None, log_to_driver: bool = False) -> None:
+    """Start this process's own Ray instance ("local", never one that happens to run on
+    the machine) with Ray's token authentication: a fresh random token for this
+    process, which Ray's processes inherit, so a client without it is refused
+    (``ray.exceptions.AuthenticationError``). Ray's servers listen on every interface
+    (Ray offers no loopback-only bind); the token is what keeps others out. A user's
+    own RAY_AUTH_MODE / RAY_AUTH_TOKEN are kept."""
+    ray = require("ray", "sweep", "sweeps")
+    if tuple(int(x) for x in ray.__version__.split(".")[:2]) < (2, 52):
+        raise ValueError(f"sweeps need Ray >= 2.52 (token authentication); this is Ray {ray.__version__}: "
+                         f"pip install -e '.[sweep]'")
+    os.environ.setdefault("RAY_AUTH_MODE", "token")
+    if os.environ["RAY_AUTH_MODE"] == "token" and not (os.environ.get("RAY_AUTH_TOKEN")
+                                                       or os.environ.get("RAY_AUTH_TOKEN_PATH")):
+        os.environ["RAY_AUTH_TOKEN"] = secrets.token_hex(32)
+    ray.init(address="local", include_dashboard=False, log_to_driver=log_to_driver,
+             num_cpus=num_cpus or os.cpu_count())
 
 
 def _optuna(spec: SweepSpec, max_concurrent: int | None) -> tuple[dict, Any]:

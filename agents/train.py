@@ -144,6 +144,7 @@ class TrainConfig:
         unknown = sorted(set(self.overrides) - valid)
         if unknown:
             raise ValueError(f"overrides {unknown} are not PPO arguments; valid: {sorted(valid)}")
+        check_ppo_values(self.overrides)
         if self.resume and not os.path.isfile(os.path.join(self.run_dir, "model.zip")):
             raise ValueError(f"resume: no {os.path.join(self.run_dir, 'model.zip')}")
         if self.bc_warmstart and not os.path.isdir(self.bc_warmstart):
@@ -214,6 +215,27 @@ def warm_start(policy: Any, clone_dir: str, env_wrapper: list, std: float) -> No
     if std > 0:
         with torch.no_grad():
             policy.log_std.clamp_(min=float(np.log(std)))
+
+
+# ranges of PPO's numeric arguments: (low, high, low inclusive); ints must be ints
+_PPO_RANGES = {"learning_rate": (0.0, None, False), "gamma": (0.0, 1.0, False), "gae_lambda": (0.0, 1.0, True),
+               "clip_range": (0.0, None, False), "ent_coef": (0.0, None, True), "vf_coef": (0.0, None, True),
+               "max_grad_norm": (0.0, None, False), "target_kl": (0.0, None, False)}
+_PPO_INTS = ("n_steps", "batch_size", "n_epochs")
+
+
+def check_ppo_values(values: dict) -> None:
+    """PPO keyword arguments with numbers in their valid ranges (ValueError naming the key)."""
+    for key, v in values.items():
+        if key in _PPO_INTS and (isinstance(v, bool) or not isinstance(v, int) or v < 1):
+            raise ValueError(f"PPO argument {key} must be an int >= 1, got {v!r}")
+        if key in _PPO_RANGES and v is not None:
+            lo, hi, closed = _PPO_RANGES[key]
+            ok = isinstance(v, (int, float)) and not isinstance(v, bool) and np.isfinite(v) and \
+                (v >= lo if closed else v > lo) and (hi is None or v <= hi)
+            if not ok:
+                raise ValueError(f"PPO argument {key} must be a number {'>=' if closed else '>'} {lo}"
+                                 f"{f' and <= {hi}' if hi is not None else ''}, got {v!r}")
 
 
 def _write_safe_agent(run_dir: str, model: Any, env: Any, cfg: TrainConfig, hp: dict, limit: int) -> None:

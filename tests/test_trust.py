@@ -468,3 +468,59 @@ def test_bad_saved_agents_are_refused_at_load_with_the_path(tmp_path, case, matc
     with pytest.raises(ValueError, match=match) as err:
         load_policy(str(agent))
     assert str(agent) in str(err.value)
+
+
+# ------------------------------------------------------------------- sweeps and Ray
+SMOKE = """name: t
+envs: [{id: LMRobot-R1-v0}]
+algorithms: [{name: ppo, trainer: ppo, controls: [mode], timesteps: 2048}]
+seeds: [0]
+evaluation: {oracles: [stroke], tasks: 2}
+"""
+
+
+@pytest.mark.parametrize("edit,match", [
+    (("evaluation: {oracles: [stroke], tasks: 2}", "evaluation: {oracles: [strok], tasks: 2}"), "oracles"),
+    (("seeds: [0]", "seeds: [0, 0]"), "repeat a seed"),
+    (("seeds: [0]", "seeds: [0]\nresources: {cpus: 2}"), "unknown key"),
+    (("seeds: [0]", "seeds: [0]\nresources: {cpu: -1}"), "resources cpu"),
+    (("seeds: [0]", "seeds: [0]\nsearch: {optuna: {num_sample: 3}}"), "unknown key"),
+    (("timesteps: 2048", "timesteps: true"), "timesteps"),
+    (("timesteps: 2048", "timesteps: 2048, hyperparams: {learning_rate: -0.1}"), "learning_rate"),
+    (("seeds: [0]", "seeds: [0]\nsearch: {grid: {learning_rate: 0.001}}"), "non-empty list"),
+    (("controls: [mode]", "controls: [torq]"), "controls"),
+    (("id: LMRobot-R1-v0", "id: LMRobot-R9-v0"), "not registered"),
+])
+def test_a_sweep_file_is_validated_before_any_trial(tmp_path, edit, match):
+    pytest.importorskip("yaml")
+    from agents.sweep import load_sweep
+
+    f = tmp_path / "s.yml"
+    assert edit[0] in SMOKE
+    f.write_text(SMOKE.replace(edit[0], edit[1]))
+    with pytest.raises(ValueError, match=match):
+        load_sweep(str(f))
+    f.write_text(SMOKE)
+    assert load_sweep(str(f)).name == "t"
+
+
+def test_a_local_sweeps_ray_refuses_clients_without_its_token():
+    pytest.importorskip("ray")
+    code = """
+        import os, subprocess, sys
+        os.environ.pop("RAY_AUTH_MODE", None); os.environ.pop("RAY_AUTH_TOKEN", None)
+        import ray
+        from agents.sweep import init_local_ray
+        init_local_ray(num_cpus=1)
+        gcs = ray.get_runtime_context().gcs_address
+        probe = "import ray; ray.init(address=%r, log_to_driver=False); print('CONNECTED')" % gcs
+        env = {k: v for k, v in os.environ.items() if not k.startswith("RAY_AUTH")}
+        r = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=120, env=env)
+        print("stranger", r.returncode, "CONNECTED" in r.stdout, "AuthenticationError" in r.stderr)
+        r = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=120)
+        print("owner", r.returncode, "CONNECTED" in r.stdout)
+        ray.shutdown()
+    """
+    out = _python(code, timeout=400)
+    assert out.returncode == 0, out.stderr[-3000:]
+    assert "stranger 1 False True" in out.stdout and "owner 0 True" in out.stdout, out.stdout
