@@ -48,6 +48,9 @@ PLATFORM_THICKNESS = 0.1
 COLLISION_SLOP = 1e-4         # [m] Chipmunk's allowed penetration: contacts shallower get no push-out bias
 COLLISION_PERSISTENCE = 3     # substeps Chipmunk keeps a separated pair's arbiter cached (its default)
 MAX_CONTACTS = 2              # contact points per arbiter (Chipmunk's CP_MAX_CONTACTS_PER_ARBITER)
+BROAD_PHASE_CELL = 2.0        # [m] spatial-hash cell of scenes with obstacles (links are 1 m) ...
+BROAD_PHASE_BUCKETS = 101     # ... and its buckets, cleared every substep: more cost more. Against the
+                              # tree: 0.98 (R1) / 0.93 (R3) of its torque-control steps/s (measured)
 ARBITER_NORMAL = 1            # Chipmunk's CP_ARBITER_STATE_NORMAL (FIRST_COLLISION is 0)
 
 
@@ -172,6 +175,12 @@ class Scene:
         space.collision_slop = COLLISION_SLOP
         space.collision_persistence = COLLISION_PERSISTENCE
         space.damping = 1.0
+        if obstacles:
+            # with circles two contact pairs can touch in one substep, and Chipmunk solves
+            # them in its broad phase's order: a spatial hash's order is a function of the
+            # shapes' positions, a bounding-box tree's of its whole history, so only the
+            # hash lets a rebuilt scene (set_state, copies) continue bit for bit
+            space.use_spatial_hash(BROAD_PHASE_CELL, BROAD_PHASE_BUCKETS)
         self.space = space
         static = space.static_body
 

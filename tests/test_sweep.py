@@ -80,7 +80,7 @@ def test_sweep_runs_resumes_and_runs_on_a_cluster_by_address(tmp_path):
         envs: [LMRobot-R1-v0]
         algorithms:
           - {name: ppo, trainer: ppo, timesteps: 1024, hyperparams: {n_epochs: 1}}
-          - {name: broken, trainer: ppo, timesteps: 1024, hyperparams: {clip_range: not-a-number}}
+          - {name: broken, trainer: ppo, timesteps: 1024, hyperparams: {policy_kwargs: {net_arch: [-1]}}}
         seeds: [0, 1]
         train: {n_envs: 2, eval_freq: 512, eval_episodes: 1, checkpoint_freq: 512, max_episode_steps: 50}
         evaluation: {oracles: [stroke], random: true, tasks: 2, max_steps: 60}

@@ -247,14 +247,15 @@ def test_brake_names_cannot_reach_other_attributes():
 # -------------------------------------------------------- exact restore on every id
 @pytest.mark.parametrize("env_id", ["LMRobot-R1-Obstacles-v0", "LMRobot-R2-Obstacles-v0", "LMRobot-R3-Obstacles-v0"])
 @pytest.mark.parametrize("control", ["mode", "torque"])
-def test_restore_is_exact_on_the_obstacle_ids_except_where_a_circle_is_touched(env_id, control):
-    """The residual, exactly where it exists (docs/architecture.md, Trust): Chipmunk
-    solves simultaneous contact pairs in the order its broad-phase tree finds them, and a
-    rebuilt tree finds them in another order. A window of steps with no robot-circle
-    contact (so at most the foot-surface pair) continues bit for bit."""
+def test_restore_is_exact_on_the_obstacle_ids_through_circle_contacts(env_id, control):
+    """With circles, two contact pairs can touch in one substep; Chipmunk solves them in
+    its broad phase's order. Obstacle scenes use a spatial hash (a function of the
+    shapes' positions, physics.BROAD_PHASE_CELL) instead of the bounding-box tree (a
+    function of its history), so a restored scene continues bit for bit also through
+    windows with a circle contact: at 44b8a54 0-6 of 80 restore points diverged."""
     env = gym.make(env_id, control=control).unwrapped
     other = gym.make(env_id, control=control).unwrapped
-    k, exact = 8, 0
+    k, windows, touching = 8, 0, 0
     for ep in range(3):
         rng = np.random.default_rng(ep)
         env.reset(seed=ep)
@@ -267,14 +268,12 @@ def test_restore_is_exact_on_the_obstacle_ids_except_where_a_circle_is_touched(e
             obs.append(o)
             touched.append(bool(info["collision"]))
         for t, st in states.items():
-            if any(touched[t:t + k]) or st["physics"]["arbiters"] and any("obstacle" in a[0] + a[1]
-                                                                           for a in st["physics"]["arbiters"]):
-                continue
             other.set_state(st)
             for j in range(k):
                 assert np.array_equal(other.step(acts[t + j])[0], obs[t + j]), (ep, t, j)
-            exact += 1
-    assert exact >= 4
+            windows += 1
+            touching += any(touched[t:t + k])
+    assert windows == 45 and touching >= 1       # some windows hold a circle contact
 
 
 # --------------------------------------------------------------- the rest of the door

@@ -162,7 +162,7 @@ def test_agent_interface_matches_the_wrapped_env():
         names = [next(iter(w)) if isinstance(w, dict) else w for w in load_hyperparams(env_id)["env_wrapper"]]
         assert names == ["agents.wrappers.ContactCommand", "agents.wrappers.MirrorSymmetry",
                          "agents.wrappers.RelativeObservation"]
-    with pytest.raises(ValueError, match="supports"):
+    with pytest.raises(ValueError, match="not one of this project's classes"):
         AgentInterface("LMRobot-R1-v0", ["gymnasium.wrappers.ClipAction"])
 
 
