@@ -71,6 +71,15 @@ def action_array(action: Any, shape: tuple[int, ...], who: str) -> np.ndarray:
     return a
 
 
+def _finite32(values: list[float]) -> np.ndarray:
+    """An observation as float32; a value that overflows float32 raises (no inf leaves an env)."""
+    arr = np.array(values, dtype=np.float32)
+    if not np.isfinite(arr).all():
+        raise RuntimeError(f"physics diverged: the observation {values} overflows float32; please report the seed "
+                           f"and actions")
+    return arr
+
+
 def _finite_pair(value: Any, name: str) -> tuple[float, float]:
     try:
         lo, hi = (float(v) for v in value)
@@ -466,8 +475,8 @@ class LMRobotEnv(gym.Env):
         if self.obs_format == "flat":
             vals += goal
             vals += [g - x for g, x in zip(goal, pos)]
-            return np.array(vals + extra, dtype=np.float32)
-        return {"observation": np.array(vals + extra, dtype=np.float32),
+            return _finite32(vals + extra)
+        return {"observation": _finite32(vals + extra),
                 "achieved_goal": np.array(pos, dtype=np.float32),
                 "desired_goal": np.array(goal, dtype=np.float32)}
 

@@ -96,9 +96,11 @@ def test_restore_replays_a_cached_contact_after_separation():
 
 @pytest.mark.parametrize("dump,load", [(pickle.dumps, pickle.loads), (cloudpickle.dumps, cloudpickle.loads),
                                        (copy.deepcopy, lambda x: x)])
-def test_envs_pickle_and_copy_and_continue_bit_for_bit(dump, load):
-    for env_id in ENV_IDS:
-        env = gym.make(env_id, control="torque")
+@pytest.mark.parametrize("control", ["mode", "torque"])
+def test_envs_pickle_and_copy_and_continue_bit_for_bit(dump, load, control):
+    """Every id (the obstacle ids too), both controls."""
+    for env_id in ENV_IDS + lm_envs.OBSTACLE_ENV_IDS:
+        env = gym.make(env_id, control=control)
         env.reset(seed=4)
         rng = np.random.default_rng(1)
         for _ in range(25):
