@@ -132,6 +132,25 @@ def _save(fig, out: str, name: str) -> str:
     return path
 
 
+def label_frames(frames: list[np.ndarray], label: str) -> list[np.ndarray]:
+    """The frames with ``label`` written in a bar above them (which panel is which)."""
+    from lm_envs.extras import require
+
+    Image = require("PIL.Image", "video", "labelling frames")
+    ImageDraw = require("PIL.ImageDraw", "video", "labelling frames")
+    ImageFont = require("PIL.ImageFont", "video", "labelling frames")
+    try:
+        font = ImageFont.load_default(size=20)
+    except TypeError:                    # Pillow < 10.1: the small bitmap font
+        font = ImageFont.load_default()
+    out = []
+    for f in frames:
+        bar = Image.new("RGB", (f.shape[1], 32), (255, 255, 255))
+        ImageDraw.Draw(bar).text((10, 5), label, fill=(0, 0, 0), font=font)
+        out.append(np.concatenate([np.asarray(bar), f[..., :3]], axis=0))
+    return out
+
+
 def side_by_side_gif(clips: list[list[np.ndarray]], path: str, stride: int = 2, duration: float = 0.2) -> None:
     """One GIF with the clips next to each other (shorter clips hold their last frame)."""
     from lm_envs.extras import require

@@ -210,7 +210,8 @@ class SB3VecEnv(VecEnv):
                 for _ in self._get_indices(indices)]
 
     def get_images(self) -> Sequence[np.ndarray | None]:
-        return [self.venv.render()] + [None] * (self.num_envs - 1)
+        frames = self.venv.render()
+        return list(frames) if frames is not None else [None] * self.num_envs
 
 
 def make_train_env(env_id: str, n_envs: int, seed: int | None = 0, hyperparams: dict | None = None,

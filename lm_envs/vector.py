@@ -48,7 +48,8 @@ class LMRobotVectorEnv(VectorEnv):
         threads: 1 (default) or 2: step the two halves of the batch on two threads at
             once (the compiled step releases the GIL); the results are the same.
         **env_kwargs: the single env's arguments (``control``, ``obs_format``,
-            ``params``, ``obstacles``, ...); ``render_mode`` renders env 0.
+            ``params``, ``obstacles``, ...); ``render_mode="rgb_array"`` renders every
+            robot (``render()`` returns their frames), ``"human"`` env 0 in a window.
 
     ``call``, ``get_attr`` and ``set_attr`` reach the N single envs (e.g.
     ``call("set_goal_range", (0.05, 1.0))`` for a curriculum, ``call("get_state")``).
@@ -80,8 +81,9 @@ class LMRobotVectorEnv(VectorEnv):
         self._pool = ThreadPoolExecutor(1) if self.threads == 2 else None
         self.max_episode_steps = None if max_episode_steps is None else int(max_episode_steps)
         render_mode = env_kwargs.pop("render_mode", None)
-        self._envs = [self.env_class(render_mode=render_mode if i == 0 else None, **env_kwargs)
-                      for i in range(self.num_envs)]
+        # rgb_array: every robot renders (render() gives Gymnasium's tuple of frames); human: one window, env 0's
+        self._envs = [self.env_class(render_mode=render_mode if (i == 0 or render_mode == "rgb_array") else None,
+                                     **env_kwargs) for i in range(self.num_envs)]
         for i, env in enumerate(self._envs):
             env._owner = (weakref.ref(self), i)
         e = self._envs[0]
@@ -467,14 +469,19 @@ class LMRobotVectorEnv(VectorEnv):
         for e, v in zip(self._envs, values):
             setattr(e, name, v)
 
-    def render(self):
-        """Env 0's frame (``render_mode`` of the batch)."""
+    def render(self) -> tuple | None:
+        """Gymnasium's vector convention: with ``render_mode="rgb_array"`` a tuple of every
+        robot's frame (``gym.wrappers.vector.RecordVideo`` tiles them); with ``"human"``
+        env 0's window is drawn and None returned."""
         self._check_open()
         if self.render_mode is None:
             gym.logger.warn("render() called with render_mode=None; pass render_mode='rgb_array' or 'human'")
             return None
         self._sync_envs()
-        return self._envs[0].render()
+        if self.render_mode == "human":
+            self._envs[0].render()
+            return None
+        return tuple(e.render() for e in self._envs)
 
     def close_extras(self, **kwargs: Any) -> None:
         for e in self._envs:

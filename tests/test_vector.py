@@ -154,14 +154,30 @@ def test_call_get_attr_set_attr_reach_the_single_envs():
     assert np.array_equal(obs[1], want)                           # the batch continues from its synced state
 
 
-def test_render_shows_env_zero_and_spaces_are_gymnasium_batches():
+def test_render_gives_every_frame_and_spaces_are_gymnasium_batches():
     vec = gym.make_vec("LMRobot-R2-v0", 3, render_mode="rgb_array")
     obs, _ = vec.reset(seed=0)
-    frame = vec.render()
-    assert frame.ndim == 3 and frame.shape[2] == 3
+    frames = vec.render()
+    ref = gym.make_vec("LMRobot-R2-v0", 3, vectorization_mode="sync", render_mode="rgb_array")
+    ref.reset(seed=0)
+    assert isinstance(frames, tuple) and len(frames) == 3 and all(f.ndim == 3 and f.shape[2] == 3 for f in frames)
+    assert all(np.array_equal(a, b) for a, b in zip(frames, ref.render()))     # as SyncVectorEnv
     assert vec.observation_space.shape == (3,) + vec.single_observation_space.shape
     assert obs in vec.observation_space and vec.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP
     assert vec.unwrapped.spec.id == "LMRobot-R2-v0" and math.isfinite(float(obs.sum()))
+
+
+def test_gymnasium_vector_record_video_writes_a_video(tmp_path):
+    pytest.importorskip("moviepy")
+    from gymnasium.wrappers.vector import RecordVideo
+
+    vec = RecordVideo(gym.make_vec("LMRobot-R1-v0", 4, render_mode="rgb_array"), str(tmp_path), video_length=12)
+    vec.reset(seed=0)
+    for _ in range(14):
+        vec.step(vec.action_space.sample())
+    vec.close()
+    videos = list(tmp_path.glob("*.mp4"))
+    assert videos and videos[0].stat().st_size > 1000
 
 
 def test_gymnasium_vector_wrappers_work_on_the_batch():

@@ -1,0 +1,79 @@
+#!/usr/bin/env python
+"""The main demo: the yardstick oracles against the shipped learned agent, on the same tasks.
+
+    lm-envs demo [--env LMRobot-R3-v0] [--agent LMRobot-R3-v0] [--tasks 5] [--gif r3_demo.gif]
+
+Runs the dynamic oracle (time-optimal torque strokes, torque control: the fastest
+policy of the project), the stroke oracle (the paper's kinematic plan, mode control)
+and the shipped agent (PPO trained from scratch; how it was made and how it scores:
+agents/pretrained/README.md) on the same seeded tasks (task set 0). Prints success,
+time-to-goal and its ratio to the dynamic oracle's on the tasks both solve, and
+writes a side-by-side GIF of task 0 with each panel labelled. Nothing is trained.
+"""
+from __future__ import annotations
+
+import argparse
+import time
+
+import gymnasium as gym
+import numpy as np
+
+import lm_envs  # noqa: F401
+from agents.config import episode_limit
+from agents.evaluation import run_episodes, summarise
+from agents.policies import load_policy, make_agent_env
+from agents.report import label_frames, side_by_side_gif
+from baselines import make_oracle, oracle_env_kwargs
+
+
+def _ratio(eps, ref) -> float:
+    """Mean time-to-goal over the mean of the reference, on the tasks both solve."""
+    ref_t = {e.seed: e.time for e in ref if e.success}
+    both = [(e.time, ref_t[e.seed]) for e in eps if e.success and e.seed in ref_t]
+    return float(np.mean([a for a, _ in both]) / np.mean([b for _, b in both])) if both else float("nan")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--env", default="LMRobot-R3-v0")
+    ap.add_argument("--agent", default=None, help="a saved agent: a shipped agent's name (lm-envs agents) or a "
+                    "directory (default: the shipped agent of --env)")
+    ap.add_argument("--tasks", type=int, default=5)
+    ap.add_argument("--gif", default="r3_demo.gif", help="the side-by-side video of task 0 ('' for none)")
+    args = ap.parse_args()
+    t0 = time.time()
+    try:
+        agent = load_policy(args.agent or args.env)
+    except ValueError as err:
+        ap.error(f"{err}; pass --agent")
+    limit = episode_limit(args.env)
+    print(f"{args.env}: {args.tasks} seeded tasks (task set 0), episode limit {limit} steps; agent {agent.path} "
+          f"({agent.algo}, {agent.meta.get('timesteps', 0):,} training steps)", flush=True)
+    render = "rgb_array" if args.gif else None
+    runs = {"dynamic oracle (torque)": (make_oracle(args.env, "dynamic"), None, oracle_env_kwargs("dynamic")),
+            "stroke oracle (mode)": (make_oracle(args.env, "stroke"), None, {}),
+            f"shipped agent ({agent.algo}, mode)": (agent, agent, {})}
+    frames, episodes = {}, {}
+    for name, (policy, who, kwargs) in runs.items():
+        fr: list = []
+        episodes[name] = run_episodes(lambda: make_agent_env(args.env, who, max_episode_steps=limit,
+                                                             render_mode=render, **kwargs),
+                                      policy, name, args.tasks, frames=fr if args.gif else None)
+        frames[name] = fr
+        print(f"  {name}: done", flush=True)
+    ref = episodes["dynamic oracle (torque)"]
+    print("\n| policy | success | time-to-goal [s] | time / dynamic oracle | mode switches | slip events |")
+    print("|---|---|---|---|---|---|")
+    for name, eps in episodes.items():
+        s = summarise(eps)
+        print(f"| {name} | {100 * s['success']:.0f} % | {s['time_to_goal']:.1f} | {_ratio(eps, ref):.2f} | "
+              f"{s['switches']:.1f} | {s['slip_events']:.2f} |")
+    if args.gif:
+        clips = [label_frames(frames[name], name) for name in runs]
+        side_by_side_gif(clips, args.gif, stride=3, duration=0.3)
+        print(f"\nwrote {args.gif} (task 0; left to right: {', '.join(runs)})")
+    print(f"total {time.time() - t0:.0f} s")
+
+
+if __name__ == "__main__":
+    main()
