@@ -55,6 +55,12 @@ _COMMON_ARGS = """
       `vector_entry_point` (`gym.make_vec` returns the native batch,
       `lm_envs.vector`) and lost the `GoalEnvAPI` extra wrapper, which `gym.make_vec`
       refuses: wrap a goal env in `lm_envs.wrappers.GoalEnvAPI` for SB3's `check_env`.
+      Then: scenes with obstacles use a spatial-hash broad phase, so that restores are
+      exact there too (obstacle-id rollouts differ from those of commit 44b8a54; the
+      obstacle-free ids are unchanged); truncation counts the steps since `reset()`
+      (`set_state` keeps the count, as Gymnasium's `TimeLimit`); states are checked
+      against the scene's own structure and the env's params; `gym.make_vec(...,
+      render_mode="rgb_array").render()` returns every robot's frame.
 """
 
 _COMMON_MODE = """

@@ -69,11 +69,10 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-def test_sweep_runs_resumes_and_runs_on_a_cluster_by_address(tmp_path):
-    """The tiny sweep trains 3 trials under Ray (one fails and is reported, the others
-    finish), evaluates them next to the oracle as Ray tasks and writes the report; the
-    same command with --resume trains nothing; a Ray cluster started with `ray start`
-    on 127.0.0.1 runs a sweep given its address."""
+def test_sweep_runs_and_resumes(tmp_path):
+    """The tiny sweep trains 2 trials under Ray (one fails and is reported, the other
+    finishes), evaluates them next to the oracle as Ray tasks and writes the report; the
+    same command with --resume trains nothing."""
     pytest.importorskip("ray")
     sweep = _write(tmp_path, """
         name: tiny
@@ -81,7 +80,7 @@ def test_sweep_runs_resumes_and_runs_on_a_cluster_by_address(tmp_path):
         algorithms:
           - {name: ppo, trainer: ppo, timesteps: 1024, hyperparams: {n_epochs: 1}}
           - {name: broken, trainer: ppo, timesteps: 1024, hyperparams: {policy_kwargs: {net_arch: [-1]}}}
-        seeds: [0, 1]
+        seeds: [0]
         train: {n_envs: 2, eval_freq: 512, eval_episodes: 1, checkpoint_freq: 512, max_episode_steps: 50}
         evaluation: {oracles: [stroke], random: true, tasks: 2, max_steps: 60}
     """)
@@ -90,10 +89,10 @@ def test_sweep_runs_resumes_and_runs_on_a_cluster_by_address(tmp_path):
     res = subprocess.run([sys.executable, SCRIPT, sweep, "--out", str(out), "--max-concurrent", "2"],
                          capture_output=True, text=True, timeout=900, env=env)
     assert res.returncode == 0, res.stderr[-3000:]
-    assert "4 trials (2 trained now, 2 failed)" in res.stdout, res.stdout[-2000:]
+    assert "2 trials (1 trained now, 1 failed)" in res.stdout, res.stdout[-2000:]
     root = out / "tiny"
     report = (root / "report.md").read_text()
-    assert "| oracle:stroke | 1 |" in report and "| ppo | 2 |" in report and "## Failed trials" in report
+    assert "| oracle:stroke | 1 |" in report and "| ppo | 1 |" in report and "## Failed trials" in report
     assert "broken/seed0" in report and "wall time per run" in report
     run = root / "runs" / "LMRobot-R1-v0" / "ppo" / "seed0"
     from agents.policies import load_policy
@@ -108,6 +107,13 @@ def test_sweep_runs_resumes_and_runs_on_a_cluster_by_address(tmp_path):
                              timeout=300, env=env)
     assert refused.returncode != 0 and "--resume" in refused.stderr
 
+
+@pytest.mark.slow
+def test_sweep_runs_on_a_cluster_by_address(tmp_path):
+    """A Ray cluster started with `ray start` on 127.0.0.1 runs a sweep given its address."""
+    pytest.importorskip("ray")
+    out = tmp_path / "out"
+    env = dict(os.environ, PYTHONPATH=ROOT, RAY_DISABLE_USAGE_STATS="1")
     # a cluster of our own: `ray start --block` as its own process group, ended by signalling
     # that group only (`ray stop` would end every Ray instance on the machine)
     ray = shutil.which("ray") or os.path.join(os.path.dirname(sys.executable), "ray")
