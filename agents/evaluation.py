@@ -49,16 +49,17 @@ def task_seed(task_set: int, k: int) -> int:
 def run_episodes(make_env: Callable[[], gym.Env], policy: Any, name: str, n_tasks: int | None = None,
                  task_set: int = 0, on_episode: Callable[[Episode], None] | None = None,
                  frames: list | None = None, seeds: Iterable[int] | None = None,
-                 deterministic: bool = True) -> list[Episode]:
+                 deterministic: bool = True, progress: bool = False) -> list[Episode]:
     """Run ``policy`` (anything with predict(obs) -> (action, state)) on tasks
     reset(seed=task_seed(task_set, k)) for k < n_tasks, or on explicit ``seeds``.
     ``frames`` collects the rendered frames of the first episode.
     ``deterministic=False`` samples the policy's actions (torch seeded with the task
-    seed, so sampled episodes are reproducible too)."""
+    seed, so sampled episodes are reproducible too). ``progress``: a progress bar on a
+    terminal (tqdm, where installed)."""
     env = make_env()
     seeds = list(seeds) if seeds is not None else [task_seed(task_set, k) for k in range(n_tasks or 0)]
     out = []
-    for k, seed in enumerate(seeds):
+    for k, seed in enumerate(_progress(seeds, name) if progress else seeds):
         obs, info = env.reset(seed=seed)
         if not deterministic:
             import torch
@@ -141,6 +142,14 @@ def oracle_normalised(rates: np.ndarray, oracle: float, random: float = 0.0) -> 
         raise ValueError(f"oracle-normalised scores need an oracle rate above the random rate, "
                          f"got oracle={oracle}, random={random}")
     return (np.asarray(rates, dtype=np.float64) - random) / (oracle - random)
+
+
+def _progress(seeds: list[int], name: str) -> Iterable[int]:
+    try:
+        from tqdm import tqdm
+    except ImportError:
+        return seeds
+    return tqdm(seeds, desc=name, unit="task", leave=False, disable=None)
 
 
 def summarise(episodes: Iterable[Episode]) -> dict[str, float]:

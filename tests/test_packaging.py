@@ -33,7 +33,9 @@ CHECK = textwrap.dedent("""
         assert load_hyperparams(env_id)["env_wrapper"]
     import agents.pretrained
     assert "LMRobot-R3-v0" in agents.pretrained.names()
-    agent = load_policy("LMRobot-R3-v0")                  # a shipped agent, by name
+    for name in agents.pretrained.names():                # every shipped agent loads by name
+        assert load_policy(name).path.startswith(site)
+    agent = load_policy("LMRobot-R3-v0")
     assert agent.path.startswith(site)
     eps = run_episodes(lambda: make_agent_env("LMRobot-R3-v0", agent, max_episode_steps=800), agent, "shipped", 2)
     assert all(e.success for e in eps), eps
@@ -56,6 +58,14 @@ def test_installed_wheel_runs_the_quick_start_and_the_shipped_agent(tmp_path):
     run = subprocess.run([sys.executable, "-c", CHECK], capture_output=True, text=True, timeout=600,
                          cwd=str(tmp_path), env=env)
     assert run.returncode == 0 and "wheel ok ppo" in run.stdout, run.stderr[-3000:]
+    # the command line comes with the wheel: the shipped agents by name, and the demo
+    cli = str(site / "bin" / "lm-envs")
+    names = subprocess.run([cli, "agents"], capture_output=True, text=True, timeout=300, cwd=str(tmp_path), env=env)
+    assert names.returncode == 0 and names.stdout.startswith("LMRobot-R3-v0\t" + str(site)), names.stderr[-2000:]
+    demo = subprocess.run([cli, "demo", "--tasks", "1", "--gif", str(tmp_path / "demo.gif")], capture_output=True,
+                          text=True, timeout=600, cwd=str(tmp_path), env=env)
+    assert demo.returncode == 0 and "| dynamic oracle (torque) | 100 % |" in demo.stdout, demo.stderr[-3000:]
+    assert (tmp_path / "demo.gif").stat().st_size > 10_000
 
 
 def test_core_packages_import_without_torch_and_agents_name_the_extra():

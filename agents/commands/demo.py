@@ -58,7 +58,7 @@ def main() -> None:
         fr: list = []
         episodes[name] = run_episodes(lambda: make_agent_env(args.env, who, max_episode_steps=limit,
                                                              render_mode=render, **kwargs),
-                                      policy, name, args.tasks, frames=fr if args.gif else None)
+                                      policy, name, args.tasks, frames=fr if args.gif else None, progress=True)
         frames[name] = fr
         print(f"  {name}: done", flush=True)
     ref = episodes["dynamic oracle (torque)"]

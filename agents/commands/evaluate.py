@@ -63,7 +63,8 @@ def main() -> None:
             eps = run_episodes(lambda: make_agent_env(args.env, entry.agent, max_episode_steps=limit,
                                                       render_mode=render, **entry.env_kwargs),
                                entry.policy, entry.name + (" (sampled)" if sampled else ""), args.tasks,
-                               args.task_set, frames=fr if args.video else None, deterministic=not sampled)
+                               args.task_set, frames=fr if args.video else None, deterministic=not sampled,
+                               progress=True)
             groups.setdefault(group, []).append(eps)
             frames.setdefault(group, fr)
             if entry.agent is not None and os.path.isfile(os.path.join(entry.agent.path, "model.zip")) and not sampled:
