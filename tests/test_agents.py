@@ -347,8 +347,9 @@ def test_warm_start_keeps_the_cloned_actor_during_critic_warmup(demos, tmp_path)
 
 
 def test_demo_runs_the_shipped_agent():
-    """`make demo`'s script: the shipped R3 agent loads as what it is (PPO, with its
-    provenance), acts through its recorded interface, and the comparison is printed."""
+    """`make demo`'s command: the shipped R3 agent loads as what it is (PPO, with its
+    provenance), acts through its recorded interface, and the comparison with the
+    dynamic and stroke oracles is printed."""
     from agents.evaluation import run_episodes
     from agents.policies import load_policy, make_agent_env
 
@@ -366,8 +367,8 @@ def test_demo_runs_the_shipped_agent():
     res = subprocess.run([sys.executable, os.path.join(ROOT, "scripts", "demo.py"), "--tasks", "1", "--gif", ""],
                          capture_output=True, text=True, timeout=600, env=dict(os.environ, PYTHONPATH=ROOT))
     assert res.returncode == 0, res.stderr[-2000:]
-    for name in ("oracle:stroke", "agent (ppo)", "random"):
-        assert f"| {name} |" in res.stdout
+    for name in ("dynamic oracle (torque)", "stroke oracle (mode)", "shipped agent (ppo, mode)"):
+        assert f"| {name} | 100 % |" in res.stdout, res.stdout
 
 
 def test_evaluate_pools_clone_seeds_from_a_glob(demos, tmp_path):
