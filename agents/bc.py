@@ -109,7 +109,7 @@ def dagger(make_env: Callable[[], gym.Env], expert: Any, observations: np.ndarra
            iterations: int = 4, episodes: int = 50, beta: float = 0.5, epochs: int = 200,
            refit_epochs: int = 60, policy_kwargs: dict | None = None, seed0: int = 2_000_000,
            seed: int = 0, log: Callable[[str], None] | None = print, interface: Any = None,
-           **bc_kwargs: Any) -> DaggerResult:
+           replan: bool = False, **bc_kwargs: Any) -> DaggerResult:
     """DAgger from expert demonstrations ``(observations, actions)``.
 
     Fits BC (``epochs``), then per iteration i = 1..iterations runs ``episodes``
@@ -119,6 +119,12 @@ def dagger(make_env: Callable[[], gym.Env], expert: Any, observations: np.ndarra
     ``predict(obs, episode_start=...)`` and ``reset()``, e.g. an oracle) labels
     every step; the aggregate is refitted for ``refit_epochs`` from the current
     policy. The observation statistics stay those of the demonstrations.
+
+    ``replan``: label each visited state with ``expert.label(obs)``, the oracle planned
+    afresh from that state alone (``baselines.BatchedOracle.label``), instead of the
+    expert following its own plan of the episode; needed where the learner leaves the
+    states that plan expects. A label costs a plan: measured 0.2-0.3 ms (kinematic
+    oracles), 5 / 40 ms (dynamic, R1 / R3), 120 / 280 ms (geometric, R1 / R3).
 
     ``interface`` (an :class:`agents.wrappers.AgentInterface`) clones into the
     agent's parametrisation: demonstrations, rollouts and labels stay raw env
@@ -152,7 +158,10 @@ def dagger(make_env: Callable[[], gym.Env], expert: Any, observations: np.ndarra
             expert.reset()
             start = True
             while True:
-                label, _ = expert.predict(obs, episode_start=np.array([start]), deterministic=True)
+                if replan:
+                    label = expert.label(obs)
+                else:
+                    label, _ = expert.predict(obs, episode_start=np.array([start]), deterministic=True)
                 start = False
                 new_obs.append(obs)
                 new_act.append(label)

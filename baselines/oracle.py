@@ -117,6 +117,23 @@ class BatchedOracle:
             ex.reset()
         self._goals = [None] * len(self.executors)
 
+    def label(self, observation: Any) -> np.ndarray:
+        """The oracle's action in any state, planned afresh from the observation alone
+        (a new executor per state, none of the episode's plan): the DAgger label of a
+        state the learner visits. Single or batched observations, like ``predict``; it
+        does not touch the executors ``predict`` uses."""
+        self._check_observation(observation)
+        fields = decode_observation(self.model, observation)
+        single = np.ndim(fields["theta1"]) == 0
+        rows = []
+        for i in range(1 if single else len(fields["theta1"])):
+            f = {k: float(v if single else v[i]) for k, v in fields.items()}
+            executor = self._executor()
+            self._new_task(executor, f)
+            rows.append(executor.act(f))
+        out = np.stack(rows)
+        return out[0] if single else out
+
     def predict(self, observation: Any, state: Any = None, episode_start: Any = None,
                 deterministic: bool = True) -> tuple[np.ndarray, Any]:
         self._check_observation(observation)

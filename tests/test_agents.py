@@ -171,7 +171,7 @@ def test_demos_roundtrip_through_minari(demos):
     import minari
     from baselines import make_oracle
 
-    ds = minari.load_dataset("lm_envs/R1/oracle-stroke-v0")
+    ds = minari.load_dataset("lm_envs/R1/stroke-expert-v0")
     assert ds.total_episodes == 12
     ep = next(ds.iterate_episodes(episode_indices=[0]))
     # the stored episode is the oracle's episode on reset(seed=0), step for step
@@ -187,18 +187,18 @@ def test_demos_roundtrip_through_minari(demos):
 
 
 def test_feedback_demos_roundtrip_under_their_own_id(tmp_path, monkeypatch):
-    """The feedback oracle (the BC expert) is recorded under lm_envs/<robot>/oracle-feedback-v0."""
+    """The feedback oracle (the BC expert) is recorded under lm_envs/<robot>/feedback-expert-v0."""
     import minari
 
     from agents.demos import collect, default_dataset_id
     from baselines import make_oracle
 
     monkeypatch.setenv("MINARI_DATASETS_PATH", str(tmp_path / "minari"))
-    assert default_dataset_id("LMRobot-R3-v0") == "lm_envs/R3/oracle-feedback-v0"
+    assert default_dataset_id("LMRobot-R3-v0") == "lm_envs/R3/feedback-expert-v0"
     with pytest.raises(ValueError, match="method='plan' is not valid"):
         default_dataset_id("LMRobot-R3-v0", "plan")
     collect("LMRobot-R3-v0", "feedback", 2, seed0=4, log=None)
-    ds = minari.load_dataset("lm_envs/R3/oracle-feedback-v0")
+    ds = minari.load_dataset("lm_envs/R3/feedback-expert-v0")
     assert ds.total_episodes == 2 and "feedback" in ds.storage.metadata["algorithm_name"]
     ep = next(ds.iterate_episodes(episode_indices=[1]))
     env, oracle = gym.make("LMRobot-R3-v0"), make_oracle("R3", "feedback")
@@ -216,7 +216,7 @@ def test_bc_imitates_the_oracle(demos):
     from agents.evaluation import RandomPolicy
     from agents.policies import NormalisedPolicy
 
-    obs, act = load_pairs("lm_envs/R1/oracle-stroke-v0")
+    obs, act = load_pairs("lm_envs/R1/stroke-expert-v0")
     env = gym.make("LMRobot-R1-v0")
     res = behaviour_clone(obs, act, env.observation_space, env.action_space, epochs=60, seed=0, log_every=0)
     assert res.losses[-1] < res.losses[0]
@@ -238,7 +238,7 @@ def test_dagger_labels_every_visited_state_with_the_oracle(demos):
     from agents.demos import load_pairs
     from baselines import make_oracle
 
-    obs, act = load_pairs("lm_envs/R1/oracle-stroke-v0")
+    obs, act = load_pairs("lm_envs/R1/stroke-expert-v0")
 
     def make_env():
         return gym.make("LMRobot-R1-v0", max_episode_steps=150)
@@ -253,6 +253,29 @@ def test_dagger_labels_every_visited_state_with_the_oracle(demos):
     assert res.history == [{"iteration": 1, "beta": 1.0, "pairs": len(res.observations), "rollout_success": 1.0}]
     with pytest.raises(ValueError, match="beta"):
         dagger(make_env, make_oracle("R1"), obs, act, beta=1.5)
+
+
+@pytest.mark.parametrize("env_id,method", [("LMRobot-R1-v0", "dynamic"), ("LMRobot-R1-Obstacles-v0", "geometric")])
+def test_dagger_relabels_the_learners_states_with_the_dynamic_and_geometric_oracles(env_id, method):
+    """beta = 0: the learner drives; each visited state is labelled by the oracle planned
+    afresh from it (oracle.label), the aggregate grows by those pairs, one refit runs."""
+    from agents.bc import dagger
+    from agents.demos import oracle_pairs
+    from baselines import make_oracle, oracle_env_kwargs
+
+    obs, act = oracle_pairs(env_id, method, 1, seed0=5, max_episode_steps=6)
+    oracle = make_oracle(env_id, method)
+
+    def make_env():
+        return gym.make(env_id, max_episode_steps=5, **oracle_env_kwargs(method))
+
+    res = dagger(make_env, oracle, obs, act, iterations=1, episodes=1, beta=0.0, epochs=1, refit_epochs=1,
+                 seed0=901, log=None, replan=True)
+    new_obs, new_act = res.observations[len(obs):], res.actions[len(obs):]
+    assert len(new_obs) == 5 and res.history[0]["pairs"] == len(obs) + 5
+    for o, a in zip(new_obs, new_act):           # the labels are the oracle's fresh plans from those states
+        assert np.array_equal(a, np.asarray(oracle.label(o.astype(np.float32)), dtype=np.float32))
+    assert not np.array_equal(new_obs[0], obs[0])   # a task of the DAgger seeds, not a demonstration's
 
 
 @pytest.mark.slow
@@ -270,7 +293,7 @@ def test_dagger_policy_beats_random_in_closed_loop(tmp_path, monkeypatch):
     from baselines import make_oracle
 
     collect("LMRobot-R1-v0", "feedback", 200)
-    obs, act = load_pairs("lm_envs/R1/oracle-feedback-v0")
+    obs, act = load_pairs("lm_envs/R1/feedback-expert-v0")
 
     def make_env():
         return gym.make("LMRobot-R1-v0", max_episode_steps=400)
@@ -305,7 +328,7 @@ def test_warm_start_keeps_the_cloned_actor_during_critic_warmup(demos, tmp_path)
     from agents.policies import load_policy, make_agent_env
     from agents.wrappers import AgentInterface
 
-    obs, act = load_pairs("lm_envs/R1/oracle-stroke-v0")
+    obs, act = load_pairs("lm_envs/R1/stroke-expert-v0")
     hp = load_hyperparams("LMRobot-R1-v0")
     iface = AgentInterface("LMRobot-R1-v0", hp["env_wrapper"])      # clone in PPO's parametrisation
     res = behaviour_clone(*iface.pairs(obs, act), iface.observation_space, iface.action_space,
@@ -379,7 +402,7 @@ def test_evaluate_pools_clone_seeds_from_a_glob(demos, tmp_path):
     from agents.demos import load_pairs
     from agents.wrappers import AgentInterface
 
-    obs, act = load_pairs("lm_envs/R1/oracle-stroke-v0")
+    obs, act = load_pairs("lm_envs/R1/stroke-expert-v0")
     hp = load_hyperparams("LMRobot-R1-v0")
     iface = AgentInterface("LMRobot-R1-v0", hp["env_wrapper"])
     for seed in (0, 1):

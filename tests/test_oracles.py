@@ -197,3 +197,21 @@ def test_feedback_oracle_success_500_tasks(env_id):
     policy = make_oracle(env, "feedback")
     wins = sum(run(env, policy, seed)[0] for seed in range(500))
     assert wins >= 495
+
+
+@pytest.mark.parametrize("env_id,method", [("LMRobot-R1-v0", "stroke"), ("LMRobot-R3-v0", "feedback"),
+                                           ("LMRobot-R2-v0", "dynamic"), ("LMRobot-R1-Obstacles-v0", "geometric")])
+def test_an_oracle_labels_any_state_as_it_would_start_from_it(env_id, method):
+    """label(obs) plans afresh from the observation alone: at a task's start it is the
+    action predict gives there, and it leaves predict's own executors alone."""
+    from baselines import oracle_env_kwargs
+
+    env = gym.make(env_id, **oracle_env_kwargs(method))
+    oracle = make_oracle(env, method)
+    for seed in (0, 1):
+        obs, _ = env.reset(seed=seed)
+        fresh = make_oracle(env, method)
+        assert np.array_equal(oracle.label(obs), fresh.predict(obs, episode_start=np.array([True]))[0])
+    assert oracle.executors == []
+    batch = np.stack([env.reset(seed=s)[0] for s in (2, 3)])
+    assert oracle.label(batch).shape == (2,) + env.action_space.shape

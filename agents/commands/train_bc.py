@@ -8,7 +8,7 @@
 The expert is the feedback oracle (make_oracle(env, "feedback")): a function of the
 observation, which a Markov clone can copy and which labels any state DAgger
 visits consistently. Starts from the expert's Minari dataset
-(lm_envs/<robot>/oracle-<expert>-v0), then runs --dagger iterations of DAgger with
+(lm_envs/<robot>/<expert>-expert-v0), then runs --dagger iterations of DAgger with
 the same expert as labeller (agents.bc.dagger). The clone has PPO's network and
 acts through PPO's env_wrapper (the agent interface of ppo.yml), so that
 ``scripts/train_ppo.py --bc-warmstart runs/bc/R1`` can start from it. Writes a saved

@@ -1,0 +1,73 @@
+"""The teachers' datasets (agents.datasets): Minari loads each, the env comes back from
+the recorded spec, and the recorded actions replayed from the recorded seeds give the
+recorded observations bit for bit."""
+import os
+import subprocess
+import sys
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import lm_envs  # noqa: F401
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+minari = pytest.importorskip("minari")
+
+
+@pytest.fixture
+def minari_dir(tmp_path, monkeypatch):
+    monkeypatch.setenv("MINARI_DATASETS_PATH", str(tmp_path / "minari"))
+    return tmp_path / "minari"
+
+
+def test_datasets_load_recover_their_env_and_replay_bit_for_bit(minari_dir):
+    from agents.datasets import DatasetSpec, dataset_info, record
+
+    specs = [DatasetSpec("LMRobot-R1-v0", "dynamic", "expert", episodes=2, max_episode_steps=200),
+             DatasetSpec("LMRobot-R2-Obstacles-v0", "geometric", "medium", episodes=2, max_episode_steps=60),
+             DatasetSpec("LMRobot-R3-v0", quality="random", control="torque", episodes=2, max_episode_steps=30)]
+    for spec in specs:
+        record(spec, log=None)
+        ds = minari.load_dataset(spec.dataset_id)
+        info = dataset_info(ds)
+        assert ds.total_episodes == 2 and info["method"] == spec.method and info["quality"] == spec.quality
+        assert info["seeds"] == [spec.seed0, spec.seed0 + 1] and spec.seed0 >= 1_000_000   # not an evaluation set
+        assert info["lm_envs_version"] == lm_envs.__version__ and "commit" in info
+        env = ds.recover_environment()
+        assert env.spec.kwargs == gym.make(spec.env_id, **spec.env_kwargs()).spec.kwargs
+        assert env.spec.kwargs["control"] == spec.control
+        for k, ep in enumerate(ds.iterate_episodes()):
+            obs, _ = env.reset(seed=spec.seed0 + k)
+            assert np.array_equal(obs, ep.observations[0])
+            for t, a in enumerate(ep.actions):
+                obs, *_ = env.step(a)
+                assert np.array_equal(obs, ep.observations[t + 1]), (spec.dataset_id, k, t)
+    expert = minari.load_dataset(specs[0].dataset_id)
+    assert all(ep.terminations[-1] for ep in expert.iterate_episodes())     # the expert reaches its goals
+
+
+def test_the_whole_set_builds_from_one_command(minari_dir):
+    from agents.datasets import dataset_set
+
+    env = dict(os.environ, PYTHONPATH=ROOT, MINARI_DATASETS_PATH=str(minari_dir))
+    cmd = [sys.executable, os.path.join(ROOT, "scripts", "collect_demos.py"), "--all", "--episodes", "1",
+           "--max-steps", "8"]
+    out = subprocess.run(cmd, capture_output=True, text=True, timeout=900, env=env)
+    assert out.returncode == 0, out.stderr[-3000:]
+    ids = {s.dataset_id for s in dataset_set()}
+    assert len(ids) == 27 and "lm_envs/R3/dynamic-expert-v0" in ids and "lm_envs/R2-Obstacles/geometric-expert-v0" in ids
+    assert set(minari.list_local_datasets()) == ids
+    again = subprocess.run(cmd + ["--skip-existing"], capture_output=True, text=True, timeout=300, env=env)
+    assert again.returncode == 0 and again.stdout.count("exists, kept") == 27
+
+
+def test_bad_dataset_specs_raise():
+    from agents.datasets import DatasetSpec
+
+    with pytest.raises(ValueError, match="quality"):
+        DatasetSpec("LMRobot-R1-v0", quality="good")
+    with pytest.raises(ValueError, match="torque control"):
+        DatasetSpec("LMRobot-R1-v0", "dynamic", control="mode")
+    with pytest.raises(ValueError, match="method"):
+        DatasetSpec("LMRobot-R1-v0", "plan")
