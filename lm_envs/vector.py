@@ -20,10 +20,11 @@ from typing import Any, Sequence
 import gymnasium as gym
 import numpy as np
 from gymnasium.error import ClosedEnvironmentError
-from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector import VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from lm_envs import _kernel as K
+from lm_envs.compat import AutoresetMode
 from lm_envs.controller import CONTACT_GAP
 from lm_envs.env import SLIP_EVENT, LMRobotEnv, action_array
 from lm_envs.obstacles import arm_clearance, obstacle_features
@@ -484,6 +485,8 @@ class LMRobotVectorEnv(VectorEnv):
         return tuple(e.render() for e in self._envs)
 
     def close_extras(self, **kwargs: Any) -> None:
+        if not hasattr(self, "_envs"):          # a constructor that raised: nothing was built
+            return
         for e in self._envs:
             e.close()
         self._scenes = [None] * self.num_envs

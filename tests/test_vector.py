@@ -4,7 +4,7 @@ import math
 import gymnasium as gym
 import numpy as np
 import pytest
-from gymnasium.vector import AutoresetMode
+from lm_envs.compat import GYMNASIUM_AUTORESET_MODES, AutoresetMode
 
 import lm_envs
 from baselines import make_oracle
@@ -26,7 +26,12 @@ def _equal(a, b) -> bool:
 
 def _pair(env_id, n, mode, threads=1, **kw):
     vec = gym.make_vec(env_id, n, vectorization_mode="vector_entry_point", autoreset_mode=mode, threads=threads, **kw)
-    ref = gym.make_vec(env_id, n, vectorization_mode="sync", vector_kwargs={"autoreset_mode": mode}, **kw)
+    if GYMNASIUM_AUTORESET_MODES:
+        ref = gym.make_vec(env_id, n, vectorization_mode="sync", vector_kwargs={"autoreset_mode": mode}, **kw)
+    elif mode == AutoresetMode.NEXT_STEP:        # Gymnasium 1.0: next-step autoreset only
+        ref = gym.make_vec(env_id, n, vectorization_mode="sync", **kw)
+    else:
+        pytest.skip("Gymnasium 1.0's SyncVectorEnv has no same-step autoreset to compare with")
     return vec, ref
 
 
@@ -169,7 +174,9 @@ def test_render_gives_every_frame_and_spaces_are_gymnasium_batches():
 
 def test_gymnasium_vector_record_video_writes_a_video(tmp_path):
     pytest.importorskip("moviepy")
-    from gymnasium.wrappers.vector import RecordVideo
+    RecordVideo = getattr(pytest.importorskip("gymnasium.wrappers.vector"), "RecordVideo", None)
+    if RecordVideo is None:
+        pytest.skip("Gymnasium 1.0 has no vector RecordVideo")
 
     vec = RecordVideo(gym.make_vec("LMRobot-R1-v0", 4, render_mode="rgb_array"), str(tmp_path), video_length=12)
     vec.reset(seed=0)
