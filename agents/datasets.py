@@ -38,6 +38,7 @@ QUALITIES = ("expert", "medium", "random")
 COLLECTION_SEED0 = {"expert": 1_000_000, "medium": 1_100_000, "random": 1_200_000}
 MEDIUM_EPSILON = 0.2        # probability that a medium action is uniformly random ...
 MEDIUM_SIGMA = 0.2          # ... and the std of the Gaussian noise on the others (action units)
+OBSTACLE_EPISODE_STEPS = {"R1": 1500, "R2": 1500, "R3": 2000}   # the obstacle ids' evaluation limits
 
 
 @dataclass(frozen=True)
@@ -145,7 +146,7 @@ def collection_limit(env_id: str) -> int:
     from agents.config import episode_limit
 
     if "Obstacles" in env_id:
-        return 2000 if robot_name(env_id) == "R3" else 1500
+        return OBSTACLE_EPISODE_STEPS[robot_name(env_id)]
     return episode_limit(env_id)
 
 

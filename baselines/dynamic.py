@@ -376,14 +376,17 @@ def travel_of(model: RobotModel, mode: Mode) -> Travel | None:
     """The :class:`Travel` of a mode's brake-ended strokes, or None where no brake can
     end a stroke (R1/R2 without the stabiliser)."""
     p = model.params
-    if model.name != "R3" and not p.stabiliser:
+    if not model.holds_in_free:
         return None
-    coast = p.control_dt * UNLOAD_STEPS + (p.control_dt if model.name == "R3" else math.sqrt(2.0 * CONTACT_GAP / LIFT_UP))
+    # a robot that sets its own brakes sets them when it wants (R3): its sliders coast; a
+    # stabiliser brakes as the foot leaves
+    coast = p.control_dt * UNLOAD_STEPS + (p.control_dt if model.sets_own_brakes
+                                           else math.sqrt(2.0 * CONTACT_GAP / LIFT_UP))
     k = 0.0
     for c, mass in zip(model.split(mode), (model.base_mass, model.platform_mass)):
         if c:
             k += c * c / (2.0 * p.brake_force / mass)
-    return Travel(coast, k, p.control_dt, coasts=model.name == "R3")
+    return Travel(coast, k, p.control_dt, coasts=model.sets_own_brakes)
 
 
 class StrokeControl:
@@ -1070,7 +1073,7 @@ class DynamicExecutor:
         self.last_torques = (tau1, tau2)
         tm = self.model.params.tau_max
         a = [tau1 / tm, tau2 / tm]
-        if self.model.name == "R3":
+        if self.model.sets_own_brakes:
             if mode is None or mode == Mode.FREE:
                 a += [1.0, 1.0]
             else:

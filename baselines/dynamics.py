@@ -224,7 +224,7 @@ def env_dynamics(model: RobotModel, mode: Mode, s: float) -> LeafDynamics:
     """The environment's model at rest on the leaf (see the module docstring)."""
     p = model.params
     maps = _affine_maps(_torque_response(*_contact_system(model, mode, s)), 3)
-    return LeafDynamics(*maps, (1.0 - p.cone_margin) * p.mu, p.preload, p.tau_max)
+    return LeafDynamics(*maps, p.mu_eff, p.preload, p.tau_max)
 
 
 def sliding_normal_force(model: RobotModel, mode: Mode, s: float) -> Affine:

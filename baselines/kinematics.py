@@ -29,11 +29,11 @@ class StratifiedModel:
 
     def __init__(self, model: RobotModel):
         self.model = model
-        self.dim = 4 if model.name == "R3" else 3
+        self.dim = 2 + len(model.sliders)
 
     # ----------------------------------------------------------------- fields
     def field_names(self) -> tuple[str, ...]:
-        return ("free", "locomotion", "manipulation") if self.model.name == "R3" else ("contact", "free")
+        return ("free", "locomotion", "manipulation") if len(self.model.sliders) == 2 else ("contact", "free")
 
     def _mode_of(self, name: str) -> Mode:
         robot = self.model.name

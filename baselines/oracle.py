@@ -31,6 +31,7 @@ from baselines.dynamic import DynamicExecutor, DynamicPlanner, DynamicReport
 from baselines.executor import HOLD_TOLERANCE, SWITCH_TOL, Executor, FeedbackExecutor
 from baselines.geometric import GeometricPlanner
 from baselines.planner import SIZINGS, KinematicPlanner
+from lm_envs.actions import action_size
 from lm_envs.env import DEFAULT_TOLERANCE
 from lm_envs.obstacles import obstacles_from_fields
 from lm_envs.observation import decode_observation, obs_fields, robot_name, state_fields
@@ -328,7 +329,7 @@ def _dynamic_oracle(model: RobotModel, tolerance: float, control: str, shape: An
         raise ValueError("the dynamic oracle flies time-optimal torque profiles, which the mode controller's "
                          "velocity loop cannot: make the env with control='torque' (e.g. "
                          "gym.make('LMRobot-R1-v0', control='torque')); on mode control use method='stroke'")
-    n_torque = 4 if model.name == "R3" else 2
+    n_torque = action_size(model, "torque")
     if shape is not None and tuple(shape) != (n_torque,):
         raise ValueError(f"the dynamic oracle acts through the env's own torque actions of shape ({n_torque},), "
                          f"but this env takes {tuple(shape)} (an agent wrapper?): give it the unwrapped env")

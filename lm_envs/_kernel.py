@@ -189,10 +189,10 @@ def params_row(model) -> np.ndarray:
     p = model.params
     row = np.zeros(N_PARAMS)
     row[[P_L, P_R, P_DT, P_HZ, P_TAU]] = p.l, p.foot_radius, p.dt, p.physics_hz, p.tau_max
-    row[[P_MU_EFF, P_PRELOAD, P_KVEL, P_GRAV]] = (1.0 - p.cone_margin) * p.mu, p.preload, p.k_vel, p.gravity
+    row[[P_MU_EFF, P_PRELOAD, P_KVEL, P_GRAV]] = p.mu_eff, p.preload, p.k_vel, p.gravity
     row[[P_FOLD, P_EDGE, P_SUBSTEPS, P_UMAX]] = p.fold_guard, p.edge_guard, p.substeps, p.u_max
     row[[P_CLEAR, P_LIFT, P_BRAKE_F, P_STAB]] = p.clearance, p.lift_speed, p.brake_force, float(p.stabiliser)
-    row[P_HOLD] = float(p.stabiliser or model.name == "R3")
+    row[P_HOLD] = float(model.holds_in_free)
     row[[P_LINK_M, P_HAS_BASE, P_HAS_PLAT]] = p.link_mass, float(model.has_base), float(model.has_platform)
     row[P_F_ALPHA] = min(1.0, p.dt / FORCE_FILTER)
     row[P_INV_TAU2] = 1.0 / (p.tau_max * p.tau_max)

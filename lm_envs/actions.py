@@ -12,8 +12,12 @@ from lm_envs.robot import Mode, RobotModel, theta2_at_height_of, theta2_rate_at_
 FREE_SERVO_GAIN = 8.0
 
 
-def action_size(model: RobotModel) -> int:
-    """Length of the mode-control action: one score per allowed mode, then (u1, u2)."""
+def action_size(model: RobotModel, control: str = "mode") -> int:
+    """Length of the action: in mode control one score per allowed mode, then (u1, u2);
+    in torque control (tau1, tau2) / tau_max, and the two brake scores of a robot that
+    sets its own brakes (R3)."""
+    if control == "torque":
+        return 4 if model.sets_own_brakes else 2
     return len(model.modes) + 2
 
 

@@ -77,7 +77,7 @@ def brakes_for(model: RobotModel, mode: Mode, phase: Phase) -> tuple[bool, bool]
     if phase == Phase.CONTACT and mode != Mode.FREE:
         base_rel, plat_rel = model.released(mode)
         return (model.has_base and not base_rel), (model.has_platform and not plat_rel)
-    hold = model.params.stabiliser or model.name == "R3"
+    hold = model.holds_in_free
     return model.has_base and hold, model.has_platform and hold
 
 
@@ -130,7 +130,7 @@ class _ModeStep:
         p = model.params
         self.l, self.r, self.dt, self.hz = p.l, p.foot_radius, p.dt, p.physics_hz
         self.tau_max, self.inv_tau2 = p.tau_max, 1.0 / (p.tau_max * p.tau_max)
-        self.mu_eff, self.preload, self.k_vel = (1.0 - p.cone_margin) * p.mu, p.preload, p.k_vel
+        self.mu_eff, self.preload, self.k_vel = p.mu_eff, p.preload, p.k_vel
         self.f_alpha = min(1.0, p.dt / FORCE_FILTER)
         self.grav = p.gravity
         self.fold_guard, self.edge_guard = p.fold_guard, p.edge_guard

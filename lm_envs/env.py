@@ -9,7 +9,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from lm_envs.actions import encode_mode_action
+from lm_envs.actions import action_size, encode_mode_action
 from lm_envs.controller import CONTACT_GAP, LowLevelController, Phase, StepStats, brakes_for
 from lm_envs.obstacles import (COLLISION_WEIGHT, MAX_OBSTACLES, OBSTACLE_FIELDS, ObstacleLayout, arm_clearance,
                                check_obstacles, obstacle_features)
@@ -137,7 +137,7 @@ class LMRobotEnv(gym.Env):
         self._mode_by_release = {(rb or not self.model.has_base, rp or not self.model.has_platform): m
                                  for m in self.model.contact_modes
                                  for rb, rp in [self.model.released(m)]}
-        self._no_release_mode = Mode.FREE if self.robot == "R3" else self.model.contact_modes[0]
+        self._no_release_mode = Mode.FREE if self.model.sets_own_brakes else self.model.contact_modes[0]
         self.control = control
         self.obs_format = obs_format
         self.render_mode = render_mode
@@ -172,11 +172,7 @@ class LMRobotEnv(gym.Env):
         m = self.model
         self.modes = m.modes
         self.sliders = m.sliders
-        if control == "mode":
-            n = len(self.modes) + 2
-        else:
-            n = 4 if self.robot == "R3" else 2
-        self.action_space = spaces.Box(-1.0, 1.0, shape=(n,), dtype=np.float32)
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(action_size(m, control),), dtype=np.float32)
         n_obst = len(OBSTACLE_FIELDS) * MAX_OBSTACLES if self.has_obstacles else 0
         self.max_obstacles = MAX_OBSTACLES if self.has_obstacles else 0
         flat_n = len(obs_fields(self.robot)) + n_obst
@@ -405,7 +401,7 @@ class LMRobotEnv(gym.Env):
         else:
             tm = self.params.tau_max
             t1, t2 = tm * min(1.0, max(-1.0, a[0])), tm * min(1.0, max(-1.0, a[1]))
-            if self.robot == "R3":
+            if self.model.sets_own_brakes:
                 stats = ctl.step_torque(t1, t2, a[2] > 0, a[3] > 0)
             else:
                 stats = ctl.step_torque(t1, t2, None, None)

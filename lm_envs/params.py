@@ -151,6 +151,12 @@ class RobotParams:
         return 1.0 / self.control_hz
 
     @property
+    def mu_eff(self) -> float:
+        """The friction coefficient the controller and the planners allocate with:
+        (1 - cone_margin) * mu (the cone's reserve kept)."""
+        return (1.0 - self.cone_margin) * self.mu
+
+    @property
     def substeps(self) -> int:
         """Physics substeps per env step."""
         return self.physics_hz // self.control_hz

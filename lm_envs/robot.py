@@ -146,6 +146,19 @@ class RobotModel:
         return self.name != "R1"
 
     @property
+    def sets_own_brakes(self) -> bool:
+        """True if the robot sets its sliders' brakes itself (R3: the paper's switch u_d,
+        part of its torque-control action); R1 and R2 have one slider, braked or not
+        by the contact mode (and the stabiliser)."""
+        return self.has_base and self.has_platform
+
+    @property
+    def holds_in_free(self) -> bool:
+        """True if the sliders are braked while the foot is off its surface: R3 always
+        (u_d), R1 and R2 with the stabiliser (the paper's footnote 3)."""
+        return self.params.stabiliser or self.sets_own_brakes
+
+    @property
     def modes(self) -> tuple[Mode, ...]:
         """The modes this robot allows, in action-score order."""
         return ROBOT_MODES[self.name]
@@ -344,7 +357,7 @@ class RobotModel:
                                ) -> tuple[float, float, float, float, float]:
         """The controller's allocation inside the torque cone (see :func:`allocate`)."""
         p = self.params
-        return allocate(p.l, (1.0 - p.cone_margin) * p.mu, p.preload, p.tau_max,
+        return allocate(p.l, p.mu_eff, p.preload, p.tau_max,
                         math.sin(th1), math.cos(th1), math.sin(th1 + th2), math.cos(th1 + th2),
                         fx_wanted)
 
@@ -352,7 +365,7 @@ class RobotModel:
         """Largest |f_x| in direction ``sign`` that allocate_contact_force realises
         without saturation on S1 at theta1 (a lower bound on what physics allows)."""
         p = self.params
-        return max_contact_fx_of(p.l, (1.0 - p.cone_margin) * p.mu, p.preload, p.tau_max, th1, sign)
+        return max_contact_fx_of(p.l, p.mu_eff, p.preload, p.tau_max, th1, sign)
 
     def accel_bounds(self, s: float, mass: float) -> tuple[float, float]:
         """Exact friction-cone/torque bounds (u_min, u_max) on d2(delta)/dt2

@@ -266,7 +266,7 @@ class LMRobotVectorEnv(VectorEnv):
             cmd[:, 1:3] = p.u_max * np.clip(a[:, k:k + 2], -1.0, 1.0)
         else:
             cmd[:, 0:2] = p.tau_max * np.clip(a[:, 0:2], -1.0, 1.0)
-            if self.model.name == "R3":
+            if self.model.sets_own_brakes:
                 cmd[:, 2:4] = a[:, 2:4] > 0
             else:
                 cmd[:, 2:4] = -1.0
