@@ -22,7 +22,7 @@ from lm_envs.compat import AutoresetMode
 from stable_baselines3.common.vec_env import VecEnv, VecMonitor, VecNormalize
 
 from agents import wrappers as W
-from lm_envs import _kernel
+from agents import _kernel
 from lm_envs.robot import Mode
 
 
@@ -40,7 +40,7 @@ class _Layer:
 
 class BatchContactCommand(_Layer):
     """:class:`agents.wrappers.ContactCommand` on (N, .) arrays: the same mapping, compiled
-    (:func:`lm_envs._kernel.contact_command`), so every row equals the single wrapper's."""
+    (:func:`agents._kernel.contact_command`), so every row equals the single wrapper's."""
 
     def __init__(self, single: W.ContactCommand):
         self.single = s = single

@@ -48,7 +48,6 @@ from pymunk._chipmunk import lib as _cp
 from lm_envs import _chipmunk
 from lm_envs.controller import (APPROACH_GAIN, APPROACH_HEIGHT, CLEARANCE_GAIN, CONTACT_GAP, DLS_DAMPING,
                                 FORCE_FILTER, LOST_CONTACT_GAP, TOUCH_GAP, _BRANCH_COS, Phase)
-from lm_envs.actions import clearance_rate_of
 from lm_envs.robot import (Mode, allocate, contact_torques_of, jacobian_of, max_contact_fx_of, theta2_at_height_of,
                            theta2_rate_at_constant_height_of, wrap_angle)
 
@@ -106,7 +105,7 @@ def _fmod(x, y):
 
 # the model's plain-float geometry, compiled from its own source where the kernel calls it
 for _f in (allocate, wrap_angle, jacobian_of, contact_torques_of, theta2_at_height_of, max_contact_fx_of,
-           theta2_rate_at_constant_height_of, clearance_rate_of):
+           theta2_rate_at_constant_height_of):
     register_jitable(_f)
 _allocate, _wrap, _max_fx, _theta2_at_height = allocate, wrap_angle, max_contact_fx_of, theta2_at_height_of
 
@@ -687,40 +686,6 @@ def bare_physics(H, dt, n):
     for i in range(H.shape[0]):
         for _ in range(n):
             _space_step(H[i, H_SPACE], dt)
-
-
-@numba.njit(**_JIT)
-def contact_command(obs, actions, i_modes, free, i_theta1, i_theta2, hysteresis, contact_speed, l, r, clearance,
-                    u_max, out):
-    """agents.wrappers.ContactCommand.env_action for every row (``free``: 1 for the FREE
-    score's index), into the float32 env actions ``out``: the same statements on the
-    same libm functions, so the batch's actions equal the single wrapper's."""
-    k = actions.shape[1] - 1
-    for i in range(actions.shape[0]):
-        a = actions[i]
-        cur = 0
-        for j in range(1, k):
-            if obs[i, i_modes[j]] > obs[i, i_modes[cur]]:
-                cur = j
-        best = 0
-        for j in range(1, k):
-            if a[j] > a[best]:
-                best = j
-        if best != cur and a[best] < a[cur] + hysteresis:
-            best = cur
-        u = min(1.0, max(-1.0, a[k]))
-        th1 = obs[i, i_theta1]
-        if free[best]:
-            u1 = u * u_max
-            u2 = clearance_rate_of(l, clearance, u_max, th1, obs[i, i_theta2], u1)
-        else:
-            u1 = u * contact_speed / (2.0 * l * math.sin(th1) + r)
-            u2 = 0.0
-        for j in range(k):
-            out[i, j] = -1.0
-        out[i, best] = 1.0
-        out[i, k] = min(1.0, max(-1.0, u1 / u_max))
-        out[i, k + 1] = min(1.0, max(-1.0, u2 / u_max))
 
 
 @numba.njit(**_JIT)

@@ -31,6 +31,7 @@ from lm_envs.obstacles import arm_clearance, obstacle_features
 from lm_envs.robot import Mode
 from lm_envs.state import check_seed
 
+NUMBA_CACHE = K.CACHE      # whether compiled code can be cached here (agent-side kernels follow it)
 _PHASE_NAMES = np.array(["CONTACT", "FREE", "TOUCHDOWN", "LIFTOFF"], dtype=object)
 _MODES = np.array(list(Mode), dtype=object)
 _STRATA = np.array(["S0", "S1"], dtype=object)
@@ -483,6 +484,19 @@ class LMRobotVectorEnv(VectorEnv):
             self._envs[0].render()
             return None
         return tuple(e.render() for e in self._envs)
+
+    def bare_physics(self, substeps: int) -> None:
+        """Step every robot's Chipmunk space ``substeps`` times from compiled code with
+        nothing else (no controller, no observation): the yardstick of the speed tables
+        (``lm-envs bench``). It leaves the robots where the physics took them: reset
+        before stepping the batch again."""
+        self._check_open()
+        self._refresh()
+        if not self._started.all():
+            raise RuntimeError("call reset() before bare_physics()")
+        K.bare_physics(self._H, self.model.params.dt, int(substeps))
+        self._autoreset[:] = False
+        self._started[:] = False           # the arrays no longer describe the scenes
 
     def close_extras(self, **kwargs: Any) -> None:
         if not hasattr(self, "_envs"):          # a constructor that raised: nothing was built

@@ -32,11 +32,11 @@ def bare_substep_cost(env: gym.Env, n: int) -> float:
 
 def bare_c_substep_cost(vec, n: int) -> float:
     """Seconds per cpSpaceStep of the batch's scenes called from compiled code (no Python at all)."""
-    from lm_envs import _kernel
-
-    _kernel.bare_physics(vec._H[:1], vec.envs[0].params.dt, 1)      # compile outside the timing
+    vec.reset(seed=0)
+    vec.unwrapped.bare_physics(1)                                   # compile outside the timing
+    vec.reset(seed=0)
     t0 = time.perf_counter()
-    _kernel.bare_physics(vec._H, vec.envs[0].params.dt, n)
+    vec.unwrapped.bare_physics(n)
     return (time.perf_counter() - t0) / (n * vec.num_envs)
 
 
