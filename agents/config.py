@@ -84,51 +84,14 @@ def _literal(node: ast.AST, where: str) -> Any:
                      f"nn.<{'|'.join(ACTIVATIONS)}>")
 
 
-def wrapper_classes() -> dict[str, type]:
-    """The env wrappers an env_wrapper list (conf file, agent.json) may name: this
-    project's agent interface, nothing else (a name is never imported)."""
-    from agents import wrappers as w
-    return {f"agents.wrappers.{c.__name__}": c for c in (w.ContactCommand, w.MirrorSymmetry, w.RelativeObservation)}
-
-
 def callback_classes() -> dict[str, type]:
     """The training callbacks a conf file's callback list may name."""
     from agents import callbacks as c
     return {f"agents.callbacks.{k.__name__}": k for k in (c.GoalCurriculum, c.CriticWarmup)}
 
 
-def check_zoo_list(spec: Any, allowed: dict[str, type], what: str) -> list[tuple[str, dict]]:
-    """[(name, kwargs)] of a zoo list ([{'module.Class': kwargs} or 'module.Class', ...]),
-    each name one of ``allowed`` and each kwargs a dict of plain data; ValueError otherwise."""
-    items = [spec] if isinstance(spec, (str, dict)) else spec
-    if not isinstance(items, (list, tuple)):
-        raise ValueError(f"{what} must be a list of 'module.Class' or {{'module.Class': {{kwargs}}}}, got {spec!r}")
-    out = []
-    for item in items:
-        if isinstance(item, dict) and len(item) == 1:
-            (name, kwargs), = item.items()
-        elif isinstance(item, str):
-            name, kwargs = item, {}
-        else:
-            raise ValueError(f"{what}: entry {item!r} must be 'module.Class' or {{'module.Class': {{kwargs}}}}")
-        if name not in allowed:
-            raise ValueError(f"{what}: {name!r} is not one of this project's classes; valid: {sorted(allowed)}")
-        kwargs = kwargs or {}
-        if not isinstance(kwargs, dict) or not all(isinstance(k, str) for k in kwargs) or not all(
-                _plain(v) for v in kwargs.values()):
-            raise ValueError(f"{what}: the arguments of {name} must be a dict of numbers, strings, booleans and "
-                             f"lists, got {kwargs!r}")
-        out.append((name, dict(kwargs)))
-    return out
-
-
-def _plain(value: Any) -> bool:
-    if isinstance(value, (list, tuple)):
-        return all(_plain(v) for v in value)
-    return value is None or isinstance(value, (bool, int, float, str))
-
-
 def _classes(spec: list | str, allowed: dict[str, type], what: str) -> list[tuple[type, dict]]:
+    from agents.zoo import check_zoo_list
     return [(allowed[name], kwargs) for name, kwargs in check_zoo_list(spec, allowed, what)]
 
 
@@ -138,15 +101,9 @@ def callbacks_from(spec: list | str) -> list:
 
 
 def wrapper_fn(spec: list) -> Callable[[gym.Env], gym.Env]:
-    """Build the zoo's env_wrapper list ([{'module.Class': kwargs}, ...]) as one callable
-    (names from :func:`wrapper_classes`)."""
-    wrappers = _classes(spec, wrapper_classes(), "env_wrapper")
-
-    def wrap(env: gym.Env) -> gym.Env:
-        for cls, kwargs in wrappers:
-            env = cls(env, **kwargs)
-        return env
-    return wrap
+    """:func:`agents.wrappers.wrapper_fn` (the env_wrapper list as one callable)."""
+    from agents.wrappers import wrapper_fn as build
+    return build(spec)
 
 
 def episode_limit(env_id: str) -> int:

@@ -129,7 +129,8 @@ def write_agent_json(directory: str, algo: str, env_id: str, env_wrapper: list |
 def read_agent_json(directory: str) -> dict:
     """The ``agent.json`` of a saved agent or run directory, checked field by field
     (ValueError naming the file and the field)."""
-    from agents.config import check_zoo_list, wrapper_classes
+    from agents.wrappers import wrapper_classes
+    from agents.zoo import check_zoo_list
 
     path = os.path.join(directory, AGENT_FILE)
     if not os.path.isfile(path):

@@ -300,7 +300,6 @@ class AgentInterface:
     """
 
     def __init__(self, env_id: str, env_wrapper: list | None):
-        from agents.config import wrapper_fn
 
         self.spec = list(env_wrapper or [])
         raw = gym.make(env_id)
@@ -348,3 +347,24 @@ class AgentInterface:
         o = [self.observation(x) for x in raw_obs]
         a = [self.agent_action(x, y) for x, y in zip(raw_obs, env_actions)]
         return np.asarray(o, dtype=np.float64), np.asarray(a, dtype=np.float32)
+
+
+def wrapper_classes() -> dict[str, type]:
+    """The env wrappers an env_wrapper list (conf file, agent.json) may name: this
+    project's agent interface, nothing else (a name is never imported)."""
+    return {f"agents.wrappers.{c.__name__}": c for c in (ContactCommand, MirrorSymmetry, RelativeObservation)}
+
+
+def wrapper_fn(spec: list) -> Any:
+    """Build the zoo's env_wrapper list ([{'module.Class': kwargs}, ...]) as one callable
+    (names from :func:`wrapper_classes`)."""
+    from agents.zoo import check_zoo_list
+
+    allowed = wrapper_classes()
+    wrappers = [(allowed[name], kwargs) for name, kwargs in check_zoo_list(spec, allowed, "env_wrapper")]
+
+    def wrap(env: gym.Env) -> gym.Env:
+        for cls, kwargs in wrappers:
+            env = cls(env, **kwargs)
+        return env
+    return wrap

@@ -51,50 +51,10 @@ from lm_envs.controller import (APPROACH_GAIN, APPROACH_HEIGHT, CLEARANCE_GAIN, 
 from lm_envs.robot import (Mode, allocate, contact_torques_of, jacobian_of, max_contact_fx_of, theta2_at_height_of,
                            theta2_rate_at_constant_height_of, wrap_angle)
 
-def _cache_probe(x):
-    return x
+from lm_envs import _jit  # noqa: E402
+from lm_envs._jit import CACHE, CompileNotice  # noqa: E402,F401
 
-
-def _cache_available() -> bool:
-    """numba can cache this module's compiled code: a writable cache directory next to
-    it, in ``NUMBA_CACHE_DIR`` or in the user's cache (a read-only install with a
-    read-only home has none)."""
-    try:
-        numba.njit(cache=True)(_cache_probe)
-    except RuntimeError:
-        return False
-    return True
-
-
-CACHE = _cache_available()
-if not CACHE:
-    warnings.warn("lm_envs: numba finds no writable cache for the batched env's compiled controller (read-only "
-                  "install and home); it compiles in every process (~10 s). Set NUMBA_CACHE_DIR to a writable "
-                  "directory to keep it.", RuntimeWarning, stacklevel=2)
 _JIT = dict(cache=CACHE)
-COMPILE_SECONDS = 10      # [s] a cold compile of step_batch on a loaded 2-core machine (measured)
-_told = False
-
-
-def tell_if_cold() -> None:
-    """Say once per process, before the first compile, that a cold compile is coming."""
-    global _told
-    if _told:
-        return
-    _told = True
-    cached = False
-    try:
-        cached = CACHE and os.path.exists(step_batch._cache._cache_file._index_path)
-    except AttributeError:          # another numba's internals: say nothing
-        cached = True
-    if not cached:
-        warnings.warn(f"lm_envs: compiling the batched env's controller (numba), about {COMPILE_SECONDS} s once"
-                      f"{' per install; cached after' if CACHE else ' per process (no writable cache)'}",
-                      CompileNotice, stacklevel=3)
-
-
-class CompileNotice(UserWarning):
-    """The one notice of a cold compile (filter it with warnings.simplefilter)."""
 
 
 @overload(math.fmod)
@@ -688,47 +648,6 @@ def bare_physics(H, dt, n):
             _space_step(H[i, H_SPACE], dt)
 
 
-@numba.njit(**_JIT)
-def grid_bfs(free, contact, i0, j0, goal_col):
-    """lm_envs.obstacles' grid search: breadth first from (i0, j0) over ``free`` cells to
-    the first cell of ``goal_col`` in a ``contact`` row; moves one row up or down, and
-    from a contact row also to the neighbouring columns into contact rows (in that
-    order). Returns the (row, col) cells of the path, or an empty (0, 2) array."""
-    rows, cols = free.shape
-    parent = np.full(rows * cols, -2, dtype=np.int64)          # -2: unseen, -1: the start
-    queue = np.empty(rows * cols, dtype=np.int64)
-    head, tail = 0, 1
-    queue[0] = i0 * cols + j0
-    parent[i0 * cols + j0] = -1
-    moves = np.empty((8, 2), dtype=np.int64)
-    while head < tail:
-        cur = queue[head]
-        head += 1
-        i, j = cur // cols, cur % cols
-        if j == goal_col and contact[i]:
-            n = 0
-            c = cur
-            while c != -1:
-                n += 1
-                c = parent[c]
-            out = np.empty((n, 2), dtype=np.int64)
-            c = cur
-            for k in range(n - 1, -1, -1):
-                out[k, 0], out[k, 1] = c // cols, c % cols
-                c = parent[c]
-            return out
-        moves[0, 0], moves[0, 1] = i + 1, j
-        moves[1, 0], moves[1, 1] = i - 1, j
-        m = 2
-        if contact[i]:
-            for dj in (-1, 1):
-                for di in (-1, 0, 1):
-                    moves[m, 0], moves[m, 1] = i + di, j + dj
-                    m += 1
-        for k in range(m):
-            a, b = moves[k, 0], moves[k, 1]
-            if 0 <= a < rows and 0 <= b < cols and free[a, b] and (b == j or contact[a]) and parent[a * cols + b] == -2:
-                parent[a * cols + b] = cur
-                queue[tail] = a * cols + b
-                tail += 1
-    return np.empty((0, 2), dtype=np.int64)
+def tell_if_cold() -> None:
+    """The one notice of a cold compile of :func:`step_batch` (lm_envs._jit)."""
+    _jit.tell_if_cold(step_batch)

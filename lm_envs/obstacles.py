@@ -259,11 +259,11 @@ def grid_path(model: RobotModel, circles: Sequence[tuple[float, float, float]], 
 def _breadth_first(free: np.ndarray, contact: np.ndarray, start: tuple[int, int], goal_col: int) -> list | None:
     """Cells from ``start`` to the first cell of ``goal_col`` in a contact row, breadth
     first. Moves: one row up or down; from a contact row also to the neighbouring
-    columns, into contact rows. Compiled (:func:`lm_envs._kernel.grid_bfs`: it runs at
+    columns, into contact rows. Compiled (:func:`lm_envs._grid.grid_bfs`: it runs at
     every reset of an obstacle env); the numba import waits for the first obstacle task."""
-    from lm_envs import _kernel
+    from lm_envs import _grid
 
-    path = _kernel.grid_bfs(np.ascontiguousarray(free, dtype=np.bool_), np.ascontiguousarray(contact, dtype=np.bool_),
+    path = _grid.grid_bfs(np.ascontiguousarray(free, dtype=np.bool_), np.ascontiguousarray(contact, dtype=np.bool_),
                             int(start[0]), int(start[1]), int(goal_col))
     return None if len(path) == 0 else [(int(i), int(j)) for i, j in path]
 
