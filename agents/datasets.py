@@ -194,3 +194,40 @@ def dataset_info(dataset: Any) -> dict[str, Any]:
     if not isinstance(info, dict):
         raise ValueError(f"{dataset.spec.dataset_id} has no lm_envs metadata (not recorded by agents.datasets)")
     return info
+
+
+def transitions(dataset: Any) -> dict[str, np.ndarray]:
+    """The dataset's steps as aligned transition arrays: row t of episode k holds its
+    observation, the action taken there, the reward, the next observation and whether
+    the step ended the episode by termination or by the time limit. Each episode
+    contributes its N actions and the N + 1 observations around them (an episode's
+    last observation is a ``next_observation`` only); no row mixes two episodes, which
+    a plain concatenation of N + 1 observations with N actions would (d3rlpy 2.8's
+    ``get_minari`` shifts episode k by k steps so)."""
+    obs, act, rew, nxt, term, trunc = [], [], [], [], [], []
+    for ep in dataset.iterate_episodes():
+        o = np.asarray(ep.observations)
+        n = len(ep.actions)
+        if len(o) != n + 1:
+            raise ValueError(f"episode {ep.id} has {len(o)} observations for {n} actions (N + 1 expected)")
+        obs.append(o[:-1])
+        nxt.append(o[1:])
+        act.append(np.asarray(ep.actions))
+        rew.append(np.asarray(ep.rewards, dtype=np.float64))
+        term.append(np.asarray(ep.terminations, dtype=bool))
+        trunc.append(np.asarray(ep.truncations, dtype=bool))
+    cat = np.concatenate
+    return {"observations": cat(obs), "actions": cat(act), "rewards": cat(rew), "next_observations": cat(nxt),
+            "terminals": cat(term), "timeouts": cat(trunc)}
+
+
+def to_d3rlpy(dataset: Any) -> Any:
+    """The dataset as a d3rlpy ``MDPDataset`` (the ``offline`` extra), built from
+    :func:`transitions`: every episode ends on its own last step (terminal or timeout),
+    so d3rlpy's episodes are the recorded ones."""
+    d3rlpy = require("d3rlpy", "offline", "offline RL datasets")
+    t = transitions(dataset)
+    timeouts = t["timeouts"] & ~t["terminals"]
+    return d3rlpy.dataset.MDPDataset(observations=t["observations"], actions=t["actions"],
+                                     rewards=t["rewards"], terminals=t["terminals"].astype(np.float32),
+                                     timeouts=timeouts.astype(np.float32))

@@ -10,8 +10,10 @@ from __future__ import annotations
 import importlib
 from types import ModuleType
 
-EXTRAS = {"train": ("torch", "stable_baselines3", "yaml", "matplotlib"),
-          "demos": ("minari",), "video": ("imageio",), "sweep": ("ray", "optuna"), "plan": ("ompl",)}
+EXTRAS = {"agent": ("torch", "stable_baselines3", "safetensors"), "demo": ("torch", "imageio"),
+          "train": ("torch", "stable_baselines3", "yaml", "matplotlib"),
+          "demos": ("minari",), "video": ("imageio", "moviepy"), "sweep": ("ray", "optuna"), "plan": ("ompl",),
+          "offline": ("d3rlpy",), "docs": ("sphinx",)}
 
 
 def require(module: str, extra: str, what: str) -> ModuleType:

@@ -71,3 +71,40 @@ def test_bad_dataset_specs_raise():
         DatasetSpec("LMRobot-R1-v0", "dynamic", control="mode")
     with pytest.raises(ValueError, match="method"):
         DatasetSpec("LMRobot-R1-v0", "plan")
+
+
+def test_transitions_are_aligned_with_the_env_replay(minari_dir):
+    """Row t of episode k: the observation at t, the action taken there, the observation
+    after it, as the env replays them; an episode's last observation never starts a row."""
+    from agents.datasets import DatasetSpec, record, transitions
+
+    spec = DatasetSpec("LMRobot-R2-v0", "feedback", "medium", episodes=3, max_episode_steps=25)
+    record(spec, log=None)
+    ds = minari.load_dataset(spec.dataset_id)
+    t = transitions(ds)
+    env = ds.recover_environment()
+    row = 0
+    for k, ep in enumerate(ds.iterate_episodes()):
+        obs, _ = env.reset(seed=spec.seed0 + k)
+        for a in ep.actions:
+            assert np.array_equal(t["observations"][row], obs) and np.array_equal(t["actions"][row], a)
+            obs, r, term, trunc, _ = env.step(a)
+            assert np.array_equal(t["next_observations"][row], obs) and t["rewards"][row] == r
+            assert t["terminals"][row] == term and t["timeouts"][row] == trunc
+            row += 1
+        assert t["terminals"][row - 1] or t["timeouts"][row - 1]
+    assert row == len(t["observations"]) == ds.total_steps
+
+
+def test_d3rlpy_gets_the_recorded_episodes(minari_dir):
+    d3rlpy = pytest.importorskip("d3rlpy")
+    from agents.datasets import DatasetSpec, record, to_d3rlpy
+
+    spec = DatasetSpec("LMRobot-R1-v0", "feedback", "expert", episodes=3, max_episode_steps=60)
+    record(spec, log=None)
+    ds = minari.load_dataset(spec.dataset_id)
+    mdp = to_d3rlpy(ds)
+    assert isinstance(mdp, d3rlpy.dataset.ReplayBuffer) and len(mdp.episodes) == 3
+    for ep, rec in zip(mdp.episodes, ds.iterate_episodes()):
+        assert np.array_equal(ep.observations, np.asarray(rec.observations)[:-1])
+        assert np.array_equal(ep.actions, rec.actions)
