@@ -19,6 +19,7 @@ Conventions (paper Sec. 2 with the corrections of ERRATA.md):
 from __future__ import annotations
 
 import math
+from numbers import Integral
 from dataclasses import dataclass
 from enum import IntEnum
 
@@ -188,10 +189,10 @@ class RobotModel:
         m = None
         if isinstance(mode, str):
             m = Mode.__members__.get(mode.upper())
-        elif not isinstance(mode, bool):
+        elif isinstance(mode, Integral) and not isinstance(mode, bool):
             try:
                 m = Mode(int(mode))
-            except (TypeError, ValueError):
+            except ValueError:
                 m = None
         if m is None or m not in self.modes:
             raise ValueError(
