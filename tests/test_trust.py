@@ -203,6 +203,8 @@ def _bad_physics(st: dict) -> dict:
         "other mu": _edit(st, ("physics", "params", "mu"), 0.1),
         "other physics_hz": _edit(_edit(st, ("physics", "params", "physics_hz"), 480), ("physics", "dt"), 1 / 480),
         "FREE with a contact phase": {**st, "mode": "FREE", "phase": "CONTACT"},
+        "mode inf": {**st, "mode": float("inf")},
+        "mode 1.5": {**st, "mode": 1.5},
         "elapsed_steps 10**30": {**st, "elapsed_steps": 10 ** 30},
         "circles dropped": {k: v for k, v in st.items() if k != "obstacles"},
         "named velocity 1e300": {k: v for k, v in {**st, "xi_dot": 1e300}.items() if k != "physics"},
