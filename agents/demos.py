@@ -13,7 +13,6 @@ import gymnasium as gym
 import numpy as np
 
 from lm_envs.extras import require
-from lm_envs.observation import robot_name
 
 DEMO_SEED0 = 1_000_000      # task set 10: apart from the evaluation task sets
 

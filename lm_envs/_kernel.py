@@ -28,8 +28,6 @@ Python code needs it (reset, ``call``, rendering).
 from __future__ import annotations
 
 import math
-import os
-import warnings
 
 import numpy as np
 

@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import functools
 import math
-from collections import deque
 from dataclasses import dataclass
 from numbers import Real
 from typing import Any, Mapping, Sequence

@@ -12,7 +12,6 @@ for bit, in all three autoreset modes (``tests/test_vector.py``).
 """
 from __future__ import annotations
 
-import math
 import weakref
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any, Sequence

@@ -319,7 +319,6 @@ def test_warm_start_keeps_the_cloned_actor_during_critic_warmup(demos, tmp_path)
     keeps the run's options and continues its CSV log."""
     import torch
     from stable_baselines3 import PPO
-    from stable_baselines3.common.policies import ActorCriticPolicy
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
     from agents.bc import behaviour_clone, save_bc

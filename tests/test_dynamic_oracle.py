@@ -8,7 +8,7 @@ import pytest
 import lm_envs  # noqa: F401
 from baselines import DynamicOracle, make_oracle, oracle_env_kwargs
 from baselines import dynamic as DY
-from baselines.dynamics import arm_dynamics, env_dynamics, extreme
+from baselines.dynamics import env_dynamics, extreme
 from lm_envs import RobotModel, RobotParams
 from lm_envs.observation import decode_observation
 from lm_envs.robot import Mode

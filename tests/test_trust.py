@@ -4,7 +4,6 @@ code. Cases that crashed the interpreter before run in subprocesses and assert t
 exit status."""
 import copy
 import json
-import math
 import os
 import pickle
 import subprocess

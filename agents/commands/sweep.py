@@ -22,7 +22,7 @@ import lm_envs  # noqa: F401
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("sweep", help="the sweep file (YAML; format: agents/sweep.py)")
+    ap.add_argument("sweep", help="the sweep file (YAML; format: agents/sweep/__init__.py)")
     ap.add_argument("--address", default=None, help="an existing Ray cluster (default: start Ray on this machine)")
     ap.add_argument("--resume", action="store_true", help="continue the sweep in its output folder")
     ap.add_argument("--max-concurrent", type=int, default=None, help="trials at once (default: as CPUs allow)")

@@ -1,0 +1,269 @@
+"""The sweep file: its schema, validation and the trials it expands to (agents.sweep)."""
+from __future__ import annotations
+
+import itertools
+import os
+import re
+from dataclasses import dataclass, field
+from typing import Any
+
+
+from lm_envs.extras import require
+
+TRAINERS = ("ppo", "ppo_bc", "bc")
+TOP_KEYS = {"name", "out", "envs", "algorithms", "seeds", "train", "search", "evaluation", "resources"}
+ALGO_KEYS = {"name", "trainer", "timesteps", "hyperparams", "bc", "warmstart_std", "critic_warmup", "no_curriculum",
+             "controls"}
+CLONING = ("ppo_bc", "bc")      # trainers that clone the (mode-control) feedback oracle
+EVAL_KEYS = {"oracles", "random", "tasks", "task_set", "sampled", "max_steps"}
+RESOURCE_KEYS = {"cpu", "gpu"}
+OPTUNA_KEYS = {"num_samples", "space", "metric", "mode"}
+BC_KEYS = {"demos", "dagger", "dagger_episodes", "epochs", "refit_epochs", "expert"}
+DONE_FILE = "trial.json"
+
+
+# ------------------------------------------------------------------ the file
+@dataclass
+class SweepSpec:
+    """A validated sweep file (see the module docstring)."""
+
+    name: str
+    out: str
+    envs: list[dict]
+    algorithms: list[dict]
+    seeds: list[int]
+    train: dict = field(default_factory=dict)
+    search: dict = field(default_factory=dict)
+    evaluation: dict = field(default_factory=dict)
+    resources: dict = field(default_factory=lambda: {"cpu": 1})
+
+    @property
+    def root(self) -> str:
+        return os.path.abspath(os.path.join(self.out, self.name))
+
+
+def _unknown(found: set, valid: set, where: str) -> None:
+    bad = sorted(set(found) - valid)
+    if bad:
+        raise ValueError(f"{where}: unknown key(s) {bad}; valid: {sorted(valid)}")
+
+
+def load_sweep(path: str, out: str | None = None) -> SweepSpec:
+    """Read and check a sweep file; every problem raises ValueError naming it."""
+    yaml = require("yaml", "train", "reading sweep files")
+    with open(path) as fh:
+        raw = yaml.safe_load(fh) or {}
+    if not isinstance(raw, dict):
+        raise ValueError(f"{path}: a sweep file is a mapping with keys {sorted(TOP_KEYS)}")
+    _unknown(set(raw), TOP_KEYS, path)
+    for key in ("name", "envs", "algorithms", "seeds"):
+        if not raw.get(key):
+            raise ValueError(f"{path}: '{key}' is required")
+    if not re.fullmatch(r"[A-Za-z0-9_.-]+", str(raw["name"])):
+        raise ValueError(f"{path}: name {raw['name']!r} must be a plain folder name")
+    envs = []
+    for e in raw["envs"]:
+        e = {"id": e} if isinstance(e, str) else dict(e)
+        _unknown(set(e), {"id", "kwargs"}, f"{path}: envs entry {e}")
+        _check_env_id(e.get("id"), path)
+        if not isinstance(e.get("kwargs") or {}, dict):
+            raise ValueError(f"{path}: envs entry {e['id']}: kwargs must be a mapping, got {e['kwargs']!r}")
+        kwargs = dict(e.get("kwargs") or {})
+        from agents.config import CONTROLS
+        if kwargs.get("control", "mode") not in CONTROLS:
+            raise ValueError(f"{path}: envs entry {e['id']}: control={kwargs['control']!r} is not valid; choose one "
+                             f"of {list(CONTROLS)}")
+        envs.append({"id": str(e["id"]), "kwargs": kwargs})
+    algos = []
+    for a in raw["algorithms"]:
+        a = {"name": a, "trainer": a} if isinstance(a, str) else dict(a)
+        _unknown(set(a), ALGO_KEYS, f"{path}: algorithms entry {a.get('name')}")
+        a.setdefault("trainer", a.get("name"))
+        if a["trainer"] not in TRAINERS:
+            raise ValueError(f"{path}: trainer {a['trainer']!r} is not valid; choose one of {list(TRAINERS)}")
+        _unknown(set(a.get("bc") or {}), BC_KEYS, f"{path}: bc of {a['name']}")
+        steps = a.get("timesteps")
+        if isinstance(steps, dict):
+            unknown_ids = sorted(set(steps) - {e["id"] for e in envs})
+            if unknown_ids:
+                raise ValueError(f"{path}: {a['name']}: timesteps for {unknown_ids}, which are not among the envs")
+        for v in (steps.values() if isinstance(steps, dict) else [steps]):
+            if v is not None and (isinstance(v, bool) or not isinstance(v, int) or v < 1):
+                raise ValueError(f"{path}: {a['name']}: timesteps must be an int >= 1 or a mapping env id -> int, "
+                                 f"got {v!r}")
+        a["controls"] = list(a.get("controls") or (["mode"] if a["trainer"] in CLONING else ["mode", "torque"]))
+        from agents.config import CONTROLS
+        bad = [c for c in a["controls"] if c not in CONTROLS]
+        if bad:
+            raise ValueError(f"{path}: {a['name']}: controls {bad} are not valid; choose from {list(CONTROLS)}")
+        if not isinstance(a.get("hyperparams") or {}, dict):
+            raise ValueError(f"{path}: {a['name']}: hyperparams must be a mapping of PPO arguments")
+        if a["trainer"] in CLONING and a["controls"] != ["mode"]:
+            raise ValueError(f"{path}: {a['name']}: the {a['trainer']} trainer clones the mode-control oracle; "
+                             f"its controls can only be ['mode']")
+        algos.append(a)
+    pairs = [(a["name"], c) for a in algos for c in a["controls"]]
+    if len(set(pairs)) != len(pairs):
+        raise ValueError(f"{path}: two algorithms share a name and a control; names must be unique per control")
+    seeds = raw["seeds"]
+    if not (isinstance(seeds, list) and all(isinstance(s, int) and not isinstance(s, bool) and s >= 0
+                                            for s in seeds)):
+        raise ValueError(f"{path}: seeds must be a list of ints >= 0, got {seeds!r}")
+    if len(set(seeds)) != len(seeds):
+        raise ValueError(f"{path}: seeds {seeds!r} repeat a seed: two trials would write one run directory")
+    evaluation = {"oracles": ["stroke"], "random": True, "tasks": 100, "task_set": 0, "sampled": False,
+                  "max_steps": None, **(raw.get("evaluation") or {})}
+    _unknown(set(evaluation), EVAL_KEYS, f"{path}: evaluation")
+    _check_evaluation(evaluation, path)
+    search = dict(raw.get("search") or {})
+    _unknown(set(search), {"grid", "optuna"}, f"{path}: search")
+    _check_search(search, path)
+    resources = dict(raw.get("resources") or {})
+    _unknown(set(resources), RESOURCE_KEYS, f"{path}: resources")
+    for k, v in resources.items():
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not v > 0:
+            raise ValueError(f"{path}: resources {k} must be a number > 0, got {v!r}")
+    if "grid" in search and "optuna" in search:
+        raise ValueError(f"{path}: search takes a grid or an optuna space, not both")
+    if "optuna" in search and (len(envs) != 1 or len(algos) != 1):
+        raise ValueError(f"{path}: an optuna search needs exactly one env and one algorithm")
+    spec = SweepSpec(name=str(raw["name"]), out=out or raw.get("out") or "sweeps_out", envs=envs, algorithms=algos,
+                     seeds=list(seeds), train=dict(raw.get("train") or {}), search=search, evaluation=evaluation,
+                     resources={"cpu": 1, **resources})
+    trials = trial_configs(spec)
+    if not trials:
+        raise ValueError(f"{path}: no trial: no algorithm applies to any env's control")
+    for trial in trials:       # every trial must be a valid training config
+        train_config(trial)
+    return spec
+
+
+def _check_env_id(env_id: Any, path: str) -> None:
+    import gymnasium as gym
+
+    import lm_envs
+    try:
+        gym.spec(str(env_id))
+    except gym.error.Error:
+        raise ValueError(f"{path}: env id {env_id!r} is not registered; lm_envs ids: "
+                         f"{list(lm_envs.ENV_IDS + lm_envs.OBSTACLE_ENV_IDS)}") from None
+
+
+def _check_evaluation(ev: dict, path: str) -> None:
+    from baselines import ORACLE_METHODS
+
+    if not isinstance(ev["oracles"], list) or any(o not in ORACLE_METHODS for o in ev["oracles"]):
+        raise ValueError(f"{path}: evaluation oracles {ev['oracles']!r} must be a list from {list(ORACLE_METHODS)}")
+    for k in ("random", "sampled"):
+        if not isinstance(ev[k], bool):
+            raise ValueError(f"{path}: evaluation {k} must be true or false, got {ev[k]!r}")
+    for k, lo in (("tasks", 1), ("task_set", 0), ("max_steps", 1)):
+        v = ev[k]
+        if (v is not None or k != "max_steps") and (isinstance(v, bool) or not isinstance(v, int) or v < lo):
+            raise ValueError(f"{path}: evaluation {k} must be an int >= {lo}, got {v!r}")
+
+
+def _check_search(search: dict, path: str) -> None:
+    from agents.train import check_ppo_values
+
+    for key, values in (search.get("grid") or {}).items():
+        if not isinstance(values, list) or not values:
+            raise ValueError(f"{path}: search grid {key} must be a non-empty list of values, got {values!r}")
+        for v in values:
+            check_ppo_values({key: v})
+    if "optuna" in search:
+        opt = search["optuna"]
+        if not isinstance(opt, dict):
+            raise ValueError(f"{path}: search optuna must be a mapping with keys {sorted(OPTUNA_KEYS)}")
+        _unknown(set(opt), OPTUNA_KEYS, f"{path}: search optuna")
+        n = opt.get("num_samples", 4)
+        if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+            raise ValueError(f"{path}: search optuna num_samples must be an int >= 1, got {n!r}")
+
+
+def _grid_points(spec: SweepSpec) -> list[dict]:
+    grid = spec.search.get("grid") or {}
+    keys = sorted(grid)
+    return [dict(zip(keys, values)) for values in itertools.product(*(grid[k] for k in keys))] or [{}]
+
+
+def _suffix(values: dict) -> str:
+    return "".join(f"-{k}={v}" for k, v in sorted(values.items()))
+
+
+def _tag(algo: dict, point: dict, env: dict) -> str:
+    """The run tag: the algorithm, its grid point and the env kwargs (a task variant),
+    so that trials write the ``runs/<env id>/<tag>/seed<k>`` layout of train_ppo.py."""
+    return algo["name"] + _suffix(point) + _suffix(env["kwargs"])
+
+
+def _variant(env: dict) -> str:
+    """A folder name for an env id with its kwargs (a task variant)."""
+    return env["id"] + _suffix(env["kwargs"])
+
+
+def trial_configs(spec: SweepSpec) -> list[dict]:
+    """One dict per training run: envs × algorithms × grid points × seeds."""
+    out = []
+    for env, algo, point, seed in itertools.product(spec.envs, spec.algorithms, _grid_points(spec), spec.seeds):
+        if env["kwargs"].get("control", "mode") not in algo["controls"]:
+            continue
+        out.append({"root": spec.root, "variant": _variant(env), "env_id": env["id"], "env_kwargs": env["kwargs"],
+                    "algo": algo["name"], "trainer": algo["trainer"], "tag": _tag(algo, point, env), "seed": seed,
+                    "timesteps": _steps(algo, env), "overrides": {**(algo.get("hyperparams") or {}), **point},
+                    "bc": dict(algo.get("bc") or {}), "warmstart_std": float(algo.get("warmstart_std", 0.0)),
+                    "critic_warmup": algo.get("critic_warmup"), "no_curriculum": bool(algo.get("no_curriculum",
+                                                                                              algo["trainer"] == "ppo_bc")),
+                    "train": dict(spec.train)})
+    return out
+
+
+def _steps(algo: dict, env: dict) -> int | None:
+    steps = algo.get("timesteps")
+    return steps.get(env["id"]) if isinstance(steps, dict) else steps
+
+
+def select(trials: list[dict], only: dict[str, list[str]] | None) -> list[dict]:
+    """The trials matching every ``only`` filter (keys: env, algo, control, seed), e.g.
+    ``{"env": ["LMRobot-R1-v0"], "algo": ["ppo"]}``: a part of a sweep."""
+    if not only:
+        return trials
+    fields = {"env": lambda t: t["env_id"], "algo": lambda t: t["algo"],
+              "control": lambda t: t["env_kwargs"].get("control", "mode"), "seed": lambda t: str(t["seed"])}
+    bad = sorted(set(only) - set(fields))
+    if bad:
+        raise ValueError(f"--only: unknown key(s) {bad}; valid: {sorted(fields)}")
+    out = [t for t in trials if all(fields[k](t) in set(v) for k, v in only.items())]
+    if not out:
+        raise ValueError(f"--only {only} selects no trial")
+    return out
+
+
+def run_dir_of(trial: dict) -> str:
+    """``<sweep>/runs/<env id>/<tag>/seed<k>``: the layout of train_ppo.py."""
+    return os.path.join(trial["root"], "runs", trial["env_id"], trial["tag"], f"seed{trial['seed']}")
+
+
+def train_config(trial: dict, resume: bool = False, timesteps: int | None = None) -> Any:
+    """The :class:`agents.train.TrainConfig` of a trial (checked; a bc trial's config
+    is checked for its env and hyperparameters too)."""
+    from agents.train import TrainConfig
+
+    extra = dict(trial["train"])
+    extra.pop("progress_bar", None)
+    if trial["critic_warmup"] is not None:
+        extra["critic_warmup"] = int(trial["critic_warmup"])
+    try:
+        cfg = TrainConfig(env_id=trial["env_id"], env_kwargs=dict(trial["env_kwargs"]), seed=trial["seed"],
+                          timesteps=timesteps or trial["timesteps"], out=os.path.join(trial["root"], "runs"),
+                          tag=trial["tag"], overrides={} if resume else dict(trial["overrides"]), resume=resume,
+                          no_curriculum=trial["no_curriculum"], warmstart_std=trial["warmstart_std"],
+                          progress_bar=False, **extra)
+    except TypeError as err:
+        raise ValueError(f"train: {err} (valid: the fields of agents.train.TrainConfig)") from None
+    if not resume:
+        cfg.check()
+    return cfg
+
+
+# --------------------------------------------------------------- the trials
