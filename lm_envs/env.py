@@ -32,6 +32,7 @@ EFFORT_WEIGHT = 0.005    # penalty per step of mean (tau/tau_max)^2 summed over 
 DEFAULT_TOLERANCE = 0.02            # [m] success: every slider this close to its goal ...
 DEFAULT_VELOCITY_TOLERANCE = 0.01   # [m/s] ... and slower than this
 SLIP_EVENT = 1.0e-3      # [m] a step whose foot slip exceeds this is a slip event (info["slip_event"])
+FLOAT32_MAX = float(np.finfo(np.float32).max)   # the observation's dtype: a state beyond it is a divergence
 
 REWARD_KWARGS = ("progress_weight", "success_bonus", "slip_weight", "effort_weight", "collision_weight")
 VALID_KWARGS = ("control", "obs_format", "params", "render_mode", "goal_range", "start_range",
@@ -69,15 +70,6 @@ def action_array(action: Any, shape: tuple[int, ...], who: str) -> np.ndarray:
     if a.shape != shape:
         raise ValueError(f"action has shape {a.shape}; {who} expects {shape}")
     return a
-
-
-def _finite32(values: list[float]) -> np.ndarray:
-    """An observation as float32; a value that overflows float32 raises (no inf leaves an env)."""
-    arr = np.array(values, dtype=np.float32)
-    if not np.isfinite(arr).all():
-        raise RuntimeError(f"physics diverged: the observation {values} overflows float32; please report the seed "
-                           f"and actions")
-    return arr
 
 
 def _finite_pair(value: Any, name: str) -> tuple[float, float]:
@@ -456,8 +448,11 @@ class LMRobotEnv(gym.Env):
     def _obs(self):
         s = self._scene.read()
         for v in s.values():
-            if not math.isfinite(v):
-                raise RuntimeError(f"physics diverged (non-finite state {s}); please report the seed and actions")
+            # NaN fails both comparisons; beyond FLOAT32_MAX the float32 observation would hold inf
+            # (the other fields are bounded: angles, goals and circles within 100 m)
+            if not -FLOAT32_MAX < v < FLOAT32_MAX:
+                raise RuntimeError(f"physics diverged (state {s} is not finite in float32); please report the seed "
+                                   f"and actions")
         self._state_now = s
         th1, th2 = s["theta1"], s["theta2"]
         h = self.model.foot_height(th1, th2)
@@ -471,8 +466,8 @@ class LMRobotEnv(gym.Env):
         if self.obs_format == "flat":
             vals += goal
             vals += [g - x for g, x in zip(goal, pos)]
-            return _finite32(vals + extra)
-        return {"observation": _finite32(vals + extra),
+            return np.array(vals + extra, dtype=np.float32)
+        return {"observation": np.array(vals + extra, dtype=np.float32),
                 "achieved_goal": np.array(pos, dtype=np.float32),
                 "desired_goal": np.array(goal, dtype=np.float32)}
 
