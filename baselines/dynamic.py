@@ -133,6 +133,35 @@ REFILL_LEAD = 2           # refill steps a contact-ended stroke's braking keeps 
 UNLOAD_STEP = 1.0         # [N] largest drop of the normal force from one stroke step to the next (_limit_unload)
 
 
+@dataclass(frozen=True)
+class DynamicConfig:
+    """The executor's refill knobs (module docstring; defaults: the module constants of
+    the same names). ``make_oracle(env, "dynamic", config=DynamicConfig(...))`` and
+    :func:`fly_stroke` take one; tests vary them here instead of patching the module.
+
+    Args:
+        refill_floor: [m] penetration kept above the next step's drift at REFILL_FLOOR_RATE.
+        refill_floor_low: [m] the smallest such floor (slow strokes).
+        refill_floor_rate: [rad/s] the link-1 rate at which the floor is refill_floor.
+        refill_share: share of the stroke's s'' and cone slack in a refill step, in (0, 1].
+        refill_lead: refill steps of braking reserve of a contact-ended stroke, >= 0.
+    """
+
+    refill_floor: float = REFILL_FLOOR
+    refill_floor_low: float = REFILL_FLOOR_LOW
+    refill_floor_rate: float = REFILL_FLOOR_RATE
+    refill_share: float = REFILL_SHARE
+    refill_lead: int = REFILL_LEAD
+
+    def __post_init__(self) -> None:
+        if not (self.refill_floor >= 0 and self.refill_floor_low >= 0 and self.refill_floor_rate > 0):
+            raise ValueError("DynamicConfig: refill_floor and refill_floor_low must be >= 0, refill_floor_rate > 0")
+        if not 0.0 < self.refill_share <= 1.0:
+            raise ValueError(f"DynamicConfig.refill_share must lie in (0, 1], got {self.refill_share!r}")
+        if isinstance(self.refill_lead, bool) or not isinstance(self.refill_lead, int) or self.refill_lead < 0:
+            raise ValueError(f"DynamicConfig.refill_lead must be an int >= 0, got {self.refill_lead!r}")
+
+
 def _side(model: RobotModel, th1: float) -> int:
     """0 for the side with the foot ahead (theta1 < pi/2), 1 behind."""
     return 0 if th1 < 0.5 * math.pi else 1
@@ -1026,8 +1055,9 @@ class DynamicExecutor:
     each stroke and swing from the measured state. ``act`` maps decoded observation
     fields to a torque-control action."""
 
-    def __init__(self, planner: DynamicPlanner, hold_tolerance: float):
+    def __init__(self, planner: DynamicPlanner, hold_tolerance: float, config: DynamicConfig | None = None):
         self.planner = planner
+        self.config = config or DynamicConfig()
         self.model = planner.model
         self.hold = hold_tolerance
         p = self.model.params
@@ -1197,9 +1227,9 @@ class DynamicExecutor:
         refill = self._penetration_runs_out(f, table, s, v)
         if refill:
             self.report.refills += 1
-            u *= REFILL_SHARE
+            u *= self.config.refill_share
         s_mid = table.clamp(s + 0.5 * v * self.dt)
-        t1, t2, _ = table.torques(s_mid, u, REFILL_SHARE * CONE_SLACK if refill else CONE_SLACK)
+        t1, t2, _ = table.torques(s_mid, u, self.config.refill_share * CONE_SLACK if refill else CONE_SLACK)
         if not refill:
             t1, t2 = self._limit_unload(table, s_mid, t1, t2)
         return self._action(t1, t2, seg.mode)
@@ -1223,9 +1253,10 @@ class DynamicExecutor:
         """REFILL_LEAD steps of braking reserve [s] while the rest of the stroke spends
         more penetration than the foot has (a refill is still to come, and it may fall
         in the braking), else 0."""
-        if f["contact"] < 0.5 or table.stroke_drift(s, v, s1) <= -f["foot_height"] - REFILL_FLOOR:
+        c = self.config
+        if f["contact"] < 0.5 or table.stroke_drift(s, v, s1) <= -f["foot_height"] - c.refill_floor:
             return 0.0
-        return REFILL_LEAD * (1.0 - REFILL_SHARE) * self.dt
+        return c.refill_lead * (1.0 - c.refill_share) * self.dt
 
     def _penetration_runs_out(self, f: Mapping[str, float], table: LeafTable, s: float, v: float) -> bool:
         """The foot's penetration may end within the next step at the stroke's fastest
@@ -1235,7 +1266,8 @@ class DynamicExecutor:
         lo, hi = table.bounds(s)
         w_next = (abs(v) + max(-lo, hi) * self.dt) / self.model.leaf_s_rate(f["theta1"])
         drift = penetration_drift(self.model, f["theta1"], w_next)
-        floor = max(REFILL_FLOOR_LOW, REFILL_FLOOR * abs(v) / self.model.leaf_s_rate(f["theta1"]) / REFILL_FLOOR_RATE)
+        c = self.config
+        floor = max(c.refill_floor_low, c.refill_floor * abs(v) / self.model.leaf_s_rate(f["theta1"]) / c.refill_floor_rate)
         return drift > REFILL_MIN_DRIFT and -f["foot_height"] < REFILL_MARGIN * drift + floor
 
     def _land(self, f: Mapping[str, float]) -> None:
@@ -1342,7 +1374,8 @@ class StrokeRun:
 
 
 def fly_stroke(env: Any, mode: Mode | int | str, th_a: float, th_b: float, speed_tol: float = 0.01,
-               max_steps: int = 400, seed: int = 0, brake_end: bool = False, coast: float = 0.0) -> StrokeRun:
+               max_steps: int = 400, seed: int = 0, brake_end: bool = False, coast: float = 0.0,
+               config: DynamicConfig | None = None) -> StrokeRun:
     """Reset a ``control="torque"`` env at rest with theta1 = th_a (sliders at 0) and fly
     the contact stroke to th_b in ``mode`` with the dynamic oracle's stroke control
     (the executor's own code path, the stroke its last segment). Contact-ended: done
@@ -1365,7 +1398,7 @@ def fly_stroke(env: Any, mode: Mode | int | str, th_a: float, th_b: float, speed
     goal = {k: c * d_delta for k, c in zip(("xi", "alpha"), (dx, da)) if k in model.sliders}
     start = {"theta1": th_a, **{k: 0.0 for k in model.sliders}}
     obs, _ = env.reset(seed=seed, options={"start": start, "goal": goal})
-    ex = DynamicExecutor(DynamicPlanner(model), 0.0)
+    ex = DynamicExecutor(DynamicPlanner(model), 0.0, config)
     f = {k: float(v) for k, v in decode_observation(model, obs).items()}
     seg = Stroke(mode, th_a, th_b, d_delta, 0.0, brake_end and ex.planner.travels[mode] is not None, coast)
     ex.begin(f, seg, final=True)

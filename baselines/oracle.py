@@ -27,7 +27,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from baselines.dynamic import DynamicExecutor, DynamicPlanner, DynamicReport
+from baselines.dynamic import DynamicConfig, DynamicExecutor, DynamicPlanner, DynamicReport
 from baselines.executor import HOLD_TOLERANCE, SWITCH_TOL, Executor, FeedbackExecutor
 from baselines.geometric import GeometricPlanner
 from baselines.planner import SIZINGS, KinematicPlanner
@@ -230,12 +230,13 @@ class DynamicOracle(BatchedOracle):
     ``reports`` gives each executor's :class:`baselines.dynamic.DynamicReport` of its
     current episode."""
 
-    def __init__(self, model: RobotModel, tolerance: float = DEFAULT_TOLERANCE):
+    def __init__(self, model: RobotModel, tolerance: float = DEFAULT_TOLERANCE, config: DynamicConfig | None = None):
         super().__init__(model, "dynamic", tolerance)
         self.planner = DynamicPlanner(model)
+        self.config = config or DynamicConfig()
 
     def _executor(self) -> DynamicExecutor:
-        return DynamicExecutor(self.planner, self.hold_tolerance)
+        return DynamicExecutor(self.planner, self.hold_tolerance, self.config)
 
     @property
     def plan_times(self) -> list[float]:
@@ -288,7 +289,8 @@ def env_facts(env: Any) -> tuple[RobotModel, float, str, tuple]:
                      f"vector env or an SB3 VecEnv of LMRobot envs")
 
 
-def make_oracle(env: Any, method: str = "stroke", sizing: str = "exact") -> BatchedOracle:
+def make_oracle(env: Any, method: str = "stroke", sizing: str = "exact", config: DynamicConfig | None = None
+                ) -> BatchedOracle:
     """The oracle ``method`` (one of ``ORACLE_METHODS``) for an env id
     ('LMRobot-R3-v0', 'R3'), an env, a Gymnasium vector env or an SB3 VecEnv: it
     uses that env's ``RobotParams`` and success tolerance (an id: its registered
@@ -298,20 +300,23 @@ def make_oracle(env: Any, method: str = "stroke", sizing: str = "exact") -> Batc
     always the raw env's action space (not an agent wrapper's). An env id with the
     dynamic oracle is taken in torque control (``oracle_env_kwargs``).
     The oracle checks each observation: one of another layout (with or without the
-    obstacle slots of the env it was made for) or with NaN / inf raises ValueError."""
-    oracle = _make_oracle(env, method, sizing)
+    obstacle slots of the env it was made for) or with NaN / inf raises ValueError.
+    ``config``: the dynamic oracle's :class:`baselines.dynamic.DynamicConfig`."""
+    if config is not None and method != "dynamic":
+        raise ValueError(f"config is the dynamic oracle's (baselines.dynamic.DynamicConfig), not the {method} oracle's")
+    oracle = _make_oracle(env, method, sizing, config)
     oracle.obstacles = env_obstacles(env)
     return oracle
 
 
-def _make_oracle(env: Any, method: str = "stroke", sizing: str = "exact") -> BatchedOracle:
+def _make_oracle(env: Any, method: str, sizing: str, config: DynamicConfig | None) -> BatchedOracle:
     if method not in ORACLE_METHODS:
         raise ValueError(f"method={method!r} is not valid; choose one of {list(ORACLE_METHODS)}")
     model, tolerance, control, shape = env_facts(env)
     if method == "dynamic":
         if isinstance(env, str):         # an id: the oracle's env is made with oracle_env_kwargs
             control, shape = "torque", None
-        return _dynamic_oracle(model, tolerance, control, shape)
+        return _dynamic_oracle(model, tolerance, control, shape, config)
     if control != "mode":
         raise ValueError(f"the {method} oracle acts through contact-mode actions: make the env with "
                          f"control='mode' (got control={control!r}), or use method='dynamic' in torque control")
@@ -324,7 +329,8 @@ def _make_oracle(env: Any, method: str = "stroke", sizing: str = "exact") -> Bat
     return OraclePolicy(model, method, sizing, tolerance)
 
 
-def _dynamic_oracle(model: RobotModel, tolerance: float, control: str, shape: Any) -> DynamicOracle:
+def _dynamic_oracle(model: RobotModel, tolerance: float, control: str, shape: Any,
+                    config: DynamicConfig | None = None) -> DynamicOracle:
     if control != "torque":
         raise ValueError("the dynamic oracle flies time-optimal torque profiles, which the mode controller's "
                          "velocity loop cannot: make the env with control='torque' (e.g. "
@@ -333,4 +339,4 @@ def _dynamic_oracle(model: RobotModel, tolerance: float, control: str, shape: An
     if shape is not None and tuple(shape) != (n_torque,):
         raise ValueError(f"the dynamic oracle acts through the env's own torque actions of shape ({n_torque},), "
                          f"but this env takes {tuple(shape)} (an agent wrapper?): give it the unwrapped env")
-    return DynamicOracle(model, tolerance)
+    return DynamicOracle(model, tolerance, config)

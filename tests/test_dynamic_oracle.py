@@ -147,15 +147,14 @@ def test_a_stroke_spends_its_penetration_as_predicted(robot, mode):
 
 
 @pytest.mark.parametrize("share,slips", [(None, 0), (1.0, 1)])
-def test_refill_steps_keep_the_contact_loss_of_a_long_stroke_harmless(monkeypatch, share, slips):
+def test_refill_steps_keep_the_contact_loss_of_a_long_stroke_harmless(share, slips):
     """A long R1 stroke spends the penetration the reset gives (0.1 mm, the collision
     slop); where it ends the contact is gone for a substep. Flown at REFILL_SHARE of its
     s'' there, that loss slides the foot < 1 mm and refills (no slip event); at the
     full s'' (share 1) it is a slip event."""
-    if share is not None:
-        monkeypatch.setattr(DY, "REFILL_SHARE", share)
+    config = DY.DynamicConfig() if share is None else DY.DynamicConfig(refill_share=share)
     env = gym.make("LMRobot-R1-v0", control="torque")
-    run = DY.fly_stroke(env, Mode.LOCOMOTION, 0.45, 1.25, brake_end=True)
+    run = DY.fly_stroke(env, Mode.LOCOMOTION, 0.45, 1.25, brake_end=True, config=config)
     assert run.slip_events == slips, run
 
 
@@ -199,16 +198,14 @@ def test_a_stroke_in_pymunk_takes_its_time_optimal_duration(robot, mode):
 
 
 @pytest.mark.parametrize("floor", ["rate", "flat"])
-def test_a_slow_stroke_on_a_shallow_contact_refills_briefly(monkeypatch, floor):
+def test_a_slow_stroke_on_a_shallow_contact_refills_briefly(floor):
     """R1 reset(seed=6): the stroke after the first swing starts on ~10 um of
     penetration and slowly (the drift ~0.1 um a step). The refill floor scales with the
     link rate (REFILL_FLOOR_RATE): 6 refill steps at a fifth of the force; a flat 8 um
     floor flew 26, and the episode took 6.3 s instead of its 4.4 s plan."""
-    if floor == "flat":
-        monkeypatch.setattr(DY, "REFILL_FLOOR_LOW", DY.REFILL_FLOOR)
-        monkeypatch.setattr(DY, "REFILL_FLOOR", 0.0)
+    flat = DY.DynamicConfig(refill_floor_low=DY.REFILL_FLOOR, refill_floor=0.0)
     env = gym.make("LMRobot-R1-v0", control="torque")
-    oracle = make_oracle(env, "dynamic")
+    oracle = make_oracle(env, "dynamic", config=flat if floor == "flat" else None)
     obs, _ = env.reset(seed=6)
     for k in range(env.spec.max_episode_steps):
         obs, _, term, trunc, info = env.step(oracle.predict(obs)[0])
@@ -223,18 +220,26 @@ def test_a_slow_stroke_on_a_shallow_contact_refills_briefly(monkeypatch, floor):
 @pytest.mark.parametrize("robot,mode,th_a,th_b", [("R1", Mode.LOCOMOTION, 0.45, 1.25),
                                                  ("R2", Mode.MANIPULATION, 0.45, 1.25),
                                                  ("R3", Mode.LOCO_MANIP, 2.75, 1.85)])
-def test_a_refill_in_the_braking_does_not_overshoot(monkeypatch, robot, mode, th_a, th_b):
+def test_a_refill_in_the_braking_does_not_overshoot(robot, mode, th_a, th_b):
     """The long strokes whose refill steps fall in their braking: with the reserve
     (REFILL_LEAD) within 6 % of rest_to_rest (measured 3-5 %); without it the refills
     leave them above the braking curve, they overshoot their end and come back, three
     steps later (measured 7-10 %)."""
     env = gym.make(f"LMRobot-{robot}-v0", control="torque")
     with_lead = DY.fly_stroke(env, mode, th_a, th_b)
-    monkeypatch.setattr(DY, "REFILL_LEAD", 0)
-    without = DY.fly_stroke(env, mode, th_a, th_b)
+    without = DY.fly_stroke(env, mode, th_a, th_b, config=DY.DynamicConfig(refill_lead=0))
     assert with_lead.duration <= 1.06 * with_lead.planned, with_lead
     assert with_lead.duration <= without.duration - 0.25, (with_lead, without)
     assert with_lead.slip_events == 0
+
+
+def test_dynamic_config_is_validated_and_only_the_dynamic_oracle_takes_one():
+    with pytest.raises(ValueError, match="refill_share"):
+        DY.DynamicConfig(refill_share=0.0)
+    with pytest.raises(ValueError, match="refill_lead"):
+        DY.DynamicConfig(refill_lead=-1)
+    with pytest.raises(ValueError, match="dynamic oracle"):
+        make_oracle("LMRobot-R1-v0", "stroke", config=DY.DynamicConfig())
 
 
 def test_planner_uses_loco_manip_where_it_pays():
