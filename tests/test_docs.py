@@ -1,5 +1,6 @@
 """The documentation site builds with warnings as errors, its internal links resolve,
 and the code of the getting-started page and the README's quick start runs."""
+import importlib.util
 import os
 import re
 import subprocess
@@ -23,9 +24,11 @@ class _Links(HTMLParser):
 
 
 def test_docs_build_without_warnings_and_internal_links_resolve(tmp_path):
-    pytest.importorskip("sphinx")
-    pytest.importorskip("myst_parser")
-    pytest.importorskip("furo")
+    # found, not imported: the build runs in its own process, and an import here could meet
+    # a module lock that an earlier test's KeyboardInterrupt left broken in this worker
+    for name in ("sphinx", "myst_parser", "furo"):
+        if importlib.util.find_spec(name) is None:
+            pytest.skip(f"{name} is not installed (the docs extra)")
     out = tmp_path / "html"
     res = subprocess.run([sys.executable, "-m", "sphinx", "-W", "--keep-going", "-b", "html", "-q",
                           os.path.join(ROOT, "docs"), str(out), "-d", str(tmp_path / "doctrees")],
