@@ -4,6 +4,8 @@ rl_zoo3 and :func:`agents.train.train` use it); :class:`CriticWarmup` is added b
 ``train`` for runs warm-started from a clone."""
 from __future__ import annotations
 
+from typing import Any
+
 from stable_baselines3.common.callbacks import BaseCallback
 
 
@@ -16,8 +18,9 @@ class GoalCurriculum(BaseCallback):
     is >= ``threshold``, the upper bound grows by ``step`` until it reaches
     ``final`` (the default tasks' 2.0 m). Only the training envs change
     (``env.set_goal_range``); evaluation always runs on the default tasks. The
-    level is logged as ``curriculum/goal_max``. On ``--resume`` it starts again
-    from ``start`` and climbs back at the agent's current success rate.
+    level is logged as ``curriculum/goal_max`` and is part of a run's saved state
+    (:meth:`state`, ``curriculum.json`` in the run directory): ``--resume`` continues
+    at the saved level (:meth:`restore`).
     """
 
     def __init__(self, start: float = 0.5, step: float = 0.25, final: float = 2.0, low: float = 0.05,
@@ -31,6 +34,19 @@ class GoalCurriculum(BaseCallback):
         self.threshold, self.min_episodes = threshold, min_episodes
         self.goal_max = start
         self._results: list[bool] = []
+
+    def state(self) -> dict[str, float]:
+        """The level to save with a run (``{"goal_max": metres}``)."""
+        return {"goal_max": float(self.goal_max)}
+
+    def restore(self, state: dict[str, Any]) -> None:
+        """Continue at a saved level (from :meth:`state`); before training starts."""
+        g = state.get("goal_max") if isinstance(state, dict) else None
+        if not (isinstance(g, (int, float)) and not isinstance(g, bool) and self.start <= g <= self.final):
+            raise ValueError(f"GoalCurriculum.restore: goal_max must be a number in [start, final] = "
+                             f"[{self.start}, {self.final}] m, got {state!r}")
+        self.goal_max = float(g)
+        self._results.clear()
 
     def _apply(self) -> None:
         self.training_env.env_method("set_goal_range", (self.low, self.goal_max))

@@ -318,10 +318,41 @@ def _callbacks(cfg: TrainConfig, hp: dict, eval_env: Any, n_envs: int, extra: li
     zoo = callbacks_from(hp["callback"])
     if cfg.no_curriculum:
         zoo = [cb for cb in zoo if not isinstance(cb, GoalCurriculum)]
+    if cfg.resume:
+        saved = saved_curriculum(run_dir)
+        for cb in zoo:
+            if isinstance(cb, GoalCurriculum) and saved is not None:
+                cb.restore(saved)
     out += zoo
     if cfg.bc_warmstart and cfg.critic_warmup > 0:
         out.append(CriticWarmup(cfg.critic_warmup))
     return out + list(extra)
+
+
+CURRICULUM_FILE = "curriculum.json"
+
+
+def saved_curriculum(run_dir: str) -> dict | None:
+    """The goal curriculum's level saved with a run: ``curriculum.json``, or for runs
+    saved before that file existed the last ``curriculum/goal_max`` in progress.csv."""
+    path = os.path.join(run_dir, CURRICULUM_FILE)
+    if os.path.exists(path):
+        with open(path) as fh:
+            return json.load(fh)
+    csv_path = os.path.join(run_dir, "progress.csv")
+    if not os.path.exists(csv_path):
+        return None
+    with open(csv_path, newline="") as fh:
+        levels = [row.get("curriculum/goal_max") for row in csv.DictReader(fh)]
+    levels = [float(v) for v in levels if v not in (None, "")]
+    return {"goal_max": levels[-1]} if levels else None
+
+
+def _save_curriculum(run_dir: str, callbacks: list) -> None:
+    for cb in callbacks:
+        if isinstance(cb, GoalCurriculum):
+            with open(os.path.join(run_dir, CURRICULUM_FILE), "w") as fh:
+                json.dump(cb.state(), fh)
 
 
 def train(cfg: TrainConfig, callbacks: list[BaseCallback] | None = None) -> TrainResult:
@@ -365,15 +396,16 @@ def train(cfg: TrainConfig, callbacks: list[BaseCallback] | None = None) -> Trai
     _STOP.clear()
     previous = ({sig: signal.signal(sig, _interrupt) for sig in (signal.SIGTERM, signal.SIGINT)}
                 if _main_thread() else {})
+    run_callbacks = _callbacks(cfg, hp, eval_env, n_envs, callbacks or [])
     try:
-        model.learn(total_timesteps=timesteps,
-                    callback=_callbacks(cfg, hp, eval_env, n_envs, callbacks or []) + [_StopOnSignal()],
+        model.learn(total_timesteps=timesteps, callback=run_callbacks + [_StopOnSignal()],
                     progress_bar=cfg.progress_bar, reset_num_timesteps=not cfg.resume)
     except KeyboardInterrupt:
         interrupted = True
         print("interrupted: saving a usable checkpoint", flush=True)
     finally:
         model.save(model_path)
+        _save_curriculum(run_dir, run_callbacks)
         if isinstance(env, VecNormalize):
             env.save(os.path.join(run_dir, "vecnormalize.pkl"))
         _write_safe_agent(run_dir, model, env, cfg, hp, limit)

@@ -103,6 +103,8 @@ def test_smoke_training_loads_and_evaluates(tmp_path):
     assert "| ppo | 1 |" in table and "oracle-normalised IQM [95 % CI]" in table and "goal direction −" in table
     # --resume continues the run: more steps, and the learning curve is extended, not restarted
     before = np.load(run / "eval" / "evaluations.npz")["timesteps"]
+    assert json.loads((run / "curriculum.json").read_text()) == {"goal_max": 0.5}
+    (run / "curriculum.json").write_text('{"goal_max": 1.25}')     # the resumed run continues at its level
     res = subprocess.run(cmd[:4] + ["--timesteps", "1024"] + cmd[6:] + ["--resume"], capture_output=True,
                          text=True, timeout=600, env=dict(os.environ, PYTHONPATH=ROOT))
     assert res.returncode == 0, res.stderr[-2000:]
@@ -111,6 +113,13 @@ def test_smoke_training_loads_and_evaluates(tmp_path):
     after = np.load(run / "eval" / "evaluations.npz")["timesteps"]
     assert len(after) > len(before) and np.array_equal(after[:len(before)], before)
     assert np.all(np.diff(after) > 0)
+    import csv
+    with open(run / "progress.csv", newline="") as fh:
+        levels = [float(r["curriculum/goal_max"]) for r in csv.DictReader(fh) if r["curriculum/goal_max"]]
+    assert levels[0] == 0.5 and levels[-1] >= 1.25
+    from agents.train import saved_curriculum
+    (run / "curriculum.json").unlink()                            # runs saved before the file: progress.csv
+    assert saved_curriculum(str(run)) == {"goal_max": levels[-1]}
 
 
 def test_interrupted_training_saves_a_usable_model(tmp_path):

@@ -191,6 +191,13 @@ def test_goal_curriculum_widens_training_goals():
         cb.on_step()
     cb.on_rollout_end()
     assert cb.goal_max == 0.75
+    # the level is saved state: a new callback continues there, a foreign level is refused
+    again = GoalCurriculum(start=0.5, step=0.25, final=0.75, verbose=0)
+    again.restore(cb.state())
+    assert again.goal_max == 0.75
+    for bad in ({"goal_max": 1.0}, {"goal_max": True}, {}, [0.6]):
+        with pytest.raises(ValueError, match="goal_max"):
+            again.restore(bad)
     env = gym.make("LMRobot-R1-v0")
     env.unwrapped.set_goal_range((0.1, 0.3))
     for seed in range(20):
