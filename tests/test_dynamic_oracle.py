@@ -8,7 +8,8 @@ import pytest
 import lm_envs  # noqa: F401
 from baselines import DynamicOracle, make_oracle, oracle_env_kwargs
 from baselines import dynamic as DY
-from baselines.dynamics import env_dynamics, extreme
+from baselines.dynamic import config as C
+from baselines.dynamics import arm_terms, env_dynamics, extreme
 from lm_envs import RobotModel, RobotParams
 from lm_envs.observation import decode_observation
 from lm_envs.robot import Mode
@@ -31,7 +32,7 @@ def test_arm_terms_equal_the_jacobian_model():
     model = RobotModel("R1", RobotParams(gravity=9.81))
     rng = np.random.default_rng(0)
     for th1, th2, w1, w2 in rng.uniform(-3, 3, (20, 4)):
-        m11, m12, m22, h1, h2 = DY.arm_terms(model, th1, th2, w1, w2)
+        m11, m12, m22, h1, h2 = arm_terms(model, th1, th2, w1, w2)
         big_m = arm_mass_matrix(model, th1, th2)[2:, 2:]
         assert np.allclose([[m11, m12], [m12, m22]], big_m, rtol=1e-12, atol=1e-15)
         # Lagrange: h = M' q' - dT/dq + G, by finite differences of the mass matrix
@@ -116,15 +117,15 @@ def test_the_stop_after_a_lift_off_holds_the_foot_up(th1):
     model = env.unwrapped.model
     obs, _ = env.reset(seed=1, options={"start": {"theta1": th1, "xi": 0.0}})
     ex = DY.DynamicExecutor(DY.DynamicPlanner(model), 0.0)
-    obs, *_ = env.step(ex._action(*ex._lift_torques(_fields(model, obs), DY.LIFT_UP), None))
+    obs, *_ = env.step(ex._action(*ex._lift_torques(_fields(model, obs), C.LIFT_UP), None))
     heights = []
-    for _ in range(DY.STOP_STEPS):
+    for _ in range(C.STOP_STEPS):
         obs, *_ = env.step(ex._stop(_fields(model, obs)))
         heights.append(_fields(model, obs)["foot_height"])
     f = _fields(model, obs)
     jy1, jy2 = model.jacobian(f["theta1"], f["theta2"])[2:]
-    assert abs(heights[-1] - DY.STOP_HEIGHT) < 2e-3, heights
-    assert min(heights) > 0.5 * DY.STOP_HEIGHT, heights
+    assert abs(heights[-1] - C.STOP_HEIGHT) < 2e-3, heights
+    assert min(heights) > 0.5 * C.STOP_HEIGHT, heights
     assert abs(jy1 * f["theta1_dot"] + jy2 * f["theta2_dot"]) < 0.05
 
 
@@ -203,7 +204,7 @@ def test_a_slow_stroke_on_a_shallow_contact_refills_briefly(floor):
     penetration and slowly (the drift ~0.1 um a step). The refill floor scales with the
     link rate (REFILL_FLOOR_RATE): 6 refill steps at a fifth of the force; a flat 8 um
     floor flew 26, and the episode took 6.3 s instead of its 4.4 s plan."""
-    flat = DY.DynamicConfig(refill_floor_low=DY.REFILL_FLOOR, refill_floor=0.0)
+    flat = DY.DynamicConfig(refill_floor_low=C.REFILL_FLOOR, refill_floor=0.0)
     env = gym.make("LMRobot-R1-v0", control="torque")
     oracle = make_oracle(env, "dynamic", config=flat if floor == "flat" else None)
     obs, _ = env.reset(seed=6)
@@ -336,7 +337,7 @@ def test_stroke_torques_hold_the_foot_down_without_friction_where_the_cone_allow
     t1, t2, u_out = table.torques(s, u)
     assert u_out == pytest.approx(u)
     assert row[0] * t1 + row[1] * t2 + row[2] == pytest.approx(u, abs=1e-9)
-    assert row[11] * t1 + row[12] * t2 + row[13] >= DY.SLIDE_HOLD - 1e-9
+    assert row[11] * t1 + row[12] * t2 + row[13] >= C.SLIDE_HOLD - 1e-9
     fx, fy = row[3] * t1 + row[4] * t2 + row[5], row[6] * t1 + row[7] * t2 + row[8]
     assert fy - table.preload - abs(fx) / table.mu_eff >= -1e-9
     env = gym.make("LMRobot-R3-v0", control="torque", params=RobotParams(mu=0.8))
