@@ -489,3 +489,53 @@ def test_robot_model_foot_ik_and_acceleration_bias():
     jac = lambda a, b: np.array(model.jacobian(a, b)).reshape(2, 2)  # noqa: E731
     vel = lambda t: jac(th1 + w1 * t, th2 + w2 * t) @ np.array([w1, w2])  # noqa: E731
     assert np.allclose(model.foot_acceleration_bias(th1, th2, w1, w2), (vel(dt) - vel(-dt)) / (2 * dt), atol=1e-6)
+
+
+# the executor's phase machine: which phase may be entered from which
+NEXT_PHASES = {
+    "PLAN": {"SETTLE", "STROKE_START", "RELEASE", "SWING", "PLAN"},
+    "SETTLE": {"STROKE_START"},
+    "STROKE_START": {"STROKE", "UNLOAD", "SWING", "STROKE_START", "RELEASE", "SETTLE", "PLAN"},
+    "STROKE": {"UNLOAD", "SWING", "STROKE_START", "SETTLE", "RELEASE", "PLAN"},
+    "UNLOAD": {"STOP", "COAST", "PLAN", "SWING"}, "COAST": {"STOP"},
+    "STOP": {"PLAN", "SETTLE", "STROKE_START", "RELEASE", "SWING"},
+    "RELEASE": {"LIFT"}, "LIFT": {"REPATH"}, "REPATH": {"SWING"},
+    "SWING": {"SETTLE", "STROKE_START", "RELEASE", "SWING", "PLAN"},
+}
+
+
+@pytest.mark.parametrize("robot", ["R1", "R2", "R3"])
+def test_the_executor_walks_its_phases_in_order(robot):
+    """Every phase the executor enters in seeded episodes follows one the machine allows
+    (recorded at each ``_enter``), the counted phases start with their step counts, and
+    each action is computed in one of the phases."""
+    from baselines.dynamic.executor import Phase
+
+    env = gym.make(f"LMRobot-{robot}-v0", control="torque")
+    oracle = make_oracle(env, "dynamic")
+    obs, _ = env.reset(seed=0)
+    oracle.predict(obs)
+    ex = oracle.executors[0]
+    entered: list[tuple[str, str, int]] = []
+    enter = ex._enter
+
+    def recording(phase, steps=0):
+        entered.append((ex.phase.name, phase.name, steps))
+        enter(phase, steps)
+
+    ex._enter = recording
+    for seed in range(4):
+        obs, _ = env.reset(seed=seed)
+        oracle.reset()
+        for _ in range(600):
+            obs, _, term, trunc, _ = env.step(oracle.predict(obs)[0])
+            assert isinstance(ex.phase, Phase) and ex.steps_left >= 0
+            if term or trunc:
+                break
+    for a, b, steps in entered:
+        assert b in NEXT_PHASES[a], (a, b)
+    counted = {"STOP": C.STOP_STEPS, "LIFT": C.LIFT_STEPS, "RELEASE": C.RELEASE_STEPS, "SETTLE": C.SETTLE_STEPS,
+               "UNLOAD": C.UNLOAD_STEPS + 1}
+    assert all(steps == counted[b] for _, b, steps in entered if b in counted)
+    seen = {b for _, b, _ in entered}
+    assert seen >= {"STROKE_START", "STROKE", "STOP", "SWING"}

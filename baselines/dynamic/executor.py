@@ -2,6 +2,7 @@
 each), its :class:`DynamicReport`, and :func:`fly_stroke`, one stroke flown in an env."""
 from __future__ import annotations
 
+import enum
 import math
 import time
 from collections.abc import Mapping
@@ -45,6 +46,23 @@ from lm_envs.robot import Mode
 HOLD = "hold"                 # an executor segment: nothing to do, no re-plan (fly_stroke's end)
 
 
+class Phase(enum.Enum):
+    """Where :class:`DynamicExecutor` is inside its segment. Phases with a step count
+    (``DynamicExecutor.steps_left``) end after that many env steps."""
+
+    PLAN = "plan"                 # no sub-phase: re-plan if there is no segment, else act on it (a hold)
+    SETTLE = "settle"             # after a touch-down: SETTLE_STEPS pressing without traction
+    STROKE_START = "stroke_start"  # a stroke's first step (RAMP of its s'')
+    STROKE = "stroke"             # the stroke's control law
+    UNLOAD = "unload"             # a brake-ended stroke's end: UNLOAD_STEPS pressing, then the lift-off
+    COAST = "coast"               # in the air, the sliders coasting until braking stops them best (R3)
+    STOP = "stop"                 # in the air, sliders braked: STOP_STEPS stopping the arm
+    RELEASE = "release"           # before a swing's lift-off: RELEASE_STEPS pressing gently
+    LIFT = "lift"                 # the swing's vertical lift-off: LIFT_STEPS (up, then braking)
+    REPATH = "repath"             # the swing's path re-planned from the lifted foot, then SWING
+    SWING = "swing"               # tracking the swing's path to its touch-down
+
+
 @dataclass
 class DynamicReport:
     """What one episode's executor did: planned stroke and swing times [s], planning
@@ -78,18 +96,13 @@ class DynamicExecutor:
         self.reset()
 
     def reset(self) -> None:
-        self.segment: Any = None
-        self.final = False
-        self.landing = False          # the next stroke follows a swing's touch-down
-        self.settle = 0               # steps of pressing (no traction) left before the stroke
-        self.release = 0              # ... and before a swing's lift-off
-        self.lift = 0                 # steps of the vertical lift-off left (up, then braking)
-        self.rebuild = False          # the swing's path is re-planned from the lifted foot
-        self.stopping = 0             # steps left that stop the arm in the air after a brake-ended stroke
-        self.unload = 0               # steps left of a brake-ended stroke's end (unload, lift-off)
-        self.coasting: tuple[Mode, float] | None = None   # (mode, direction) of sliders coasting after a lift-off
+        self.segment: Any = None      # the current Stroke, Swing, HOLD, or None (re-plan)
+        self.final = False            # the segment is the plan's last: a stroke holds its end
+        self.phase = Phase.PLAN
+        self.steps_left = 0           # env steps left in a counted phase
+        self.landing = False          # the next stroke follows a swing's touch-down (it settles first)
+        self.coasting: tuple[Mode, float] = (Mode.FREE, 0.0)   # COAST: the mode and direction of the sliders
         self.stop_height = STOP_HEIGHT  # [m] foot height the arm stops at in the air
-        self.ramp = False             # the next stroke step is the stroke's first
         self.target_delta = 0.0
         self.swing: SwingPath | None = None
         self.t_swing = 0.0
@@ -143,21 +156,42 @@ class DynamicExecutor:
             self.report.strokes += 1
             self.report.stroke_time += segment.duration
             self._count_mode(segment.mode)
-            self.settle = SETTLE_STEPS if self.landing else 0
+            if self.landing and SETTLE_STEPS > 0:
+                self._enter(Phase.SETTLE, SETTLE_STEPS)
+            else:
+                self._enter(Phase.STROKE_START)
             self.landing = False
-            self.ramp = True
         elif isinstance(segment, Swing):
             self.landing = True
             self.swing = SwingPath(self.model, f["theta1"], f["theta2"], segment.th_b)
             self.t_swing = 0.0
-            in_contact = f["contact"] > 0.5
-            self.release = RELEASE_STEPS if in_contact else 0
-            self.lift = LIFT_STEPS if in_contact else 0
-            self.rebuild = False
+            if f["contact"] <= 0.5:
+                self._enter(Phase.SWING)
+            else:
+                self._enter_lift_off(RELEASE_STEPS)
             self.report.swings += 1
             self.report.swing_time += (self.swing.duration + self.swing.touchdown_time
                                        + (AIR_SETTLE if segment.airborne else SWING_SETTLE))
             self._count_mode(Mode.FREE)
+        else:
+            self._enter(Phase.PLAN)
+
+    def _enter(self, phase: Phase, steps: int = 0) -> None:
+        self.phase, self.steps_left = phase, steps
+
+    def _enter_lift_off(self, release_steps: int) -> None:
+        """A swing from contact: RELEASE, LIFT, REPATH (phases of no steps skipped)."""
+        if release_steps > 0:
+            self._enter(Phase.RELEASE, release_steps)
+        elif LIFT_STEPS > 0:
+            self._enter(Phase.LIFT, LIFT_STEPS)
+        else:
+            self._enter(Phase.SWING)
+
+    def _count_step(self) -> bool:
+        """One step of a counted phase: True while steps remain after it."""
+        self.steps_left -= 1
+        return self.steps_left > 0
 
     def _count_mode(self, mode: Mode) -> None:
         if self.last_mode != mode:
@@ -166,10 +200,11 @@ class DynamicExecutor:
 
     # -------------------------------------------------------------------- act
     def act(self, f: Mapping[str, float]) -> np.ndarray:
-        if self.coasting is not None:
+        if self.phase is Phase.COAST:
             return self._coast(f)
-        if self.stopping > 0:         # a brake-ended stroke lifted off: brake, stop the arm
-            self.stopping -= 1
+        if self.phase is Phase.STOP:  # a brake-ended stroke lifted off: brake, stop the arm
+            if not self._count_step():
+                self._enter(Phase.PLAN)
             return self._stop(f)
         if self.segment is None:
             self._next(f)
@@ -212,29 +247,24 @@ class DynamicExecutor:
                 self.final = True     # nothing a stroke could add: hold here
             return self.act(f)
         table = self.planner.tables[seg.mode]
-        if self.settle > 0:           # just landed: press gently, no traction, then stroke
-            self.settle -= 1
+        if self.phase is Phase.SETTLE:   # just landed: press gently, no traction, then stroke
+            if not self._count_step():
+                self._enter(Phase.STROKE_START)
             return self._press(f, seg.mode)
-        if self.unload > 0:           # a brake-ended stroke's end: unload, then lift off
-            self.unload -= 1
-            if self.unload:
+        if self.phase is Phase.UNLOAD:   # a brake-ended stroke's end: unload, then lift off
+            if self._count_step():
                 return self._press(f, seg.mode)
-            self.segment, self.stopping = None, STOP_STEPS
-            coasts = self.planner.travels[seg.mode].coasts
-            self.coasting = (seg.mode, 1.0 if seg.d_delta > 0 else -1.0) if coasts else None
-            self.stop_height = COAST_HEIGHT if coasts else STOP_HEIGHT
-            t1, t2 = self._lift_torques(f, LIFT_UP)   # straight up, the sliders coasting; then the brakes
-            return self._action(t1, t2, seg.mode)
+            return self._lift_off_stroke(f, seg)
         if seg.brake_end:
             u, lift = lift_control(self.controls[seg.mode], s, v, s1, self.planner.travels[seg.mode],
                                    self._leaf_end(seg))
             if lift:
-                self.unload = UNLOAD_STEPS + 1
+                self._enter(Phase.UNLOAD, UNLOAD_STEPS + 1)
                 return self.act(f)
         else:
             u = self.controls[seg.mode].u(s, v, s1, self._refill_lead(f, table, s, v, s1))
-        if self.ramp:                 # the stroke's first step: half the s''
-            self.ramp = False
+        if self.phase is Phase.STROKE_START:   # the stroke's first step: RAMP of the s''
+            self._enter(Phase.STROKE)
             u *= RAMP
         refill = self._penetration_runs_out(f, table, s, v)
         if refill:
@@ -244,6 +274,22 @@ class DynamicExecutor:
         t1, t2, _ = table.torques(s_mid, u, self.config.refill_share * CONE_SLACK if refill else CONE_SLACK)
         if not refill:
             t1, t2 = self._limit_unload(table, s_mid, t1, t2)
+        return self._action(t1, t2, seg.mode)
+
+    def _lift_off_stroke(self, f: Mapping[str, float], seg: Stroke) -> np.ndarray:
+        """The end of a brake-ended stroke: the foot straight up, the sliders coasting
+        (COAST where its travel coasts, else STOP at once); the segment is done."""
+        self.segment = None
+        coasts = self.planner.travels[seg.mode].coasts
+        if coasts:
+            self.coasting = (seg.mode, 1.0 if seg.d_delta > 0 else -1.0)
+            self._enter(Phase.COAST)
+        elif STOP_STEPS > 0:
+            self._enter(Phase.STOP, STOP_STEPS)
+        else:
+            self._enter(Phase.PLAN)
+        self.stop_height = COAST_HEIGHT if coasts else STOP_HEIGHT
+        t1, t2 = self._lift_torques(f, LIFT_UP)   # straight up, the sliders coasting; then the brakes
         return self._action(t1, t2, seg.mode)
 
     def _limit_unload(self, table: LeafTable, s: float, t1: float, t2: float) -> tuple[float, float]:
@@ -289,6 +335,7 @@ class DynamicExecutor:
         self.segment = Swing(f["theta1"], th_b, 0.0)
         self.swing = SwingPath(self.model, f["theta1"], f["theta2"], th_b)
         self.t_swing = 0.0
+        self._enter(Phase.SWING)
         self.landing = True
         self.report.recoveries += 1
 
@@ -300,17 +347,18 @@ class DynamicExecutor:
         if landed or self.t_swing > SWING_LIMIT * sw.duration + 1.0:
             self._next(f)
             return self.act(f)
-        if self.release > 0:          # unload the contact gently before the lift-off
-            self.release -= 1
+        if self.phase is Phase.RELEASE:   # unload the contact gently before the lift-off
+            if not self._count_step():
+                self._enter_lift_off(0)
             return self._press(f, Mode.FREE)
-        if self.lift > 0:             # lift the foot straight up, then plan the path from there
-            self.lift -= 1
-            t1, t2 = self._lift_torques(f, LIFT_ACCEL if self.lift else -LIFT_ACCEL)   # up, then braking
-            if not self.lift:
-                self.rebuild = True
+        if self.phase is Phase.LIFT:      # lift the foot straight up, then plan the path from there
+            up = self._count_step()
+            if not up:
+                self._enter(Phase.REPATH)
+            t1, t2 = self._lift_torques(f, LIFT_ACCEL if up else -LIFT_ACCEL)   # up, then braking
             return self._action(t1, t2, Mode.FREE)
-        if self.rebuild:
-            self.rebuild = False
+        if self.phase is Phase.REPATH:
+            self._enter(Phase.SWING)
             self.swing = sw = SwingPath(self.model, f["theta1"], f["theta2"], self.segment.th_b)
         t1, t2 = sw.torques(self.t_swing, q, qd, self.dt)
         self.t_swing += self.dt
@@ -340,7 +388,10 @@ class DynamicExecutor:
         rest = d * (self.target_delta - self._delta(f))
         w = d * (f.get("xi_dot", 0.0) - f.get("alpha_dot", 0.0))
         if w <= END_SPEED or self.planner.travels[mode].brake_now(rest, w):
-            self.coasting = None
+            if STOP_STEPS > 0:
+                self._enter(Phase.STOP, STOP_STEPS)
+            else:
+                self._enter(Phase.PLAN)
             return self.act(f)
         self.report.coast_steps += 1
         return self._stop(f, mode)
