@@ -12,7 +12,8 @@ from __future__ import annotations
 
 from gymnasium.envs.registration import register, registry
 
-from lm_envs.env import DEFAULT_TOLERANCE, DEFAULT_VELOCITY_TOLERANCE, SLIP_EVENT
+from lm_envs.env import DEFAULT_TOLERANCE, DEFAULT_VELOCITY_TOLERANCE
+from lm_envs.task import SLIP_EVENT
 from lm_envs.obstacles import MAX_OBSTACLES, ObstacleLayout
 from lm_envs.observation import decode_observation, obs_fields
 from lm_envs.params import RobotParams

@@ -11,30 +11,25 @@ from gymnasium import spaces
 
 from lm_envs.actions import action_size, encode_mode_action
 from lm_envs.controller import CONTACT_GAP, LowLevelController, Phase, StepStats, brakes_for
-from lm_envs.obstacles import (COLLISION_WEIGHT, MAX_OBSTACLES, OBSTACLE_FIELDS, ObstacleLayout, arm_clearance,
+from lm_envs.obstacles import (MAX_OBSTACLES, OBSTACLE_FIELDS, ObstacleLayout, arm_clearance,
                                check_obstacles, obstacle_features)
 from lm_envs.observation import obs_fields, state_fields
 from lm_envs.params import RobotParams
 from lm_envs.physics import Scene
 from lm_envs.robot import Mode, RobotModel
 from lm_envs.state import check_seed, check_start, check_state, finite
+from lm_envs.task import (COLLISION_WEIGHT, EFFORT_WEIGHT, PROGRESS_WEIGHT, REWARD_KWARGS, SLIP_EVENT, SLIP_WEIGHT,
+                          SUCCESS_BONUS, RewardWeights, dense_reward, distance, errors, friction_margin, goal_reward,
+                          is_success, reward_terms)
 
 CONTROLS = ("mode", "torque")
 OBS_FORMATS = ("flat", "goal")
 RENDER_MODES = ("rgb_array", "human")
 
-# default reward weights (env kwargs of the same names, lower case)
-PROGRESS_WEIGHT = 10.0   # reward per metre of progress toward the goal
-SUCCESS_BONUS = 10.0     # reward on the success step
-SLIP_WEIGHT = 100.0      # penalty per metre of foot slip
-EFFORT_WEIGHT = 0.005    # penalty per step of mean (tau/tau_max)^2 summed over joints
-
 DEFAULT_TOLERANCE = 0.02            # [m] success: every slider this close to its goal ...
 DEFAULT_VELOCITY_TOLERANCE = 0.01   # [m/s] ... and slower than this
-SLIP_EVENT = 1.0e-3      # [m] a step whose foot slip exceeds this is a slip event (info["slip_event"])
 FLOAT32_MAX = float(np.finfo(np.float32).max)   # the observation's dtype: a state beyond it is a divergence
 
-REWARD_KWARGS = ("progress_weight", "success_bonus", "slip_weight", "effort_weight", "collision_weight")
 VALID_KWARGS = ("control", "obs_format", "params", "render_mode", "goal_range", "start_range",
                 "theta1_range", "tolerance", "velocity_tolerance", "obstacles") + REWARD_KWARGS
 RESET_OPTIONS = ("start", "goal", "obstacles")
@@ -148,10 +143,8 @@ class LMRobotEnv(gym.Env):
         self.set_goal_range(goal_range)
         weights = dict(progress_weight=progress_weight, success_bonus=success_bonus, slip_weight=slip_weight,
                        effort_weight=effort_weight, collision_weight=collision_weight)
-        for name, v in weights.items():
-            if isinstance(v, bool) or not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
-                raise ValueError(f"{name} must be a finite number >= 0, got {v!r}")
-        self.reward_weights = {k: float(v) for k, v in weights.items()}
+        self._weights = RewardWeights(**weights)
+        self.reward_weights = self._weights.as_dict()
         self._init_kwargs = dict(**self.reward_weights, control=control, obs_format=obs_format, params=self.params, render_mode=render_mode,
                                  goal_range=self.goal_range, start_range=self.start_range,
                                  theta1_range=self.theta1_range, tolerance=float(tolerance),
@@ -407,20 +400,13 @@ class LMRobotEnv(gym.Env):
             info["obstacle_clearance"] = self._clearance()
         dist = info["distance"]
         success = info["is_success"]
-        w = self.reward_weights
-        terms = {"reward_progress": w["progress_weight"] * (self._prev_distance - dist),
-                 "reward_success": w["success_bonus"] if success else 0.0,
-                 "reward_slip": -w["slip_weight"] * stats.slip,
-                 "reward_effort": -w["effort_weight"] * stats.effort}
-        if self.has_obstacles:
-            terms["reward_collision"] = -w["collision_weight"] if info["collision"] else 0.0
+        terms = reward_terms(self._weights, self._prev_distance, dist, success, stats.slip, stats.effort,
+                             info["collision"] if self.has_obstacles else None)
         info.update(terms)
         if self.obs_format == "goal":
-            reward = float(self._goal_reward(obs["achieved_goal"], obs["desired_goal"], info))
+            reward = float(goal_reward(obs["achieved_goal"], obs["desired_goal"]))
         else:
-            reward = terms["reward_progress"] + terms["reward_slip"] + terms["reward_effort"] + terms["reward_success"]
-            if self.has_obstacles:
-                reward += terms["reward_collision"]
+            reward = dense_reward(terms)
         self._prev_distance = dist
         self._last_info = info
         if self.render_mode == "human":
@@ -432,18 +418,16 @@ class LMRobotEnv(gym.Env):
         by that attribute). Goal-format reward: minus the Euclidean goal distance [m]; vectorised over
         leading axes (HER relabelling). Slip and effort penalties are not included
         (they do not depend on the goal)."""
-        d = np.linalg.norm(np.asarray(achieved_goal, dtype=np.float64)
-                           - np.asarray(desired_goal, dtype=np.float64), axis=-1)
-        return -d
+        return goal_reward(achieved_goal, desired_goal)
 
     # ======================================================== obs and info
     def _distance(self) -> float:
         self._state_now = s = self._scene.read()
-        return math.sqrt(sum(e * e for e in self._errors(s)))
+        return distance(self._errors(s))
 
     def _errors(self, s: Mapping[str, float]) -> list[float]:
         """Goal minus position per slider [m]."""
-        return [g - s[k] for k, g in zip(self.sliders, self._goal_list)]
+        return errors(self._goal_list, [s[k] for k in self.sliders])
 
     def _obs(self):
         s = self._scene.read()
@@ -475,14 +459,13 @@ class LMRobotEnv(gym.Env):
         s = self._state_now
         tol, vtol = self.tolerance, self.velocity_tolerance
         err = self._errors(s)
-        success = (all(abs(e) <= tol for e in err)
-                   and all(abs(s[k + "_dot"]) <= vtol for k in self.sliders))
+        success = bool(is_success(err, [s[k + "_dot"] for k in self.sliders], tol, vtol))
         touching, ft, fn = self._contact
-        margin = 1.0 - abs(ft) / (self.params.mu * fn) if (touching and fn > 1e-9) else 1.0
+        margin = friction_margin(touching, ft, fn, self.params.mu)
         stratum = "S1" if (touching or self.model.foot_height(s["theta1"], s["theta2"]) <= CONTACT_GAP) else "S0"
         return {
             "is_success": success,
-            "distance": math.sqrt(sum(e * e for e in err)),
+            "distance": distance(err),
             "mode": self._ctl.mode if self.control == "mode" else self._torque_mode(touching),
             "phase": self._ctl.phase.name,
             "stratum": stratum,

@@ -35,7 +35,6 @@ LINK_RADIUS = 0.01          # [m] collision radius of the link segments (thin ro
 MIN_GROUND_GAP = 0.05       # [m] a circle's lowest point must be this far above the contact line
 GAP_ROUNDING = 1.0e-12      # [m] rounding of y - r allowed in the check (a layout raised to y = r + gap)
 START_MARGIN = 0.05         # [m] a circle must keep this from the arm at the start (and lifted from it)
-COLLISION_WEIGHT = 1.0      # reward penalty per step with a robot-obstacle contact (env kwarg)
 NO_OBSTACLE = 1.0e3         # [m] obstacle_clearance reported when there are no circles
 MAX_EXTENT = 100.0          # [m] bound of a circle's |x|, y and r: far beyond any rail and arm (< 10 m),
                             # close enough that every observation stays finite in float32

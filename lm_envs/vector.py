@@ -25,10 +25,12 @@ from gymnasium.vector.utils import batch_space
 from lm_envs import _kernel as K
 from lm_envs.compat import AutoresetMode
 from lm_envs.controller import CONTACT_GAP
-from lm_envs.env import SLIP_EVENT, LMRobotEnv, action_array
+from lm_envs.env import LMRobotEnv, action_array
 from lm_envs.obstacles import arm_clearance, obstacle_features
 from lm_envs.robot import Mode
 from lm_envs.state import check_seed
+from lm_envs.task import (SLIP_EVENT, dense_reward, distance, errors, friction_margin, goal_reward, is_success,
+                          reward_terms)
 
 NUMBA_CACHE = K.CACHE      # whether compiled code can be cached here (agent-side kernels follow it)
 _PHASE_NAMES = np.array(["CONTACT", "FREE", "TOUCHDOWN", "LIFTOFF"], dtype=object)
@@ -121,9 +123,6 @@ class LMRobotVectorEnv(VectorEnv):
         # torque control's info["mode"] in contact, by 2 * (base released) + (platform released)
         self._mode_by_release = np.array([e._mode_by_release.get((rb, rp), e._no_release_mode)
                                           for rb in (False, True) for rp in (False, True)], dtype=object)
-        w = e.reward_weights
-        self._w = (w["progress_weight"], w["success_bonus"], w["slip_weight"], w["effort_weight"],
-                   w["collision_weight"])
 
     # ------------------------------------------------------------ sync with the envs
     @property
@@ -378,15 +377,12 @@ class LMRobotVectorEnv(VectorEnv):
 
     def _step_infos(self, obs: Any, touches: list | None) -> tuple[np.ndarray, np.ndarray, dict]:
         X, S, e0, n = self._X, self._S, self._envs[0], self.num_envs
-        err = self._goal - X[:, self._slider_cols]
-        vel = X[:, self._vel_cols]
-        success = np.all(np.abs(err) <= e0.tolerance, axis=1) & np.all(np.abs(vel) <= e0.velocity_tolerance, axis=1)
-        dist = np.sqrt(np.sum(err * err, axis=1)) if err.shape[1] > 1 else np.sqrt(err[:, 0] * err[:, 0])
+        err = errors(list(self._goal.T), [X[:, c] for c in self._slider_cols])
+        success = is_success(err, [X[:, c] for c in self._vel_cols], e0.tolerance, e0.velocity_tolerance)
+        dist = distance(err)
         touching = X[:, K.X_TOUCH] != 0.0
         ft, fn = X[:, K.X_FT], X[:, K.X_FN]
-        ok = touching & (fn > 1e-9)
-        margin = np.ones(n)
-        margin[ok] = 1.0 - np.abs(ft[ok]) / (self.model.params.mu * fn[ok])
+        margin = friction_margin(touching, ft, fn, self.model.params.mu)
         slip = S[:, K.S_SLIP].copy()
         info = {
             "is_success": success, "distance": dist, "mode": self._info_modes(touching),
@@ -403,19 +399,13 @@ class LMRobotVectorEnv(VectorEnv):
             info["obstacle_clearance"] = np.array([float(arm_clearance(self.model, x[K.X_XI], x[K.X_TH1],
                                                                          x[K.X_TH2], e.obstacles))
                                                    for e, x in zip(self._envs, X)])
-        wp, ws, wsl, we, wc = self._w
-        terms = {"reward_progress": wp * (self._prev_distance - dist),
-                 "reward_success": np.where(success, ws, 0.0),
-                 "reward_slip": -wsl * slip, "reward_effort": -we * info["effort"]}
-        if self.has_obstacles:
-            terms["reward_collision"] = np.where(info["collision"], -wc, 0.0)
+        terms = reward_terms(e0._weights, self._prev_distance, dist, success, slip, info["effort"],
+                             info["collision"] if self.has_obstacles else None)
         info.update(terms)
         if self.obs_format == "goal":
-            reward = np.asarray(e0._goal_reward(obs["achieved_goal"], obs["desired_goal"], None), dtype=np.float64)
+            reward = goal_reward(obs["achieved_goal"], obs["desired_goal"])
         else:
-            reward = terms["reward_progress"] + terms["reward_slip"] + terms["reward_effort"] + terms["reward_success"]
-            if self.has_obstacles:
-                reward = reward + terms["reward_collision"]
+            reward = dense_reward(terms)
         self._prev_distance = dist
         infos = {}
         masks = np.ones((len(info), n), dtype=bool)       # one allocation for every key's mask

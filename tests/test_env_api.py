@@ -266,3 +266,35 @@ def test_torque_control_reports_the_realised_contact_mode():
     r1 = gym.make("LMRobot-R1-v0", control="torque")
     r1.reset(seed=0)
     assert r1.step(np.zeros(2, np.float32))[4]["mode"] == Mode.LOCOMOTION
+
+
+def test_the_task_layer_gives_one_robot_of_a_batch_its_single_env_numbers():
+    """lm_envs.task on floats (a single env) and on arrays (a batch): the same numbers
+    bit for bit, on random errors, speeds, contacts and collisions."""
+    from lm_envs import task as T
+
+    rng = np.random.default_rng(3)
+    n, w = 200, T.RewardWeights(collision_weight=2.5)
+    err = [rng.normal(0, 0.05, n), rng.normal(0, 0.05, n)]
+    vel = [rng.normal(0, 0.01, n), rng.normal(0, 0.01, n)]
+    prev, slip, effort = rng.uniform(0, 2, n), rng.uniform(0, 1e-3, n), rng.uniform(0, 1, n)
+    touching, ft, fn = rng.random(n) < 0.7, rng.normal(0, 0.5, n), np.abs(rng.normal(0, 1, n)) * (rng.random(n) < 0.9)
+    collision = rng.random(n) < 0.3
+    dist = T.distance(err)
+    ok = T.is_success(err, vel, 0.02, 0.01)
+    terms = T.reward_terms(w, prev, dist, ok, slip, effort, collision)
+    margin = T.friction_margin(touching, ft, fn, 0.6)
+    reward = T.dense_reward(terms)
+    assert 0 < ok.sum() < n and 0 < (margin < 1).sum() < n
+    for i in range(n):
+        e = [float(err[0][i]), float(err[1][i])]
+        d = T.distance(e)
+        s = T.is_success(e, [float(vel[0][i]), float(vel[1][i])], 0.02, 0.01)
+        t = T.reward_terms(w, float(prev[i]), d, s, float(slip[i]), float(effort[i]), bool(collision[i]))
+        assert d == dist[i] and s == ok[i] and T.dense_reward(t) == reward[i]
+        assert all(t[k] == terms[k][i] for k in t)
+        assert T.friction_margin(bool(touching[i]), float(ft[i]), float(fn[i]), 0.6) == margin[i]
+    with pytest.raises(ValueError, match="slip_weight must be a finite number >= 0"):
+        T.RewardWeights(slip_weight=-1.0)
+    with pytest.raises(ValueError, match="slip_weight"):
+        gym.make("LMRobot-R1-v0", slip_weight=float("nan"))

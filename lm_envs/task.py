@@ -1,0 +1,120 @@
+"""The task layer: success, goal distance, reward terms, reward and the contact facts of
+the info, computed once for the single env (:class:`lm_envs.env.LMRobotEnv`) and the
+batch (:class:`lm_envs.vector.LMRobotVectorEnv`).
+
+Every function takes per-slider sequences whose entries are floats (one env) or equal-
+length arrays (one entry per robot of a batch) and uses operations that mean the same
+on both (``+ - * abs``, comparisons, ``&``; a square root and a mask where the types
+need their own), so that one robot of a batch gets the numbers of its single env bit
+for bit (``tests/test_vector.py``). Changing a reward
+term or the success rule here changes both; the rollout hashes record the result.
+"""
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+# default reward weights (env kwargs of the same names, lower case)
+PROGRESS_WEIGHT = 10.0   # reward per metre of progress toward the goal
+SUCCESS_BONUS = 10.0     # reward on the success step
+SLIP_WEIGHT = 100.0      # penalty per metre of foot slip
+EFFORT_WEIGHT = 0.005    # penalty per step of mean (tau/tau_max)^2 summed over joints
+COLLISION_WEIGHT = 1.0   # penalty per step with a robot-obstacle contact (obstacle envs)
+SLIP_EVENT = 1.0e-3      # [m] a step whose foot slip exceeds this is a slip event (info["slip_event"])
+REWARD_KWARGS = ("progress_weight", "success_bonus", "slip_weight", "effort_weight", "collision_weight")
+FORCE_FLOOR = 1e-9       # [N] below this normal force a contact's friction margin is not defined (taken as 1)
+
+
+@dataclass(frozen=True)
+class RewardWeights:
+    """The dense reward's weights (the env kwargs of the same names).
+
+    Args:
+        progress_weight: reward per metre the goal distance shrinks in a step.
+        success_bonus: reward on a success step.
+        slip_weight: penalty per metre of foot slip in a step.
+        effort_weight: penalty per unit of the step's mean normalised squared torque.
+        collision_weight: penalty per step with a robot-obstacle contact (obstacle envs).
+    """
+
+    progress_weight: float = PROGRESS_WEIGHT
+    success_bonus: float = SUCCESS_BONUS
+    slip_weight: float = SLIP_WEIGHT
+    effort_weight: float = EFFORT_WEIGHT
+    collision_weight: float = COLLISION_WEIGHT
+
+    def __post_init__(self) -> None:
+        for k in REWARD_KWARGS:
+            v = getattr(self, k)
+            if isinstance(v, bool) or not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+                raise ValueError(f"{k} must be a finite number >= 0, got {v!r}")
+            object.__setattr__(self, k, float(v))
+
+    def as_dict(self) -> dict[str, float]:
+        return {k: getattr(self, k) for k in REWARD_KWARGS}
+
+
+def errors(goal: Sequence[Any], position: Sequence[Any]) -> list[Any]:
+    """Goal minus position per slider [m]."""
+    return [g - x for g, x in zip(goal, position)]
+
+
+def distance(err: Sequence[Any]) -> Any:
+    """The Euclidean goal distance [m] of the per-slider errors."""
+    d2 = err[0] * err[0]
+    for e in err[1:]:
+        d2 = d2 + e * e
+    return np.sqrt(d2) if isinstance(d2, np.ndarray) else math.sqrt(d2)
+
+
+def is_success(err: Sequence[Any], velocity: Sequence[Any], tolerance: float, velocity_tolerance: float) -> Any:
+    """Every slider within ``tolerance`` [m] of its goal and slower than
+    ``velocity_tolerance`` [m/s]."""
+    ok = abs(err[0]) <= tolerance
+    for e in err[1:]:
+        ok = ok & (abs(e) <= tolerance)
+    for v in velocity:
+        ok = ok & (abs(v) <= velocity_tolerance)
+    return ok
+
+
+def reward_terms(w: RewardWeights, prev_distance: Any, dist: Any, success: Any, slip: Any, effort: Any,
+                 collision: Any = None) -> dict[str, Any]:
+    """The dense reward's terms (info["reward_*"]); ``collision`` only on obstacle envs."""
+    terms = {"reward_progress": w.progress_weight * (prev_distance - dist),
+             "reward_success": w.success_bonus * success,
+             "reward_slip": -w.slip_weight * slip,
+             "reward_effort": -w.effort_weight * effort}
+    if collision is not None:
+        terms["reward_collision"] = 0.0 - w.collision_weight * collision
+    return terms
+
+
+def dense_reward(terms: Mapping[str, Any]) -> Any:
+    """The flat format's reward: the sum of the terms, in one fixed order."""
+    r = terms["reward_progress"] + terms["reward_slip"] + terms["reward_effort"] + terms["reward_success"]
+    if "reward_collision" in terms:
+        r = r + terms["reward_collision"]
+    return r
+
+
+def goal_reward(achieved_goal: Any, desired_goal: Any) -> np.ndarray:
+    """The goal format's reward: minus the Euclidean goal distance [m], over the last
+    axis (HER relabels with it: ``compute_reward``)."""
+    d = np.linalg.norm(np.asarray(achieved_goal, dtype=np.float64) - np.asarray(desired_goal, dtype=np.float64),
+                       axis=-1)
+    return -d
+
+
+def friction_margin(touching: Any, ft: Any, fn: Any, mu: float) -> Any:
+    """1 - |f_t| / (mu f_n) of a contact, 1 without one (or below FORCE_FLOOR)."""
+    if isinstance(fn, np.ndarray):
+        ok = touching & (fn > FORCE_FLOOR)
+        out = np.ones(fn.shape)
+        out[ok] = 1.0 - np.abs(ft[ok]) / (mu * fn[ok])
+        return out
+    return 1.0 - abs(ft) / (mu * fn) if (touching and fn > FORCE_FLOOR) else 1.0
