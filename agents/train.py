@@ -43,12 +43,13 @@ from stable_baselines3.common.logger import CSVOutputFormat, configure  # noqa: 
 from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize  # noqa: E402
 
 from agents.callbacks import CriticWarmup, GoalCurriculum  # noqa: E402
+from agents.guidance import GuidanceConfig, GuidedPPO, OracleLabeller  # noqa: E402
 from agents.vec import make_train_env  # noqa: E402
 from agents.config import DEFAULT_HYPERPARAMS, callbacks_from, episode_limit, load_hyperparams, wrapper_fn  # noqa: E402
 from agents.policies import load_obs_rms, read_agent_json, write_agent_json  # noqa: E402
 
 # the run options that hyperparams.json records and resume restores
-RUN_OPTIONS = ("bc_warmstart", "warmstart_std", "no_curriculum", "critic_warmup", "env_backend")
+RUN_OPTIONS = ("bc_warmstart", "warmstart_std", "no_curriculum", "critic_warmup", "env_backend", "guidance")
 _NOT_OVERRIDABLE = {"self", "policy", "env", "device", "seed", "verbose", "_init_setup_model"}
 ENV_BACKENDS = ("native", "dummy")
 
@@ -88,6 +89,9 @@ class TrainConfig:
             episodes as ``"dummy"``, ~2-3x the env throughput); ``"dummy"``: SB3's
             ``DummyVecEnv`` over ``gym.make`` envs (any env_wrapper).
         env_threads: with ``"native"``: 1 or 2 threads stepping the batch's physics.
+        guidance: oracle guidance (:class:`agents.guidance.GuidanceConfig`, or its
+            fields as a dict): the run trains :class:`agents.guidance.GuidedPPO`, PPO
+            plus a loss toward the oracle's labels of the mean action's states.
     """
 
     env_id: str = "LMRobot-R1-v0"
@@ -111,6 +115,14 @@ class TrainConfig:
     progress_bar: bool = True
     env_backend: str = "native"
     env_threads: int = 1
+    guidance: GuidanceConfig | None = None
+
+    def __post_init__(self) -> None:
+        if isinstance(self.guidance, dict):
+            self.guidance = GuidanceConfig.from_dict(self.guidance)
+        elif self.guidance is not None and not isinstance(self.guidance, GuidanceConfig):
+            raise ValueError(f"TrainConfig.guidance must be a GuidanceConfig, its fields as a dict, or None; "
+                             f"got {self.guidance!r}")
 
     @property
     def control(self) -> str:
@@ -258,6 +270,10 @@ def _identity_rms(shape: tuple) -> Any:
     return rms
 
 
+def _option_value(v: Any) -> Any:
+    return v.as_dict() if isinstance(v, GuidanceConfig) else v
+
+
 def _restore_options(cfg: TrainConfig) -> TrainConfig:
     saved = os.path.join(cfg.run_dir, "hyperparams.json")
     if not os.path.exists(saved):
@@ -378,15 +394,19 @@ def train(cfg: TrainConfig, callbacks: list[BaseCallback] | None = None) -> Trai
         with open(os.path.join(run_dir, "hyperparams.json"), "w") as fh:
             json.dump({"ppo": hp["ppo"], "n_envs": n_envs, "conf_file": cfg.conf_file, "overrides": cfg.overrides,
                        "env_kwargs": cfg.env_kwargs,
-                       **{k: getattr(cfg, k) for k in RUN_OPTIONS}}, fh, indent=1, default=str)
+                       **{k: _option_value(getattr(cfg, k)) for k in RUN_OPTIONS}}, fh, indent=1, default=str)
     env, eval_env = _make_envs(cfg, hp, limit)
     model_path = os.path.join(run_dir, "model.zip")
+    algo = GuidedPPO if cfg.guidance is not None else PPO
     if cfg.resume:
-        model = PPO.load(model_path, env=env, device="cpu")
+        model = algo.load(model_path, env=env, device="cpu")
     else:
-        model = PPO(hp["policy"], env, seed=cfg.seed, device="cpu", verbose=0, **hp["ppo"])
+        model = algo(hp["policy"], env, seed=cfg.seed, device="cpu", verbose=0, **hp["ppo"])
         if cfg.bc_warmstart:
             warm_start(model.policy, cfg.bc_warmstart, hp["env_wrapper"], cfg.warmstart_std)
+    if cfg.guidance is not None:
+        model.guidance = cfg.guidance
+        model.labeller = OracleLabeller(cfg.env_id, hp["env_wrapper"], cfg.env_kwargs, limit, cfg.guidance.oracle)
     logger = configure(run_dir, ["tensorboard"])
     csv_path = os.path.join(run_dir, "progress.csv")
     logger.output_formats.append(ContinuedCSV(csv_path) if cfg.resume else CSVOutputFormat(csv_path))

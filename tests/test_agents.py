@@ -495,3 +495,41 @@ def test_resume_keeps_saved_options_unless_asked_otherwise(tmp_path):
     assert (kept.no_curriculum, kept.warmstart_std, kept.env_backend) == (False, 0.3, "dummy")
     asked = _restore_options(TrainConfig(out=str(tmp_path), env_id="LMRobot-R1-v0", no_curriculum=True))
     assert asked.no_curriculum is True and asked.warmstart_std == 0.3
+
+
+def test_guided_ppo_fits_the_oracle_labels_of_its_mean_action_states(tmp_path):
+    """GuidedPPO labels the states of its own mean-action episodes with the oracle (in
+    the agent's parametrisation), keeps them, and fits its mean action to them; the
+    guidance is saved with the run's options and a resumed run keeps it."""
+    import csv
+
+    import gymnasium as gym
+
+    from agents.guidance import GUIDE_SEED0, GuidanceConfig, GuidedPPO
+    from agents.train import TrainConfig, train
+    from agents.wrappers import AgentInterface
+    from baselines import make_oracle
+
+    cfg = TrainConfig(env_id="LMRobot-R1-v0", timesteps=2048, n_envs=2, out=str(tmp_path), eval_freq=100_000,
+                      max_episode_steps=60, progress_bar=False, overrides={"n_steps": 256, "n_epochs": 1},
+                      guidance={"oracle": "feedback", "every": 256, "episodes": 1, "steps": 40})
+    res = train(cfg)
+    model = res.model
+    assert isinstance(model, GuidedPPO) and isinstance(model.guidance, GuidanceConfig)
+    assert model._rounds >= 4 and len(model.labels) == model._rounds * 60
+    # the first pair: the agent's view of the first label episode's first state and the oracle's action there
+    env = gym.make("LMRobot-R1-v0")
+    obs, _ = env.reset(seed=GUIDE_SEED0)
+    ui = AgentInterface("LMRobot-R1-v0", model.labeller.interface.spec)
+    label = make_oracle(env, "feedback").label(obs)
+    assert np.allclose(model.labels.obs[0], ui.observation(obs)) and np.allclose(model.labels.act[0],
+                                                                                 ui.agent_action(obs, label))
+    with open(os.path.join(res.run_dir, "progress.csv"), newline="") as fh:
+        losses = [float(r["guidance/label_loss"]) for r in csv.DictReader(fh) if r.get("guidance/label_loss")]
+    assert len(losses) >= 3 and losses[-1] < 0.5 * losses[0]
+    saved = json.loads(open(os.path.join(res.run_dir, "hyperparams.json")).read())["guidance"]
+    assert saved == model.guidance.as_dict()
+    with pytest.raises(ValueError, match="valid"):
+        TrainConfig(guidance={"oracle": "feedback", "coeff": 1.0})
+    with pytest.raises(ValueError, match="oracle"):
+        GuidanceConfig(oracle="teleport")

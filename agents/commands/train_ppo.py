@@ -6,6 +6,7 @@
     python scripts/train_ppo.py --env LMRobot-R1-v0 --seed 0 --resume --timesteps 200000
     python scripts/train_ppo.py --env LMRobot-R3-v0 --seed 0 --bc-warmstart runs/bc/R3 --warmstart-std 0.3 \
         --no-curriculum --tag ppo_bc
+    python scripts/train_ppo.py --env LMRobot-R3-v0 --seed 0 --guide feedback --tag ppo_guided
 
 Hyperparameters: agents/hyperparams/ppo.yml (rl-zoo format; --conf-file to change,
 --hyperparams KEY:VALUE to override). Ctrl-C (also in the background) and SIGTERM
@@ -19,6 +20,7 @@ import signal
 
 import lm_envs  # noqa: F401  (registers the envs)
 from agents.config import DEFAULT_HYPERPARAMS
+from agents.guidance import GUIDE_METHODS, GuidanceConfig
 from agents.train import TrainConfig, parse_overrides, train
 
 
@@ -53,8 +55,15 @@ def main() -> None:
     ap.add_argument("--env-threads", type=int, choices=[1, 2], default=2 if (os.cpu_count() or 1) >= 2 else 1,
                     help="native backend: threads stepping the batch's physics (default: 2 on a machine with 2 or "
                          "more cores, where it is 3-6 %% faster than 1; use 1 when runs share the cores)")
+    ap.add_argument("--guide", choices=list(GUIDE_METHODS), default=None,
+                    help="oracle guidance (agents.guidance): the oracle's labels of the mean action's states "
+                         "as an auxiliary loss, e.g. feedback (mode control), dynamic (torque control)")
+    ap.add_argument("--guide-options", nargs="+", default=[], metavar="KEY:VALUE",
+                    help="with --guide: GuidanceConfig fields, e.g. coef:0.5 every:50000 episodes:4")
     args = ap.parse_args()
     try:
+        guidance = (GuidanceConfig.from_dict({"oracle": args.guide, **parse_overrides(args.guide_options)})
+                    if args.guide else None)
         cfg = TrainConfig(env_id=args.env, env_kwargs=parse_overrides(args.env_kwargs), seed=args.seed, timesteps=args.timesteps, n_envs=args.n_envs,
                           out=args.out, tag=args.tag, conf_file=args.conf_file,
                           overrides=parse_overrides(args.hyperparams), resume=args.resume,
@@ -62,7 +71,7 @@ def main() -> None:
                           critic_warmup=args.critic_warmup, no_curriculum=args.no_curriculum,
                           max_episode_steps=args.max_episode_steps, eval_freq=args.eval_freq,
                           eval_episodes=args.eval_episodes, checkpoint_freq=args.checkpoint_freq,
-                          env_backend=args.env_backend, env_threads=args.env_threads)
+                          env_backend=args.env_backend, env_threads=args.env_threads, guidance=guidance)
         cfg.check()
     except ValueError as err:
         ap.error(str(err))
