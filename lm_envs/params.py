@@ -3,7 +3,7 @@
 The defaults are the paper's Table 1 (l = 1 m, m0 = 2 kg, tau_max = 1 N*m,
 mu = 1/2, m_xi = 8 kg, m_alpha = 4 kg) plus the choices the paper leaves open
 (link masses, foot radius, rates, brake force, controller gains), each documented
-here and in ``docs/architecture.md``.
+here and in ``docs/decisions/005-physics-choices.md``.
 """
 from __future__ import annotations
 
@@ -55,7 +55,7 @@ class RobotParams:
         fold_guard: smallest horizontal foot-to-shoulder offset [m] a contact
             stroke may reach. At the fold (theta1 = pi/2, foot under the shoulder)
             the contact normal force has no lever and Pymunk cannot hold the foot:
-            crossing it in contact slips by 4-350 mm (docs/architecture.md). The
+            crossing it in contact slips by 4-350 mm (docs/decisions/006-mode-semantics-and-guards.md). The
             contact controller brakes so that |offset| stays >= fold_guard.
         edge_guard: smallest distance [rad] of theta1 from 0 and pi in a contact
             stroke. Toward theta1 = 0 or pi the arm lies stretched on the surface:

@@ -46,22 +46,8 @@ constants and :class:`DynamicConfig`, :mod:`~baselines.dynamic.leaf`,
   from the measured state after every stroke and swing, and landing again when a
   stroke loses its foot.
 
-Contact losses and refills: Chipmunk integrates link 2 about its centre of mass, so
-each substep the foot centre, l/2 from it, moves along the chord of its rotation,
-(l/2) sin(theta1) (w h)^2 / 2 up from the surface (h the substep;
-:func:`penetration_drift`). The contact's velocity solve only stops the foot from
-approaching, and below the collision slop (``lm_envs.physics.COLLISION_SLOP``, 0.1 mm)
-no bias pushes it back in: a stroke spends its penetration, ~5 um an env step at
-w ~ 0.22 rad/s, and where it ends the contact is gone for a substep, in which the
-stroke's torques fling the 0.02 kg links and the foot slides 1-2 mm (a slip event).
-The substep after, the foot lands deep and the penetration is refilled. The executor
-predicts that substep from the observed foot height and flies the step that holds it
-at REFILL_SHARE of the stroke's s'' and cone slack: the contact loss then flings the
-links with a fifth of the force (< 1 mm) and refills all the same. Swings end
-HOVER above the surface (their 10 Hz tracking undershoots by up to ~2 mm, and below
-CONTACT_GAP sideways motion counts as slip), and the stop after a brake-ended lift-off
-is flown on the predicted arm motion (:func:`foot_step_torques`) and ends no lower
-than STOP_HEIGHT / 2 (docs/experiments.md).
+Why each piece is so, with the measurements: ``docs/decisions/010-dynamic-oracle.md``;
+the contact losses and refills: ``docs/experiments.md``.
 """
 from baselines.dynamic.config import DynamicConfig
 from baselines.dynamic.executor import (
