@@ -212,5 +212,5 @@ def clone_oracle(env_id: str, observations: np.ndarray, actions: np.ndarray, exp
     limit = episode_limit(env_id)
     return dagger(lambda: gym.make(env_id, max_episode_steps=limit), make_oracle(env_id, expert), observations,
                   actions, iterations=dagger_iterations, episodes=dagger_episodes, epochs=epochs,
-                  refit_epochs=refit_epochs, policy_kwargs=hp["ppo"].get("policy_kwargs"), seed=seed,
+                  refit_epochs=refit_epochs, policy_kwargs=hp["kwargs"].get("policy_kwargs"), seed=seed,
                   interface=AgentInterface(env_id, hp["env_wrapper"]), log=log)

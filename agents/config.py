@@ -10,8 +10,18 @@ import gymnasium as gym
 
 # RL episode limits (a few times the stroke oracle's time-to-goal); passed to gym.make
 RL_EPISODE_STEPS = {"R1": 400, "R2": 400, "R3": 800}
-DEFAULT_HYPERPARAMS = os.path.join(os.path.dirname(__file__), "hyperparams", "ppo.yml")
-ZOO_ONLY_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "env_wrapper", "callback")
+HYPERPARAMS_DIR = os.path.join(os.path.dirname(__file__), "hyperparams")
+DEFAULT_HYPERPARAMS = os.path.join(HYPERPARAMS_DIR, "ppo.yml")
+ALGORITHMS = ("ppo", "sac", "td3")     # the stable-baselines3 algorithms a run trains (agents.train)
+
+
+def default_conf_file(algo: str) -> str:
+    """The shipped rl-zoo hyperparameter file of ``algo`` (agents/hyperparams/<algo>.yml)."""
+    if algo not in ALGORITHMS:
+        raise ValueError(f"algo={algo!r} is not valid; choose one of {list(ALGORITHMS)}")
+    return os.path.join(HYPERPARAMS_DIR, f"{algo}.yml")
+ZOO_ONLY_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "env_wrapper", "callback", "noise_type", "noise_std")
+NOISE_TYPES = ("normal",)      # rl-zoo's noise_type values this project reads (TD3's exploration)
 
 
 CONTROLS = ("mode", "torque")
@@ -28,8 +38,8 @@ def hyperparams_key(env_id: str, control: str = "mode") -> str:
 
 def load_hyperparams(env_id: str, path: str = DEFAULT_HYPERPARAMS, control: str = "mode") -> dict[str, Any]:
     """The zoo entry for env_id (and control, see :func:`hyperparams_key`): {'n_envs',
-    'n_timesteps', 'policy', 'normalize', 'env_wrapper', 'callback', 'ppo': kwargs for
-    stable_baselines3.PPO}."""
+    'n_timesteps', 'policy', 'normalize', 'env_wrapper', 'callback', 'kwargs': keyword
+    arguments of the file's algorithm (stable_baselines3.PPO, SAC or TD3)}."""
     from lm_envs.extras import require
 
     yaml = require("yaml", "train", "reading hyperparameter files")
@@ -42,9 +52,18 @@ def load_hyperparams(env_id: str, path: str = DEFAULT_HYPERPARAMS, control: str 
     ppo = {k: v for k, v in entry.items() if k not in ZOO_ONLY_KEYS}
     if isinstance(ppo.get("policy_kwargs"), str):
         ppo["policy_kwargs"] = parse_policy_kwargs(ppo["policy_kwargs"], f"{path} [{key}] policy_kwargs")
+    noise = None
+    if entry.get("noise_type") is not None:
+        std = entry.get("noise_std", 0.1)
+        if entry["noise_type"] not in NOISE_TYPES or isinstance(std, bool) or not isinstance(std, (int, float)) \
+                or not 0 < std < 10:
+            raise ValueError(f"{path} [{key}]: noise_type must be one of {list(NOISE_TYPES)} and noise_std a number "
+                             f"in (0, 10), got {entry['noise_type']!r}, {std!r}")
+        noise = (entry["noise_type"], float(std))
     return {"n_envs": int(entry.get("n_envs", 1)), "n_timesteps": int(float(entry.get("n_timesteps", 1e6))),
             "policy": entry.get("policy", "MlpPolicy"), "normalize": bool(entry.get("normalize", False)),
-            "env_wrapper": entry.get("env_wrapper") or [], "callback": entry.get("callback") or [], "ppo": ppo}
+            "env_wrapper": entry.get("env_wrapper") or [], "callback": entry.get("callback") or [], "kwargs": ppo,
+            "noise": noise}
 
 
 # Activations a conf file may name in policy_kwargs (``nn.Tanh``), by their torch.nn names.

@@ -1,6 +1,6 @@
 """The network part of the saved-agent format (:mod:`agents.policies`): an SB3
-``ActorCriticPolicy`` as an architecture in plain JSON and its weights in
-safetensors, and back. Loading builds the network from the JSON (every field
+``ActorCriticPolicy`` (PPO) or the actor of SAC or TD3 as an architecture in plain
+JSON and its weights in safetensors, and back. Loading builds the network from the JSON (every field
 checked, classes named from allow-lists) and fills it with tensors only: no file
 is unpickled, so no file can run code.
 """
@@ -18,10 +18,13 @@ from safetensors.torch import load_file, save_file
 from stable_baselines3.common.policies import ActorCriticPolicy
 from stable_baselines3.common.running_mean_std import RunningMeanStd
 from stable_baselines3.common.torch_layers import FlattenExtractor
+from stable_baselines3.sac.policies import Actor as SACActor
+from stable_baselines3.td3.policies import Actor as TD3Actor
 
 from agents.config import ACTIVATIONS
 
 POLICY_CLASS = "ActorCriticPolicy"
+ACTOR_CLASSES = {"SACActor": SACActor, "TD3Actor": TD3Actor}   # the off-policy actors, by their agent.json name
 BOOL_FIELDS = ("squash_output", "full_std", "use_expln", "ortho_init", "share_features_extractor", "normalize_images")
 
 
@@ -39,8 +42,10 @@ def _box(space: gym.spaces.Box) -> dict[str, Any]:
             "high": space.high.astype(np.float64).ravel().tolist()}
 
 
-def policy_config(policy: ActorCriticPolicy) -> dict[str, Any]:
+def policy_config(policy: Any) -> dict[str, Any]:
     """The architecture of ``policy`` as JSON data (agent.json's ``policy`` entry)."""
+    if isinstance(policy, (SACActor, TD3Actor)):
+        return _actor_config(policy)
     p = policy._get_constructor_parameters()
     if not isinstance(policy, ActorCriticPolicy) or p["use_sde"] or p["features_extractor_class"] is not FlattenExtractor:
         raise ValueError("the saved-agent format holds SB3 ActorCriticPolicy MLPs with a FlattenExtractor and no gSDE")
@@ -52,7 +57,21 @@ def policy_config(policy: ActorCriticPolicy) -> dict[str, Any]:
             **{k: bool(p[k]) if k in p else bool(getattr(policy, k)) for k in BOOL_FIELDS}}
 
 
-def save_weights(policy: ActorCriticPolicy, path: str) -> None:
+def _actor_config(actor: Any) -> dict[str, Any]:
+    p = actor._get_constructor_parameters()
+    name = "SACActor" if isinstance(actor, SACActor) else "TD3Actor"
+    if p.get("use_sde") or not isinstance(actor.features_extractor, FlattenExtractor):
+        raise ValueError("the saved-agent format holds SAC / TD3 MLP actors with a FlattenExtractor and no gSDE")
+    if p["activation_fn"].__name__ not in ACTIVATIONS:
+        raise ValueError(f"activation {p['activation_fn'].__name__} is not one of {list(ACTIVATIONS)}")
+    out = {"class": name, "observation_space": _box(p["observation_space"]), "action_space": _box(p["action_space"]),
+           "net_arch": list(p["net_arch"]), "activation_fn": p["activation_fn"].__name__}
+    if name == "SACActor":
+        out["clip_mean"] = float(p["clip_mean"])
+    return out
+
+
+def save_weights(policy: Any, path: str) -> None:
     """The policy's state dict as a safetensors file."""
     save_file({k: v.detach().cpu().contiguous() for k, v in policy.state_dict().items()}, path)
 
@@ -81,15 +100,44 @@ def _net_arch(value: Any, where: str) -> Any:
     raise ValueError(f"{where}: net_arch must be a list of layer sizes or {{pi: [...], vf: [...]}}, got {value!r}")
 
 
-def build_policy(config: Any, where: str) -> ActorCriticPolicy:
-    """An untrained ActorCriticPolicy of a :func:`policy_config` (checked field by field)."""
+def _build_actor(config: dict, where: str) -> Any:
+    name = config.get("class")
+    fields = {"class", "observation_space", "action_space", "net_arch", "activation_fn"}
+    fields |= {"clip_mean"} if name == "SACActor" else set()
+    if set(config) != fields:
+        raise ValueError(f"{where}: a {name} 'policy' must have the fields {sorted(fields)}, got {sorted(config)}")
+    if config["activation_fn"] not in ACTIVATIONS:
+        raise ValueError(f"{where}: activation_fn {config['activation_fn']!r} is not one of {list(ACTIVATIONS)}")
+    arch = config["net_arch"]
+    if not isinstance(_net_arch(arch, where), list):
+        raise ValueError(f"{where}: an actor's net_arch is a list of layer sizes, got {arch!r}")
+    obs = _space(config["observation_space"], f"{where}: observation_space")
+    extra = {}
+    if name == "SACActor":
+        c = config["clip_mean"]
+        if isinstance(c, bool) or not isinstance(c, (int, float)) or not 0 < c < 100:
+            raise ValueError(f"{where}: clip_mean must be a number in (0, 100), got {c!r}")
+        extra["clip_mean"] = float(c)
+    actor = ACTOR_CLASSES[name](obs, _space(config["action_space"], f"{where}: action_space"), arch,
+                                FlattenExtractor(obs), int(obs.shape[0]),
+                                activation_fn=getattr(torch.nn, config["activation_fn"]), normalize_images=False,
+                                **extra)
+    return actor
+
+
+def build_policy(config: Any, where: str) -> Any:
+    """An untrained ActorCriticPolicy, or SAC / TD3 actor, of a :func:`policy_config`
+    (checked field by field)."""
+    if isinstance(config, dict) and config.get("class") in ACTOR_CLASSES:
+        return _build_actor(config, where)
     fields = {"class", "observation_space", "action_space", "net_arch", "activation_fn", "log_std_init", *BOOL_FIELDS}
     if not isinstance(config, dict) or set(config) != fields:
         got = sorted(config) if isinstance(config, dict) else type(config).__name__
         raise ValueError(f"{where}: 'policy' must have the fields {sorted(fields)}, got {got} (an agent saved before "
                          f"format_version 2 needs scripts/export_policy.py --trusted)")
     if config["class"] != POLICY_CLASS:
-        raise ValueError(f"{where}: policy class {config['class']!r} is not {POLICY_CLASS!r}")
+        raise ValueError(f"{where}: policy class {config['class']!r} is not one of "
+                         f"{[POLICY_CLASS, *ACTOR_CLASSES]}")
     if config["activation_fn"] not in ACTIVATIONS:
         raise ValueError(f"{where}: activation_fn {config['activation_fn']!r} is not one of {list(ACTIVATIONS)}")
     std = config["log_std_init"]
@@ -105,7 +153,7 @@ def build_policy(config: Any, where: str) -> ActorCriticPolicy:
                              **{k: config[k] for k in BOOL_FIELDS})
 
 
-def load_weights(config: Any, path: str, where: str) -> ActorCriticPolicy:
+def load_weights(config: Any, path: str, where: str) -> Any:
     """The policy of ``config`` with the weights of the safetensors file ``path``: every
     tensor the network has, of its shape, finite; nothing else."""
     policy = build_policy(config, where)

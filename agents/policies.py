@@ -42,12 +42,12 @@ import numpy as np
 
 FORMAT = "lm_envs-agent"
 FORMAT_VERSION = 2
-ALGOS = ("ppo", "bc")
+ALGOS = ("ppo", "bc", "sac", "td3")
 AGENT_FILE = "agent.json"
 POLICY_FILE = "policy.safetensors"
 LEGACY_POLICY_FILE = "policy.zip"     # format_version 1: an SB3 pickle (trusted=True only)
 OBS_RMS_FILE = "obs_rms.npz"
-SPEC_KINDS = ("oracle", "random", "agent", "ppo", "bc")
+SPEC_KINDS = ("oracle", "random", "agent", "ppo", "bc", "sac", "td3")
 MAX_AGENT_JSON = 1 << 20              # [bytes] an agent.json is a few hundred bytes
 
 
@@ -238,7 +238,7 @@ def load_policy(path: str, trusted: bool = False) -> LoadedAgent:
         policy = load_weights(meta.get("policy"), os.path.join(path, POLICY_FILE), os.path.join(path, AGENT_FILE))
         rms = load_obs_rms(path, shape=tuple(policy.observation_space.shape))
     else:
-        policy, rms = _load_pickled(path, trusted)
+        policy, rms = _load_pickled(path, trusted, meta["algo"])
     agent = LoadedAgent(policy=policy, obs_rms=rms, path=path, meta=meta)
     _check_against_env(agent)
     return agent
@@ -249,7 +249,7 @@ def _shipped() -> list[str]:
     return names()
 
 
-def _load_pickled(path: str, trusted: bool) -> tuple[Any, Any]:
+def _load_pickled(path: str, trusted: bool, algo: str = "ppo") -> tuple[Any, Any]:
     """An SB3-pickled policy and its statistics (``trusted`` only)."""
     legacy, run = os.path.join(path, LEGACY_POLICY_FILE), os.path.join(path, "model.zip")
     if not (os.path.isfile(legacy) or os.path.isfile(run)):
@@ -262,9 +262,10 @@ def _load_pickled(path: str, trusted: bool) -> tuple[Any, Any]:
     if os.path.isfile(legacy):
         from stable_baselines3.common.policies import ActorCriticPolicy
         return ActorCriticPolicy.load(legacy, device="cpu"), load_obs_rms(path)
-    from stable_baselines3 import PPO
+    import stable_baselines3
 
-    policy, rms = PPO.load(run, device="cpu").policy, None
+    model = getattr(stable_baselines3, "PPO" if algo in ("ppo", "bc") else algo.upper()).load(run, device="cpu")
+    policy, rms = (model.policy if algo in ("ppo", "bc") else model.actor), None
     vn = os.path.join(path, "vecnormalize.pkl")
     if os.path.isfile(vn):
         with open(vn, "rb") as fh:
@@ -324,7 +325,7 @@ def policies_from_spec(spec: str, env_id: str, seed: int = 0, trusted: bool = Fa
     kind, _, arg = spec.partition(":")
     if kind not in SPEC_KINDS:
         raise ValueError(f"unknown policy spec {spec!r}; use oracle:<{'|'.join(ORACLE_METHODS)}>, random, "
-                         f"agent:<path or glob> (ppo:/bc: check the algo)")
+                         f"agent:<path or glob> (ppo:/bc:/sac:/td3: check the algo)")
     if kind == "oracle":
         method = arg or "stroke"
         if method not in ORACLE_METHODS:

@@ -1,4 +1,6 @@
-"""PPO training as a function: :class:`TrainConfig` in, a run directory out.
+"""Training as a function: :class:`TrainConfig` in, a run directory out. PPO (the
+default, or :class:`agents.guidance.GuidedPPO` with oracle guidance) and the
+off-policy SAC and TD3 (``algo``), each from its rl-zoo file in agents/hyperparams/.
 
 Run layout (one directory per run)::
 
@@ -36,7 +38,8 @@ from lm_envs.extras import require
 
 require("stable_baselines3", "train", "agents.train")
 
-from stable_baselines3 import PPO  # noqa: E402
+from stable_baselines3 import PPO, SAC, TD3  # noqa: E402
+from stable_baselines3.common.noise import NormalActionNoise  # noqa: E402
 from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback, EvalCallback  # noqa: E402
 from stable_baselines3.common.env_util import make_vec_env  # noqa: E402
 from stable_baselines3.common.logger import CSVOutputFormat, configure  # noqa: E402
@@ -45,10 +48,12 @@ from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize  # noqa: 
 from agents.callbacks import CriticWarmup, GoalCurriculum  # noqa: E402
 from agents.guidance import GuidanceConfig, GuidedPPO, OracleLabeller  # noqa: E402
 from agents.vec import make_train_env  # noqa: E402
-from agents.config import DEFAULT_HYPERPARAMS, callbacks_from, episode_limit, load_hyperparams, wrapper_fn  # noqa: E402
+from agents.config import (ALGORITHMS, callbacks_from, default_conf_file, episode_limit,  # noqa: E402
+                           load_hyperparams, wrapper_fn)
 from agents.policies import load_obs_rms, read_agent_json, write_agent_json  # noqa: E402
 
 # the run options that hyperparams.json records and resume restores
+ALGORITHM_CLASSES = {"ppo": PPO, "sac": SAC, "td3": TD3}
 RUN_OPTIONS = ("bc_warmstart", "warmstart_std", "no_curriculum", "critic_warmup", "env_backend", "guidance")
 _NOT_OVERRIDABLE = {"self", "policy", "env", "device", "seed", "verbose", "_init_setup_model"}
 ENV_BACKENDS = ("native", "dummy")
@@ -56,10 +61,12 @@ ENV_BACKENDS = ("native", "dummy")
 
 @dataclass
 class TrainConfig:
-    """One PPO training run.
+    """One training run.
 
     Args:
         env_id: the task, e.g. ``"LMRobot-R3-v0"``.
+        algo: ``"ppo"`` (default), ``"sac"`` or ``"td3"`` (stable-baselines3); the conf
+            file defaults to agents/hyperparams/<algo>.yml and the tag to ``algo``.
         env_kwargs: keyword arguments of ``gym.make`` (e.g. ``{"control": "torque"}``);
             recorded in agent.json, so that evaluation rebuilds the same env. The
             conf file's entry is chosen by ``control`` (agents.config.hyperparams_key).
@@ -68,10 +75,11 @@ class TrainConfig:
             with ``resume``, the steps to add.
         n_envs: parallel envs (None: ``n_envs`` of the conf file).
         out: root of the run layout.
-        tag: algo directory name, e.g. ``ppo`` or ``ppo_bc``.
-        conf_file: the rl-zoo hyperparameter file.
-        overrides: PPO keyword arguments replacing the conf file's (rl_zoo3's
-            ``--hyperparams``); unknown names raise ValueError listing the valid ones.
+        tag: algo directory name, e.g. ``ppo`` or ``ppo_bc`` (None: ``algo``).
+        conf_file: the rl-zoo hyperparameter file (None: the algorithm's shipped one).
+        overrides: the algorithm's keyword arguments replacing the conf file's
+            (rl_zoo3's ``--hyperparams``); unknown names raise ValueError listing the
+            valid ones.
         resume: continue the run in its directory (its saved options are restored).
         bc_warmstart: a saved BC agent (directory) whose weights start the policy.
         warmstart_std: raise a clone's action std to at least this (0: keep it). BC
@@ -95,13 +103,14 @@ class TrainConfig:
     """
 
     env_id: str = "LMRobot-R1-v0"
+    algo: str = "ppo"
     env_kwargs: dict[str, Any] = field(default_factory=dict)
     seed: int = 0
     timesteps: int | None = None
     n_envs: int | None = None
     out: str = "runs"
-    tag: str = "ppo"
-    conf_file: str = DEFAULT_HYPERPARAMS
+    tag: str | None = None
+    conf_file: str | None = None
     overrides: dict[str, Any] = field(default_factory=dict)
     resume: bool = False
     bc_warmstart: str | None = None
@@ -118,6 +127,10 @@ class TrainConfig:
     guidance: GuidanceConfig | None = None
 
     def __post_init__(self) -> None:
+        if self.algo not in ALGORITHMS:
+            raise ValueError(f"TrainConfig.algo={self.algo!r} is not valid; choose one of {list(ALGORITHMS)}")
+        self.tag = self.tag or self.algo
+        self.conf_file = self.conf_file or default_conf_file(self.algo)
         if isinstance(self.guidance, dict):
             self.guidance = GuidanceConfig.from_dict(self.guidance)
         elif self.guidance is not None and not isinstance(self.guidance, GuidanceConfig):
@@ -152,11 +165,15 @@ class TrainConfig:
         if self.resume and self.overrides:
             raise ValueError("overrides apply to new runs; a resumed run keeps the hyperparameters saved in its "
                              "model.zip")
-        valid = set(inspect.signature(PPO.__init__).parameters) - _NOT_OVERRIDABLE
+        cls = ALGORITHM_CLASSES[self.algo]
+        valid = set(inspect.signature(cls.__init__).parameters) - _NOT_OVERRIDABLE
         unknown = sorted(set(self.overrides) - valid)
         if unknown:
-            raise ValueError(f"overrides {unknown} are not PPO arguments; valid: {sorted(valid)}")
-        check_ppo_values(self.overrides)
+            raise ValueError(f"overrides {unknown} are not {cls.__name__} arguments; valid: {sorted(valid)}")
+        if self.algo == "ppo":
+            check_ppo_values(self.overrides)
+        elif self.guidance is not None or self.bc_warmstart:
+            raise ValueError(f"guidance and bc_warmstart train PPO; algo={self.algo!r} takes neither")
         if self.resume and not os.path.isfile(os.path.join(self.run_dir, "model.zip")):
             raise ValueError(f"resume: no {os.path.join(self.run_dir, 'model.zip')}")
         if self.bc_warmstart and not os.path.isdir(self.bc_warmstart):
@@ -256,9 +273,10 @@ def _write_safe_agent(run_dir: str, model: Any, env: Any, cfg: TrainConfig, hp: 
     loads without unpickling anything."""
     from agents.policies import write_policy_files
 
-    rms = env.obs_rms if isinstance(env, VecNormalize) else _identity_rms(model.policy.observation_space.shape)
-    config = write_policy_files(run_dir, model.policy, rms)
-    write_agent_json(run_dir, "ppo", cfg.env_id, hp["env_wrapper"], limit, env_kwargs=cfg.env_kwargs,
+    net = model.policy if cfg.algo == "ppo" else model.actor        # what acts: the actor of SAC / TD3
+    rms = env.obs_rms if isinstance(env, VecNormalize) else _identity_rms(net.observation_space.shape)
+    config = write_policy_files(run_dir, net, rms)
+    write_agent_json(run_dir, cfg.algo, cfg.env_id, hp["env_wrapper"], limit, env_kwargs=cfg.env_kwargs,
                      policy=config, timesteps=int(model.num_timesteps))
 
 
@@ -268,6 +286,15 @@ def _identity_rms(shape: tuple) -> Any:
     rms = RunningMeanStd(shape=shape)
     rms.mean, rms.var, rms.count = np.zeros(shape), np.ones(shape) - 1e-8, 1.0
     return rms
+
+
+def _algo_kwargs(hp: dict, env: Any) -> dict:
+    """The conf file's keyword arguments, with its rl-zoo noise keys as an action noise."""
+    kwargs = dict(hp["kwargs"])
+    if hp.get("noise") is not None:
+        n = int(np.prod(env.action_space.shape))
+        kwargs["action_noise"] = NormalActionNoise(np.zeros(n), hp["noise"][1] * np.ones(n))
+    return kwargs
 
 
 def _option_value(v: Any) -> Any:
@@ -280,6 +307,9 @@ def _restore_options(cfg: TrainConfig) -> TrainConfig:
         return cfg
     with open(saved) as fh:
         saved = json.load(fh)
+    if saved.get("algo", "ppo") != cfg.algo:
+        raise ValueError(f"resume: {cfg.run_dir} is a {saved.get('algo', 'ppo')} run; resume it with "
+                         f"algo={saved.get('algo', 'ppo')!r}")
     # the saved run's options, except where this call asks for something else than the default
     # (e.g. resuming with no_curriculum=True to finish on the default tasks)
     defaults = TrainConfig()
@@ -307,7 +337,7 @@ def _make_envs(cfg: TrainConfig, hp: dict, limit: int) -> tuple[Any, Any]:
         if cfg.resume and os.path.exists(vecnorm):
             env = VecNormalize.load(vecnorm, env)
         else:
-            env = VecNormalize(env, gamma=hp["ppo"].get("gamma", 0.99))
+            env = VecNormalize(env, gamma=hp["kwargs"].get("gamma", 0.99))
             if cfg.bc_warmstart:
                 env.obs_rms = load_obs_rms(cfg.bc_warmstart, frozen=True)  # the clone's inputs, kept fixed
         eval_env = VecNormalize(eval_env, training=False, norm_reward=False)   # synced by EvalCallback
@@ -383,25 +413,25 @@ def train(cfg: TrainConfig, callbacks: list[BaseCallback] | None = None) -> Trai
         cfg = _restore_options(cfg)
     torch.set_num_threads(1)   # PPO with small MLPs: one thread per process is fastest
     hp = load_hyperparams(cfg.env_id, cfg.conf_file, cfg.control)
-    hp["ppo"].update(cfg.overrides)
+    hp["kwargs"].update(cfg.overrides)
     n_envs = cfg.n_envs or hp["n_envs"]
     timesteps = cfg.timesteps or hp["n_timesteps"]
     limit = cfg.max_episode_steps or episode_limit(cfg.env_id)
     run_dir = cfg.run_dir
     os.makedirs(run_dir, exist_ok=True)
-    write_agent_json(run_dir, "ppo", cfg.env_id, hp["env_wrapper"], limit, env_kwargs=cfg.env_kwargs)
+    write_agent_json(run_dir, cfg.algo, cfg.env_id, hp["env_wrapper"], limit, env_kwargs=cfg.env_kwargs)
     if not cfg.resume:
         with open(os.path.join(run_dir, "hyperparams.json"), "w") as fh:
-            json.dump({"ppo": hp["ppo"], "n_envs": n_envs, "conf_file": cfg.conf_file, "overrides": cfg.overrides,
+            json.dump({cfg.algo: hp["kwargs"], "algo": cfg.algo, "n_envs": n_envs, "conf_file": cfg.conf_file, "overrides": cfg.overrides,
                        "env_kwargs": cfg.env_kwargs,
                        **{k: _option_value(getattr(cfg, k)) for k in RUN_OPTIONS}}, fh, indent=1, default=str)
     env, eval_env = _make_envs(cfg, hp, limit)
     model_path = os.path.join(run_dir, "model.zip")
-    algo = GuidedPPO if cfg.guidance is not None else PPO
+    algo = GuidedPPO if cfg.guidance is not None else ALGORITHM_CLASSES[cfg.algo]
     if cfg.resume:
         model = algo.load(model_path, env=env, device="cpu")
     else:
-        model = algo(hp["policy"], env, seed=cfg.seed, device="cpu", verbose=0, **hp["ppo"])
+        model = algo(hp["policy"], env, seed=cfg.seed, device="cpu", verbose=0, **_algo_kwargs(hp, env))
         if cfg.bc_warmstart:
             warm_start(model.policy, cfg.bc_warmstart, hp["env_wrapper"], cfg.warmstart_std)
     if cfg.guidance is not None:
@@ -411,7 +441,7 @@ def train(cfg: TrainConfig, callbacks: list[BaseCallback] | None = None) -> Trai
     csv_path = os.path.join(run_dir, "progress.csv")
     logger.output_formats.append(ContinuedCSV(csv_path) if cfg.resume else CSVOutputFormat(csv_path))
     model.set_logger(logger)
-    print(f"run {run_dir}: {timesteps:,} steps, {n_envs} envs, hyperparameters {hp['ppo']}", flush=True)
+    print(f"run {run_dir}: {timesteps:,} steps, {n_envs} envs, {cfg.algo} hyperparameters {hp['kwargs']}", flush=True)
     start_steps, t0, interrupted = model.num_timesteps, time.time(), False
     _STOP.clear()
     previous = ({sig: signal.signal(sig, _interrupt) for sig in (signal.SIGTERM, signal.SIGINT)}

@@ -310,7 +310,7 @@ def test_dagger_policy_beats_random_in_closed_loop(tmp_path, monkeypatch):
     hp = load_hyperparams("LMRobot-R1-v0")
     iface = AgentInterface("LMRobot-R1-v0", hp["env_wrapper"])
     res = dagger(make_env, make_oracle("R1", "feedback"), obs, act, epochs=150, refit_epochs=50, log=None,
-                 policy_kwargs=hp["ppo"]["policy_kwargs"], interface=iface)
+                 policy_kwargs=hp["kwargs"]["policy_kwargs"], interface=iface)
     learner = NormalisedPolicy(res.result.policy, res.result.obs_rms)
 
     def make_agent_env():
@@ -340,7 +340,7 @@ def test_warm_start_keeps_the_cloned_actor_during_critic_warmup(demos, tmp_path)
     hp = load_hyperparams("LMRobot-R1-v0")
     iface = AgentInterface("LMRobot-R1-v0", hp["env_wrapper"])      # clone in PPO's parametrisation
     res = behaviour_clone(*iface.pairs(obs, act), iface.observation_space, iface.action_space,
-                          hp["ppo"]["policy_kwargs"], epochs=5, log_every=0)
+                          hp["kwargs"]["policy_kwargs"], epochs=5, log_every=0)
     bc_dir = str(tmp_path / "bc")
     save_bc(res, bc_dir, "LMRobot-R1-v0", hp["env_wrapper"])
     cmd = [sys.executable, os.path.join(ROOT, "scripts", "train_ppo.py"), "--env", "LMRobot-R1-v0",
@@ -415,7 +415,7 @@ def test_evaluate_pools_clone_seeds_from_a_glob(demos, tmp_path):
     iface = AgentInterface("LMRobot-R1-v0", hp["env_wrapper"])
     for seed in (0, 1):
         res = behaviour_clone(*iface.pairs(obs, act), iface.observation_space, iface.action_space,
-                              hp["ppo"]["policy_kwargs"], epochs=1, seed=seed, log_every=0)
+                              hp["kwargs"]["policy_kwargs"], epochs=1, seed=seed, log_every=0)
         save_bc(res, str(tmp_path / "clones" / f"s{seed}"), "LMRobot-R1-v0", hp["env_wrapper"])
     out = tmp_path / "eval"
     script = os.path.join(ROOT, "scripts", "evaluate.py")
@@ -533,3 +533,33 @@ def test_guided_ppo_fits_the_oracle_labels_of_its_mean_action_states(tmp_path):
         TrainConfig(guidance={"oracle": "feedback", "coeff": 1.0})
     with pytest.raises(ValueError, match="oracle"):
         GuidanceConfig(oracle="teleport")
+
+
+@pytest.mark.parametrize("algo", ["sac", "td3"])
+def test_off_policy_runs_save_their_actor_as_data_and_evaluate(tmp_path, algo):
+    """SAC and TD3 train from their conf files through the same agent interface; the run
+    saves the actor as a saved agent (JSON + safetensors), which loads without pickles
+    and acts as the model's own actor does."""
+    import torch
+
+    from agents.policies import load_policy, make_agent_env, read_agent_json
+    from agents.train import TrainConfig, train
+
+    cfg = TrainConfig(env_id="LMRobot-R1-v0", algo=algo, timesteps=300, n_envs=2, out=str(tmp_path),
+                      eval_freq=100_000, max_episode_steps=50, progress_bar=False,
+                      overrides={"learning_starts": 100, "gradient_steps": 1})
+    res = train(cfg)
+    meta = read_agent_json(res.run_dir)
+    assert res.run_dir.endswith(os.path.join(algo, "seed0")) and meta["algo"] == algo
+    assert meta["policy"]["class"] == {"sac": "SACActor", "td3": "TD3Actor"}[algo]
+    agent = load_policy(res.run_dir)
+    env = make_agent_env("LMRobot-R1-v0", agent, max_episode_steps=20)
+    obs, _ = env.reset(seed=0)
+    a, _ = agent.predict(obs)
+    norm = res.model.get_env().normalize_obs(obs[None])
+    with torch.no_grad():
+        b = res.model.actor(torch.as_tensor(norm, dtype=torch.float32), deterministic=True).numpy()[0] \
+            if algo == "sac" else res.model.actor(torch.as_tensor(norm, dtype=torch.float32)).numpy()[0]
+    assert np.allclose(a, np.clip(b, -1, 1), atol=1e-5)
+    with pytest.raises(ValueError, match="takes neither"):
+        TrainConfig(algo=algo, guidance={"oracle": "feedback"}).check()

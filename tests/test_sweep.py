@@ -25,7 +25,11 @@ def _write(tmp_path, text, name="s.yml"):
 
 @pytest.mark.parametrize("body,match", [
     ("name: x\nenvs: [LMRobot-R1-v0]\nalgorithms: [ppo]\nseeds: [0]\ncolour: 3\n", "unknown key"),
-    ("name: x\nenvs: [LMRobot-R1-v0]\nalgorithms: [{name: a, trainer: sac}]\nseeds: [0]\n", "trainer 'sac'"),
+    ("name: x\nenvs: [LMRobot-R1-v0]\nalgorithms: [{name: a, trainer: a2c}]\nseeds: [0]\n", "trainer 'a2c'"),
+    ("name: x\nenvs: [LMRobot-R1-v0]\nalgorithms: [{name: a, trainer: sac, hyperparams: {n_epochs: 2}}]\nseeds: [0]\n",
+     "not SAC arguments"),
+    ("name: x\nenvs: [LMRobot-R1-v0]\nalgorithms: [{name: a, trainer: td3, guidance: {oracle: feedback}}]\n"
+     "seeds: [0]\n", "ppo trainer only"),
     ("name: x\nenvs: [LMRobot-R1-v0]\nalgorithms: [{name: a, trainer: ppo_bc, controls: [torque]}]\nseeds: [0]\n",
      "mode-control oracle"),
     ("name: x\nenvs: [LMRobot-R1-v0, LMRobot-R2-v0]\nalgorithms: [ppo]\nseeds: [0]\n"
@@ -70,9 +74,9 @@ def _free_port() -> int:
 
 
 def test_sweep_runs_and_resumes(tmp_path):
-    """The tiny sweep trains 2 trials under Ray (one fails and is reported, the other
-    finishes), evaluates them next to the oracle as Ray tasks and writes the report; the
-    same command with --resume trains nothing."""
+    """The tiny sweep trains 3 trials under Ray (one fails and is reported, a PPO and a
+    SAC trial finish), evaluates them next to the oracle as Ray tasks and writes the
+    report; the same command with --resume trains nothing."""
     pytest.importorskip("ray")
     sweep = _write(tmp_path, """
         name: tiny
@@ -80,6 +84,7 @@ def test_sweep_runs_and_resumes(tmp_path):
         algorithms:
           - {name: ppo, trainer: ppo, timesteps: 1024, hyperparams: {n_epochs: 1}}
           - {name: broken, trainer: ppo, timesteps: 1024, hyperparams: {policy_kwargs: {net_arch: [-1]}}}
+          - {name: sac, trainer: sac, timesteps: 400, hyperparams: {learning_starts: 100, gradient_steps: 1}}
         seeds: [0]
         train: {n_envs: 2, eval_freq: 512, eval_episodes: 1, checkpoint_freq: 512, max_episode_steps: 50}
         evaluation: {oracles: [stroke], random: true, tasks: 2, max_steps: 60}
@@ -89,14 +94,16 @@ def test_sweep_runs_and_resumes(tmp_path):
     res = subprocess.run([sys.executable, SCRIPT, sweep, "--out", str(out), "--max-concurrent", "2"],
                          capture_output=True, text=True, timeout=900, env=env)
     assert res.returncode == 0, res.stderr[-3000:]
-    assert "2 trials (1 trained now, 1 failed)" in res.stdout, res.stdout[-2000:]
+    assert "3 trials (2 trained now, 1 failed)" in res.stdout, res.stdout[-2000:]
     root = out / "tiny"
     report = (root / "report.md").read_text()
     assert "| oracle:stroke | 1 |" in report and "| ppo | 1 |" in report and "## Failed trials" in report
+    assert "| sac | 1 |" in report
     assert "broken/seed0" in report and "wall time per run" in report
     run = root / "runs" / "LMRobot-R1-v0" / "ppo" / "seed0"
     from agents.policies import load_policy
     assert load_policy(str(run)).algo == "ppo"            # the train_ppo.py layout: evaluate.py reads it
+    assert load_policy(str(root / "runs" / "LMRobot-R1-v0" / "sac" / "seed0")).algo == "sac"
     assert (root / "report" / "LMRobot-R1-v0" / "episodes.csv").exists() and (root / "summary.csv").exists()
     mtime = (run / "model.zip").stat().st_mtime
     again = subprocess.run([sys.executable, SCRIPT, sweep, "--out", str(out), "--resume"], capture_output=True,

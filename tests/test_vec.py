@@ -100,5 +100,5 @@ def test_ppo_learns_the_same_weights_on_both_backends():
     ours = make_train_env(env_id, 8, 0, hp, max_episode_steps=40)
     ref = VecNormalize(make_vec_env(env_id, n_envs=8, seed=0, vec_env_cls=DummyVecEnv,
                                     env_kwargs={"max_episode_steps": 40}, wrapper_class=wrapper_fn(hp["env_wrapper"])),
-                       gamma=hp["ppo"]["gamma"])
+                       gamma=hp["kwargs"]["gamma"])
     assert torch.equal(weights(ours), weights(ref))

@@ -85,8 +85,8 @@ def ppo_steps_per_second(env_id: str, backend: str, timesteps: int, threads: int
         env = VecNormalize(make_vec_env(env_id, n_envs=n, seed=0, vec_env_cls=DummyVecEnv,
                                         env_kwargs={"max_episode_steps": episode_limit(env_id)},
                                         wrapper_class=wrapper_fn(hp["env_wrapper"])))
-    model = PPO(hp["policy"], env, seed=0, device="cpu", verbose=0, **hp["ppo"])
-    rollout = n * hp["ppo"]["n_steps"]
+    model = PPO(hp["policy"], env, seed=0, device="cpu", verbose=0, **hp["kwargs"])
+    rollout = n * hp["kwargs"]["n_steps"]
     model.learn(rollout)                                   # warm-up: kernel, torch
     t0 = time.perf_counter()
     model.learn(max(rollout, timesteps // rollout * rollout), reset_num_timesteps=False)

@@ -1,14 +1,15 @@
 #!/usr/bin/env python
-"""Train PPO (stable-baselines3, CPU) on an lm_envs task: a command line over
-:func:`agents.train.train` (run layout and options: ``agents/train.py``).
+"""Train PPO, SAC or TD3 (stable-baselines3, CPU) on an lm_envs task: a command line
+over :func:`agents.train.train` (run layout and options: ``agents/train.py``).
 
     python scripts/train_ppo.py --env LMRobot-R1-v0 --timesteps 400000 --seed 0
     python scripts/train_ppo.py --env LMRobot-R1-v0 --seed 0 --resume --timesteps 200000
     python scripts/train_ppo.py --env LMRobot-R3-v0 --seed 0 --bc-warmstart runs/bc/R3 --warmstart-std 0.3 \
         --no-curriculum --tag ppo_bc
     python scripts/train_ppo.py --env LMRobot-R3-v0 --seed 0 --guide feedback --tag ppo_guided
+    python scripts/train_ppo.py --env LMRobot-R1-v0 --algo sac --seed 0
 
-Hyperparameters: agents/hyperparams/ppo.yml (rl-zoo format; --conf-file to change,
+Hyperparameters: agents/hyperparams/<algo>.yml (rl-zoo format; --conf-file to change,
 --hyperparams KEY:VALUE to override). Ctrl-C (also in the background) and SIGTERM
 save a usable model and normalisation first.
 """
@@ -19,7 +20,7 @@ import os
 import signal
 
 import lm_envs  # noqa: F401  (registers the envs)
-from agents.config import DEFAULT_HYPERPARAMS
+from agents.config import ALGORITHMS
 from agents.guidance import GUIDE_METHODS, GuidanceConfig
 from agents.train import TrainConfig, parse_overrides, train
 
@@ -27,6 +28,8 @@ from agents.train import TrainConfig, parse_overrides, train
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--env", default="LMRobot-R1-v0")
+    ap.add_argument("--algo", choices=list(ALGORITHMS), default="ppo",
+                    help="the stable-baselines3 algorithm (conf file agents/hyperparams/<algo>.yml)")
     ap.add_argument("--env-kwargs", nargs="+", default=[], metavar="KEY:VALUE",
                     help="gym.make keyword arguments, e.g. control:torque (values parsed as YAML); "
                          "control picks the conf file's entry")
@@ -34,8 +37,8 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--n-envs", type=int, default=None, help="default: n_envs of the conf file")
     ap.add_argument("--out", default="runs", help="root of the run layout")
-    ap.add_argument("--tag", default="ppo", help="algo directory name, e.g. ppo or ppo_bc")
-    ap.add_argument("--conf-file", default=DEFAULT_HYPERPARAMS)
+    ap.add_argument("--tag", default=None, help="algo directory name, e.g. ppo_bc (default: --algo)")
+    ap.add_argument("--conf-file", default=None, help="default: the algorithm's agents/hyperparams/<algo>.yml")
     ap.add_argument("--hyperparams", nargs="+", default=[], metavar="KEY:VALUE",
                     help="override PPO keyword arguments of the conf file, as rl_zoo3 does, "
                          "e.g. learning_rate:3e-5 target_kl:0.02 (values parsed as YAML)")
@@ -64,7 +67,7 @@ def main() -> None:
     try:
         guidance = (GuidanceConfig.from_dict({"oracle": args.guide, **parse_overrides(args.guide_options)})
                     if args.guide else None)
-        cfg = TrainConfig(env_id=args.env, env_kwargs=parse_overrides(args.env_kwargs), seed=args.seed, timesteps=args.timesteps, n_envs=args.n_envs,
+        cfg = TrainConfig(env_id=args.env, algo=args.algo, env_kwargs=parse_overrides(args.env_kwargs), seed=args.seed, timesteps=args.timesteps, n_envs=args.n_envs,
                           out=args.out, tag=args.tag, conf_file=args.conf_file,
                           overrides=parse_overrides(args.hyperparams), resume=args.resume,
                           bc_warmstart=args.bc_warmstart, warmstart_std=args.warmstart_std,

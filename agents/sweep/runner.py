@@ -85,7 +85,7 @@ def run_trial(config: dict) -> dict:
     if trial["trainer"] == "bc":
         result = _train_clone(trial, run_dir)
     else:
-        result = _train_ppo(trial, run_dir)
+        result = _train_sb3(trial, run_dir)
     wall = time.time() - t0
     metrics = {**result, "wall_time_s": wall, "skipped": 0}
     with open(done, "w") as fh:
@@ -94,10 +94,10 @@ def run_trial(config: dict) -> dict:
     return metrics
 
 
-def _train_ppo(trial: dict, run_dir: str) -> dict:
-    from stable_baselines3 import PPO
-
-    from agents.train import train
+def _train_sb3(trial: dict, run_dir: str) -> dict:
+    """A PPO (from scratch, from a clone, guided), SAC or TD3 trial."""
+    from agents.sweep.spec import OFF_POLICY
+    from agents.train import ALGORITHM_CLASSES, train
 
     bc_dir = None
     if trial["trainer"] == "ppo_bc":
@@ -107,7 +107,8 @@ def _train_ppo(trial: dict, run_dir: str) -> dict:
     resume = _resume_point(run_dir)
     todo = trial["timesteps"]
     if resume:
-        done_steps = PPO.load(os.path.join(run_dir, "model.zip"), device="cpu").num_timesteps
+        cls = ALGORITHM_CLASSES[trial["trainer"] if trial["trainer"] in OFF_POLICY else "ppo"]
+        done_steps = cls.load(os.path.join(run_dir, "model.zip"), device="cpu").num_timesteps
         todo = (trial["timesteps"] or 0) - done_steps if trial["timesteps"] else None
     if resume and todo is not None and todo <= 0:
         from agents.train import TrainResult

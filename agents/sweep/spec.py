@@ -10,10 +10,11 @@ from typing import Any
 
 from lm_envs.extras import require
 
-TRAINERS = ("ppo", "ppo_bc", "bc")
+TRAINERS = ("ppo", "ppo_bc", "bc", "sac", "td3")
+OFF_POLICY = ("sac", "td3")     # trainers of agents.train's off-policy algorithms (conf file agents/hyperparams/<trainer>.yml)
 TOP_KEYS = {"name", "out", "envs", "algorithms", "seeds", "train", "search", "evaluation", "resources"}
 ALGO_KEYS = {"name", "trainer", "timesteps", "hyperparams", "bc", "warmstart_std", "critic_warmup", "no_curriculum",
-             "controls"}
+             "controls", "guidance"}
 CLONING = ("ppo_bc", "bc")      # trainers that clone the (mode-control) feedback oracle
 EVAL_KEYS = {"oracles", "random", "tasks", "task_set", "sampled", "max_steps"}
 RESOURCE_KEYS = {"cpu", "gpu"}
@@ -97,7 +98,13 @@ def load_sweep(path: str, out: str | None = None) -> SweepSpec:
         if bad:
             raise ValueError(f"{path}: {a['name']}: controls {bad} are not valid; choose from {list(CONTROLS)}")
         if not isinstance(a.get("hyperparams") or {}, dict):
-            raise ValueError(f"{path}: {a['name']}: hyperparams must be a mapping of PPO arguments")
+            raise ValueError(f"{path}: {a['name']}: hyperparams must be a mapping of the algorithm's arguments")
+        if a.get("guidance") is not None:
+            from agents.guidance import GuidanceConfig
+            if a["trainer"] != "ppo" or not isinstance(a["guidance"], dict):
+                raise ValueError(f"{path}: {a['name']}: guidance is a mapping of GuidanceConfig fields, for the ppo "
+                                 f"trainer only")
+            GuidanceConfig.from_dict(a["guidance"])
         if a["trainer"] in CLONING and a["controls"] != ["mode"]:
             raise ValueError(f"{path}: {a['name']}: the {a['trainer']} trainer clones the mode-control oracle; "
                              f"its controls can only be ['mode']")
@@ -214,6 +221,7 @@ def trial_configs(spec: SweepSpec) -> list[dict]:
                     "bc": dict(algo.get("bc") or {}), "warmstart_std": float(algo.get("warmstart_std", 0.0)),
                     "critic_warmup": algo.get("critic_warmup"), "no_curriculum": bool(algo.get("no_curriculum",
                                                                                               algo["trainer"] == "ppo_bc")),
+                    "guidance": algo.get("guidance"),
                     "train": dict(spec.train)})
     return out
 
@@ -254,7 +262,8 @@ def train_config(trial: dict, resume: bool = False, timesteps: int | None = None
     if trial["critic_warmup"] is not None:
         extra["critic_warmup"] = int(trial["critic_warmup"])
     try:
-        cfg = TrainConfig(env_id=trial["env_id"], env_kwargs=dict(trial["env_kwargs"]), seed=trial["seed"],
+        cfg = TrainConfig(env_id=trial["env_id"], algo=trial["trainer"] if trial["trainer"] in OFF_POLICY else "ppo",
+                          guidance=trial.get("guidance"), env_kwargs=dict(trial["env_kwargs"]), seed=trial["seed"],
                           timesteps=timesteps or trial["timesteps"], out=os.path.join(trial["root"], "runs"),
                           tag=trial["tag"], overrides={} if resume else dict(trial["overrides"]), resume=resume,
                           no_curriculum=trial["no_curriculum"], warmstart_std=trial["warmstart_std"],

@@ -1,0 +1,38 @@
+# SAC hyperparameters per env id, in rl-baselines3-zoo format:
+#   python -m rl_zoo3.train --algo sac --gym-packages lm_envs --env LMRobot-R1-v0 \
+#       --conf-file agents/hyperparams/sac.yml --env-kwargs max_episode_steps:400
+# and `lm-envs train --algo sac` read the same file. The agent interface and the goal
+# curriculum are PPO's (ppo.yml): the same action and observation for every family.
+LMRobot-R1-v0: &defaults
+  env_wrapper:
+    - agents.wrappers.ContactCommand: {contact_speed: 0.5, hysteresis: 0.5}
+    - agents.wrappers.MirrorSymmetry
+    - agents.wrappers.RelativeObservation
+  callback:
+    - agents.callbacks.GoalCurriculum: {start: 0.5, step: 0.25, final: 2.0, threshold: 0.7}
+  n_envs: 8
+  n_timesteps: !!float 3e5
+  policy: 'MlpPolicy'
+  normalize: true
+  learning_rate: !!float 3e-4
+  buffer_size: 300000
+  batch_size: 256
+  learning_starts: 5000
+  # 8 envs: one gradient step per 2 transitions (rl-zoo's SAC defaults for MuJoCo use 1 per 1)
+  train_freq: 1
+  gradient_steps: 4
+  gamma: 0.995
+  tau: 0.005
+  ent_coef: 'auto'
+  policy_kwargs: "dict(net_arch=[256, 256])"
+
+LMRobot-R2-v0:
+  <<: *defaults
+
+LMRobot-R3-v0:
+  <<: *defaults
+  env_wrapper:
+    - agents.wrappers.ContactCommand: {contact_speed: 0.5, hysteresis: 0.5}
+    - agents.wrappers.MirrorSymmetry
+    - agents.wrappers.RelativeObservation: {fine_scale: 0.05}
+  n_timesteps: !!float 1e6
