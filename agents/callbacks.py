@@ -1,6 +1,6 @@
 """Training callbacks: :class:`GoalCurriculum` is listed under ``callback`` in
 agents/hyperparams/ppo.yml (the rl-zoo format: ``- module.Class: {kwargs}``, so
-rl_zoo3 and :func:`agents.train.train` use it); :class:`CriticWarmup` is added by
+rl_zoo3 and :func:`agents.train.train` use it), as may :class:`EntropyDecay`; :class:`CriticWarmup` is added by
 ``train`` for runs warm-started from a clone."""
 from __future__ import annotations
 
@@ -73,6 +73,48 @@ class GoalCurriculum(BaseCallback):
             if self.verbose:
                 print(f"curriculum: success {rate:.0%} -> goal distances up to {self.goal_max:.2f} m "
                       f"at {self.num_timesteps:,} steps")
+
+
+class EntropyDecay(BaseCallback):
+    """Lower PPO's entropy coefficient linearly from ``initial`` to ``final`` between env
+    steps ``start`` and ``end`` (a function of the step count, so a resumed run
+    continues the same schedule). An entropy bonus keeps the exploration a curriculum
+    needs alive, and the policy then leans on its own noise; without the bonus at the
+    end of training the action std shrinks and the mean action must do the work itself.
+    Logged as ``train/ent_coef_now``.
+
+    Args:
+        initial: the coefficient up to ``start`` (the conf file's ``ent_coef``).
+        final: the coefficient from ``end`` on, >= 0.
+        start, end: env steps of the decay, 0 <= start < end.
+    """
+
+    def __init__(self, initial: float = 0.01, final: float = 0.0, start: int = 1_000_000, end: int = 1_600_000,
+                 verbose: int = 0):
+        super().__init__(verbose)
+        ok = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in (initial, final, start, end))
+        if not (ok and initial >= 0 and final >= 0 and 0 <= start < end):
+            raise ValueError(f"EntropyDecay needs initial, final >= 0 and 0 <= start < end [env steps]; got "
+                             f"initial={initial!r}, final={final!r}, start={start!r}, end={end!r}")
+        self.initial, self.final, self.start, self.end = float(initial), float(final), int(start), int(end)
+
+    def value(self, step: int) -> float:
+        """The coefficient at env step ``step``."""
+        k = min(1.0, max(0.0, (step - self.start) / (self.end - self.start)))
+        return self.initial + k * (self.final - self.initial)
+
+    def _set(self) -> None:
+        self.model.ent_coef = self.value(self.num_timesteps)
+        self.logger.record("train/ent_coef_now", self.model.ent_coef)
+
+    def _on_training_start(self) -> None:
+        self._set()
+
+    def _on_step(self) -> bool:
+        return True
+
+    def _on_rollout_end(self) -> None:
+        self._set()
 
 
 class CriticWarmup(BaseCallback):

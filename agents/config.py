@@ -106,7 +106,7 @@ def _literal(node: ast.AST, where: str) -> Any:
 def callback_classes() -> dict[str, type]:
     """The training callbacks a conf file's callback list may name."""
     from agents import callbacks as c
-    return {f"agents.callbacks.{k.__name__}": k for k in (c.GoalCurriculum, c.CriticWarmup)}
+    return {f"agents.callbacks.{k.__name__}": k for k in (c.GoalCurriculum, c.EntropyDecay, c.CriticWarmup)}
 
 
 def _classes(spec: list | str, allowed: dict[str, type], what: str) -> list[tuple[type, dict]]:

@@ -209,6 +209,27 @@ def test_goal_curriculum_widens_training_goals():
         GoalCurriculum(start=3.0, final=2.0)
 
 
+def test_entropy_decay_sets_ppos_coefficient_by_the_step_count():
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.logger import Logger
+
+    from agents.callbacks import EntropyDecay
+
+    cb = EntropyDecay(initial=0.01, final=0.0, start=1000, end=3000)
+    assert [cb.value(t) for t in (0, 1000, 2000, 3000, 10**6)] == pytest.approx([0.01, 0.01, 0.005, 0.0, 0.0])
+    model = PPO("MlpPolicy", make_vec_env("LMRobot-R1-v0", n_envs=1, seed=0), n_steps=16, batch_size=16,
+                ent_coef=0.01, device="cpu")
+    model.set_logger(Logger(folder=None, output_formats=[]))
+    cb.init_callback(model)
+    model.num_timesteps = 2500                          # e.g. a resumed run: the schedule's value there
+    cb.on_training_start({}, {})
+    assert model.ent_coef == pytest.approx(0.0025)
+    for bad in ({"start": 5, "end": 5}, {"final": -1.0}, {"initial": True}):
+        with pytest.raises(ValueError, match="EntropyDecay"):
+            EntropyDecay(**bad)
+
+
 def test_theta2_rate_holds_the_foot_height():
     """RobotModel.theta2_rate_at_constant_height: d(height)/dt = 0 to first order."""
     from lm_envs.robot import RobotModel
