@@ -42,7 +42,7 @@ import numpy as np
 
 FORMAT = "lm_envs-agent"
 FORMAT_VERSION = 2
-ALGOS = ("ppo", "bc", "sac", "td3")
+ALGOS = ("ppo", "bc", "sac", "td3", "iql", "td3_bc", "cql")
 AGENT_FILE = "agent.json"
 POLICY_FILE = "policy.safetensors"
 LEGACY_POLICY_FILE = "policy.zip"     # format_version 1: an SB3 pickle (trusted=True only)

@@ -108,3 +108,28 @@ def test_d3rlpy_gets_the_recorded_episodes(minari_dir):
     for ep, rec in zip(mdp.episodes, ds.iterate_episodes()):
         assert np.array_equal(ep.observations, np.asarray(rec.observations)[:-1])
         assert np.array_equal(ep.actions, rec.actions)
+
+
+@pytest.mark.parametrize("algo", ["bc", "iql"])
+def test_offline_agents_train_on_a_dataset_save_as_data_and_evaluate(minari_dir, tmp_path, algo):
+    """d3rlpy trains on a recorded dataset in the agent's parametrisation; the actor is
+    saved in the saved-agent format (its actions equal d3rlpy's predict), loads without
+    pickles and runs through the evaluation like every agent."""
+    pytest.importorskip("d3rlpy")
+    from agents.datasets import DatasetSpec, record
+    from agents.evaluation import run_episodes
+    from agents.offline import OfflineConfig, offline_run_dir, train_offline
+    from agents.policies import load_policy, make_agent_env
+
+    spec = DatasetSpec("LMRobot-R1-v0", "feedback", "expert", episodes=3, max_episode_steps=60)
+    record(spec, log=None)
+    cfg = OfflineConfig(algo=algo, dataset_id=spec.dataset_id, steps=50, hidden=(32, 32))
+    out = offline_run_dir(str(tmp_path / "runs"), cfg)
+    summary = train_offline(cfg, out, log=None)
+    assert summary["export_max_error"] < 1e-4 and summary["transitions"] == minari.load_dataset(spec.dataset_id).total_steps
+    agent = load_policy(out)
+    assert agent.algo == algo and agent.meta["dataset"] == spec.dataset_id and agent.env_wrapper
+    eps = run_episodes(lambda: make_agent_env("LMRobot-R1-v0", agent, max_episode_steps=20), agent, algo, n_tasks=2)
+    assert len(eps) == 2 and all(np.isfinite(e.distance) for e in eps)
+    with pytest.raises(ValueError, match="algo"):
+        OfflineConfig(algo="dqn", dataset_id=spec.dataset_id)
