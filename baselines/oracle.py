@@ -32,7 +32,7 @@ from baselines.executor import HOLD_TOLERANCE, SWITCH_TOL, Executor, FeedbackExe
 from baselines.geometric import GeometricPlanner
 from baselines.planner import SIZINGS, KinematicPlanner
 from lm_envs.actions import action_size
-from lm_envs.env import DEFAULT_TOLERANCE
+from lm_envs.task import DEFAULT_TOLERANCE
 from lm_envs.obstacles import obstacles_from_fields
 from lm_envs.observation import decode_observation, obs_fields, robot_name, state_fields
 from lm_envs.params import RobotParams

@@ -12,8 +12,7 @@ from __future__ import annotations
 
 from gymnasium.envs.registration import register, registry
 
-from lm_envs.env import DEFAULT_TOLERANCE, DEFAULT_VELOCITY_TOLERANCE
-from lm_envs.task import SLIP_EVENT
+from lm_envs.task import DEFAULT_TOLERANCE, DEFAULT_VELOCITY_TOLERANCE, SLIP_EVENT, TaskConfig
 from lm_envs.obstacles import MAX_OBSTACLES, ObstacleLayout
 from lm_envs.observation import decode_observation, obs_fields
 from lm_envs.params import RobotParams
@@ -23,7 +22,7 @@ from lm_envs.robots import R1Env, R2Env, R3Env
 __all__ = ["Mode", "RobotParams", "RobotModel", "decode_observation", "obs_fields",
            "R1Env", "R2Env", "R3Env", "ENV_IDS", "OBSTACLE_ENV_IDS", "MAX_EPISODE_STEPS", "MAX_OBSTACLES",
            "ObstacleLayout", "DEFAULT_TOLERANCE",
-           "DEFAULT_VELOCITY_TOLERANCE", "SLIP_EVENT"]
+           "DEFAULT_VELOCITY_TOLERANCE", "SLIP_EVENT", "TaskConfig"]
 __version__ = "0.1.0"
 
 # Long enough for the slowest oracle (bracket) to finish every default task (README).

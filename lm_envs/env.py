@@ -18,20 +18,18 @@ from lm_envs.params import RobotParams
 from lm_envs.physics import Scene
 from lm_envs.robot import Mode, RobotModel
 from lm_envs.state import check_seed, check_start, check_state, finite
-from lm_envs.task import (COLLISION_WEIGHT, EFFORT_WEIGHT, PROGRESS_WEIGHT, REWARD_KWARGS, SLIP_EVENT, SLIP_WEIGHT,
-                          SUCCESS_BONUS, RewardWeights, dense_reward, distance, errors, friction_margin, goal_reward,
-                          is_success, reward_terms)
+from lm_envs.task import (COLLISION_WEIGHT, DEFAULT_GOAL_RANGE, DEFAULT_START_RANGE, DEFAULT_THETA1_RANGE,
+                          DEFAULT_TOLERANCE, DEFAULT_VELOCITY_TOLERANCE, EFFORT_WEIGHT, PROGRESS_WEIGHT, SLIP_EVENT,
+                          SLIP_WEIGHT, SUCCESS_BONUS, TASK_KWARGS, TaskConfig, dense_reward, distance, errors,
+                          finite_pair, friction_margin, goal_reward, is_success, reward_terms)
 
 CONTROLS = ("mode", "torque")
 OBS_FORMATS = ("flat", "goal")
 RENDER_MODES = ("rgb_array", "human")
 
-DEFAULT_TOLERANCE = 0.02            # [m] success: every slider this close to its goal ...
-DEFAULT_VELOCITY_TOLERANCE = 0.01   # [m/s] ... and slower than this
 FLOAT32_MAX = float(np.finfo(np.float32).max)   # the observation's dtype: a state beyond it is a divergence
 
-VALID_KWARGS = ("control", "obs_format", "params", "render_mode", "goal_range", "start_range",
-                "theta1_range", "tolerance", "velocity_tolerance", "obstacles") + REWARD_KWARGS
+VALID_KWARGS = ("control", "obs_format", "params", "render_mode", "obstacles") + TASK_KWARGS
 RESET_OPTIONS = ("start", "goal", "obstacles")
 
 
@@ -67,16 +65,6 @@ def action_array(action: Any, shape: tuple[int, ...], who: str) -> np.ndarray:
     return a
 
 
-def _finite_pair(value: Any, name: str) -> tuple[float, float]:
-    try:
-        lo, hi = (float(v) for v in value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a pair (low, high) of numbers, got {value!r}") from None
-    if not (math.isfinite(lo) and math.isfinite(hi) and lo <= hi):
-        raise ValueError(f"{name} must be finite with low <= high, got {value!r}")
-    return lo, hi
-
-
 class LMRobotEnv(gym.Env):
     """Shared implementation; use :class:`R1Env`, :class:`R2Env`, :class:`R3Env`.
 
@@ -92,9 +80,9 @@ class LMRobotEnv(gym.Env):
         obs_format: str = "flat",
         params: RobotParams | Mapping[str, Any] | None = None,
         render_mode: str | None = None,
-        goal_range: Sequence[float] = (0.05, 2.0),
-        start_range: float = 1.0,
-        theta1_range: Sequence[float] = (0.6, math.pi - 0.6),
+        goal_range: Sequence[float] = DEFAULT_GOAL_RANGE,
+        start_range: float = DEFAULT_START_RANGE,
+        theta1_range: Sequence[float] = DEFAULT_THETA1_RANGE,
         tolerance: float = DEFAULT_TOLERANCE,
         velocity_tolerance: float = DEFAULT_VELOCITY_TOLERANCE,
         progress_weight: float = PROGRESS_WEIGHT,
@@ -114,6 +102,10 @@ class LMRobotEnv(gym.Env):
             raise ValueError(f"obs_format={obs_format!r} is not valid; choose one of {list(OBS_FORMATS)}")
         if render_mode is not None and render_mode not in RENDER_MODES:
             raise ValueError(f"render_mode={render_mode!r} is not valid; choose None or one of {list(RENDER_MODES)}")
+        self.task = task = TaskConfig.from_kwargs(
+            goal_range=goal_range, start_range=start_range, theta1_range=theta1_range, tolerance=tolerance,
+            velocity_tolerance=velocity_tolerance, progress_weight=progress_weight, success_bonus=success_bonus,
+            slip_weight=slip_weight, effort_weight=effort_weight, collision_weight=collision_weight)
         self.params = RobotParams.from_any(params)
         self.model = RobotModel(self.robot, self.params)
         self._layout, self._fixed_obstacles = _obstacle_setting(obstacles)
@@ -128,30 +120,19 @@ class LMRobotEnv(gym.Env):
         self.control = control
         self.obs_format = obs_format
         self.render_mode = render_mode
-        self.theta1_range = _finite_pair(theta1_range, "theta1_range")
+        self.theta1_range = task.theta1_range
         if not self._theta1_parts():
             (a, b), (c, d) = self.model.contact_theta1_intervals()
             raise ValueError(f"theta1_range={theta1_range!r} leaves no start angle: starts lie in [{a:.4f}, {b:.4f}] "
                              f"or [{c:.4f}, {d:.4f}] rad (edge guard and fold band of the params)")
-        for name, v in (("start_range", start_range), ("tolerance", tolerance),
-                        ("velocity_tolerance", velocity_tolerance)):
-            if isinstance(v, bool) or not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
-                raise ValueError(f"{name} must be a finite number >= 0, got {v!r}")
-        if tolerance <= 0 or velocity_tolerance <= 0:
-            raise ValueError("tolerance and velocity_tolerance must be > 0")
-        self.start_range = float(start_range)
-        self.set_goal_range(goal_range)
-        weights = dict(progress_weight=progress_weight, success_bonus=success_bonus, slip_weight=slip_weight,
-                       effort_weight=effort_weight, collision_weight=collision_weight)
-        self._weights = RewardWeights(**weights)
-        self.reward_weights = self._weights.as_dict()
-        self._init_kwargs = dict(**self.reward_weights, control=control, obs_format=obs_format, params=self.params, render_mode=render_mode,
-                                 goal_range=self.goal_range, start_range=self.start_range,
-                                 theta1_range=self.theta1_range, tolerance=float(tolerance),
-                                 velocity_tolerance=float(velocity_tolerance),
-                                 obstacles=self._layout or self._fixed_obstacles)
-        self.tolerance = float(tolerance)
-        self.velocity_tolerance = float(velocity_tolerance)
+        self.start_range = task.start_range
+        self.set_goal_range(task.goal_range)
+        self._weights = task.weights
+        self.reward_weights = task.weights.as_dict()
+        self._init_kwargs = dict(**task.as_kwargs(), control=control, obs_format=obs_format, params=self.params,
+                                 render_mode=render_mode, obstacles=self._layout or self._fixed_obstacles)
+        self.tolerance = task.tolerance
+        self.velocity_tolerance = task.velocity_tolerance
         self.metadata = dict(self.metadata, render_fps=self.params.control_hz)
 
         m = self.model
@@ -195,7 +176,7 @@ class LMRobotEnv(gym.Env):
     def set_goal_range(self, goal_range: Sequence[float]) -> None:
         """Range (low, high) [m] of the sampled goal displacement |goal - start| per
         slider, from the next reset on (e.g. for a curriculum; default (0.05, 2.0))."""
-        lo, hi = _finite_pair(goal_range, "goal_range")
+        lo, hi = finite_pair(goal_range, "goal_range")
         if lo < 0:
             raise ValueError(f"goal_range must be non-negative magnitudes, got {goal_range!r}")
         self._check_reach(self.start_range, hi)

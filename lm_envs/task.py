@@ -1,5 +1,5 @@
-"""The task layer: success, goal distance, reward terms, reward and the contact facts of
-the info, computed once for the single env (:class:`lm_envs.env.LMRobotEnv`) and the
+"""The task layer: the task's keywords (:class:`TaskConfig`), success, goal distance,
+reward terms, reward and the contact facts of the info, computed once for the single env (:class:`lm_envs.env.LMRobotEnv`) and the
 batch (:class:`lm_envs.vector.LMRobotVectorEnv`).
 
 Every function takes per-slider sequences whose entries are floats (one env) or equal-
@@ -26,6 +26,12 @@ EFFORT_WEIGHT = 0.005    # penalty per step of mean (tau/tau_max)^2 summed over 
 COLLISION_WEIGHT = 1.0   # penalty per step with a robot-obstacle contact (obstacle envs)
 SLIP_EVENT = 1.0e-3      # [m] a step whose foot slip exceeds this is a slip event (info["slip_event"])
 REWARD_KWARGS = ("progress_weight", "success_bonus", "slip_weight", "effort_weight", "collision_weight")
+DEFAULT_TOLERANCE = 0.02            # [m] success: every slider this close to its goal ...
+DEFAULT_VELOCITY_TOLERANCE = 0.01   # [m/s] ... and slower than this
+DEFAULT_GOAL_RANGE = (0.05, 2.0)    # [m] sampled |goal - start| per slider
+DEFAULT_START_RANGE = 1.0           # [m] sampled |start| per slider
+DEFAULT_THETA1_RANGE = (0.6, math.pi - 0.6)   # [rad] sampled start angle (minus the fold band)
+TASK_KWARGS = ("goal_range", "start_range", "theta1_range", "tolerance", "velocity_tolerance") + REWARD_KWARGS
 FORCE_FLOOR = 1e-9       # [N] below this normal force a contact's friction margin is not defined (taken as 1)
 
 
@@ -56,6 +62,65 @@ class RewardWeights:
 
     def as_dict(self) -> dict[str, float]:
         return {k: getattr(self, k) for k in REWARD_KWARGS}
+
+
+def finite_pair(value: Any, name: str) -> tuple[float, float]:
+    """``value`` as a (low, high) pair of finite floats with low <= high (ValueError naming ``name``)."""
+    try:
+        lo, hi = (float(v) for v in value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a pair (low, high) of numbers, got {value!r}") from None
+    if not (math.isfinite(lo) and math.isfinite(hi) and lo <= hi):
+        raise ValueError(f"{name} must be finite with low <= high, got {value!r}")
+    return lo, hi
+
+
+@dataclass(frozen=True)
+class TaskConfig:
+    """The task keywords of ``gym.make`` (the env kwargs of the same names fill it),
+    validated as numbers here; the env checks them against its robot (reach, start
+    angles) on top.
+
+    Args:
+        goal_range: (low, high) [m] of the sampled goal displacement per slider.
+        start_range: [m] bound of the sampled start position per slider.
+        theta1_range: (low, high) [rad] of the sampled start angle.
+        tolerance: [m] success: every slider this close to its goal ...
+        velocity_tolerance: [m/s] ... and slower than this.
+        weights: the dense reward's weights.
+    """
+
+    goal_range: tuple[float, float] = DEFAULT_GOAL_RANGE
+    start_range: float = DEFAULT_START_RANGE
+    theta1_range: tuple[float, float] = DEFAULT_THETA1_RANGE
+    tolerance: float = DEFAULT_TOLERANCE
+    velocity_tolerance: float = DEFAULT_VELOCITY_TOLERANCE
+    weights: RewardWeights = RewardWeights()
+
+    def __post_init__(self) -> None:
+        lo, hi = finite_pair(self.goal_range, "goal_range")
+        if lo < 0:
+            raise ValueError(f"goal_range must be non-negative magnitudes, got {self.goal_range!r}")
+        object.__setattr__(self, "goal_range", (lo, hi))
+        object.__setattr__(self, "theta1_range", finite_pair(self.theta1_range, "theta1_range"))
+        for name in ("start_range", "tolerance", "velocity_tolerance"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+                raise ValueError(f"{name} must be a finite number >= 0, got {v!r}")
+            object.__setattr__(self, name, float(v))
+        if self.tolerance <= 0 or self.velocity_tolerance <= 0:
+            raise ValueError("tolerance and velocity_tolerance must be > 0")
+
+    @classmethod
+    def from_kwargs(cls, **kwargs: Any) -> TaskConfig:
+        """From the env kwargs of :data:`TASK_KWARGS` (the reward weights among them)."""
+        w = {k: kwargs.pop(k) for k in REWARD_KWARGS if k in kwargs}
+        return cls(**kwargs, weights=RewardWeights(**w))
+
+    def as_kwargs(self) -> dict[str, Any]:
+        """The env kwargs that rebuild this task (pickling, copies, the batch)."""
+        return {"goal_range": self.goal_range, "start_range": self.start_range, "theta1_range": self.theta1_range,
+                "tolerance": self.tolerance, "velocity_tolerance": self.velocity_tolerance, **self.weights.as_dict()}
 
 
 def errors(goal: Sequence[Any], position: Sequence[Any]) -> list[Any]:

@@ -298,3 +298,24 @@ def test_the_task_layer_gives_one_robot_of_a_batch_its_single_env_numbers():
         T.RewardWeights(slip_weight=-1.0)
     with pytest.raises(ValueError, match="slip_weight"):
         gym.make("LMRobot-R1-v0", slip_weight=float("nan"))
+
+
+def test_task_keywords_fill_one_frozen_task_config():
+    """gym.make's task kwargs become env.task (a frozen TaskConfig), which rebuilds the
+    same env; bad values are refused with the field's name."""
+    import dataclasses
+
+    from lm_envs import TaskConfig
+
+    env = gym.make("LMRobot-R2-v0", goal_range=(0.1, 1.5), tolerance=0.03, slip_weight=50.0).unwrapped
+    assert env.task == TaskConfig.from_kwargs(goal_range=(0.1, 1.5), tolerance=0.03, slip_weight=50.0)
+    assert env.task.weights.slip_weight == 50.0 and env.tolerance == 0.03 and env.goal_range == (0.1, 1.5)
+    again = gym.make("LMRobot-R2-v0", **env.task.as_kwargs()).unwrapped
+    assert again.task == env.task
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        env.task.tolerance = 1.0
+    for bad, match in (({"tolerance": 0.0}, "tolerance and velocity_tolerance must be > 0"),
+                       ({"goal_range": (-1.0, 1.0)}, "non-negative"), ({"theta1_range": "ab"}, "theta1_range"),
+                       ({"start_range": float("inf")}, "start_range"), ({"effort_weight": -1}, "effort_weight")):
+        with pytest.raises(ValueError, match=match):
+            TaskConfig.from_kwargs(**bad)

@@ -434,7 +434,7 @@ def _meta_case(agent, edit):
 @pytest.mark.parametrize("case,match", [
     ("another env", "the policy takes observations"), ("truncated", "not valid JSON"),
     ("a list", "JSON object"), ("format_version '2'", "format_version"), ("format x", "format"),
-    ("algo sac", "algo"), ("no obs_rms", "obs_rms"), ("obs_rms of another shape", "obs_rms"),
+    ("algo dqn", "algo"), ("no obs_rms", "obs_rms"), ("obs_rms of another shape", "obs_rms"),
     ("unknown env", "not an lm_envs id"), ("bad tensor", "tensor"),
 ])
 def test_bad_saved_agents_are_refused_at_load_with_the_path(tmp_path, case, match):
@@ -452,8 +452,8 @@ def test_bad_saved_agents_are_refused_at_load_with_the_path(tmp_path, case, matc
         _meta_case(agent, lambda m: m.update(format_version="2"))
     elif case == "format x":
         _meta_case(agent, lambda m: m.update(format="x"))
-    elif case == "algo sac":
-        _meta_case(agent, lambda m: m.update(algo="sac"))
+    elif case == "algo dqn":
+        _meta_case(agent, lambda m: m.update(algo="dqn"))
     elif case == "no obs_rms":
         (agent / "obs_rms.npz").unlink()
     elif case == "obs_rms of another shape":
