@@ -99,3 +99,18 @@ def test_sweeps_without_ray_say_how_to_install_it(tmp_path):
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300,
                          env=dict(os.environ, PYTHONPATH=ROOT))
     assert out.returncode != 0 and 'pip install "lm_envs[sweep]"' in out.stderr
+
+
+def test_every_command_has_its_module_and_script():
+    """lm-envs' commands map to agents.commands modules with a main(), each with its thin
+    scripts/ wrapper."""
+    import ast
+
+    from agents.cli import COMMANDS
+
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    for name, (module, help_) in COMMANDS.items():
+        tree = ast.parse(open(os.path.join(root, "agents", "commands", f"{module}.py")).read())
+        assert help_ and any(isinstance(n, ast.FunctionDef) and n.name == "main" for n in tree.body), name
+        script = os.path.join(root, "scripts", f"{module}.py")
+        assert os.path.isfile(script) and f"agents.commands.{module} import main" in open(script).read(), name
