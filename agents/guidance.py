@@ -31,6 +31,7 @@ from stable_baselines3.common.vec_env import VecNormalize  # noqa: E402
 
 GUIDE_SEED0 = 2_500_000     # task seeds of the label episodes: run seed * 100_000 + round * episodes + k on top
 GUIDE_METHODS = ("feedback", "stroke", "dynamic", "geometric")
+STALL_TOL = 1e-5            # largest change of any observation entry in a step that still counts as holding still
 
 
 @dataclass(frozen=True)
@@ -47,6 +48,9 @@ class GuidanceConfig:
         buffer: labelled pairs kept (the oldest are dropped first).
         batch_size: pairs per gradient step of the label loss.
         steps: gradient steps of the label loss after each PPO update.
+        stall_steps: 0: label every visited state; k > 0: only states the mean action
+            has held still for k steps or more (the observation unchanged within
+            ``STALL_TOL``): its fixed points, where the sampled policy's noise decides.
     """
 
     oracle: str = "feedback"
@@ -56,6 +60,7 @@ class GuidanceConfig:
     buffer: int = 200_000
     batch_size: int = 256
     steps: int = 20
+    stall_steps: int = 0
 
     def __post_init__(self) -> None:
         if self.oracle not in GUIDE_METHODS:
@@ -66,6 +71,8 @@ class GuidanceConfig:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:
                 raise ValueError(f"GuidanceConfig.{name} must be an int >= 1, got {v!r}")
+        if isinstance(self.stall_steps, bool) or not isinstance(self.stall_steps, int) or self.stall_steps < 0:
+            raise ValueError(f"GuidanceConfig.stall_steps must be an int >= 0, got {self.stall_steps!r}")
 
     def as_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -121,19 +128,23 @@ class OracleLabeller:
         self.interface = AgentInterface(env_id, env_wrapper)
         self.oracle = make_oracle(self.env, method)
 
-    def collect(self, act: Callable[[np.ndarray], np.ndarray], seeds: list[int]) -> tuple[np.ndarray, np.ndarray,
-                                                                                            float]:
+    def collect(self, act: Callable[[np.ndarray], np.ndarray], seeds: list[int], stall_steps: int = 0
+                ) -> tuple[np.ndarray, np.ndarray, float]:
         """(agent observations, agent labels, success rate) of one episode per seed with
-        ``act`` (agent observation -> agent action) choosing the actions."""
+        ``act`` (agent observation -> agent action) choosing the actions; with
+        ``stall_steps`` > 0 only the states held still that long are labelled."""
         obs_out, act_out, solved = [], [], 0
         ui = self.interface
         for seed in seeds:
             obs, _ = self.env.reset(seed=seed)
+            prev, still = None, 0
             while True:
-                label = self.oracle.label(obs)
+                still = still + 1 if prev is not None and np.max(np.abs(obs - prev)) <= STALL_TOL else 0
                 agent_obs = ui.observation(obs)
-                obs_out.append(agent_obs)
-                act_out.append(ui.agent_action(obs, label))
+                if still >= stall_steps:
+                    obs_out.append(agent_obs)
+                    act_out.append(ui.agent_action(obs, self.oracle.label(obs)))
+                prev = obs
                 obs, _, term, trunc, info = self.env.step(ui.env_action(obs, act(agent_obs)))
                 if term or trunc:
                     solved += bool(info.get("is_success", False))
@@ -178,7 +189,7 @@ class GuidedPPO(PPO):
         def act(agent_obs: np.ndarray) -> np.ndarray:
             return self.policy.predict(self._normalise(agent_obs[None]), deterministic=True)[0][0]
 
-        obs, labels, success = self.labeller.collect(act, seeds)
+        obs, labels, success = self.labeller.collect(act, seeds, g.stall_steps)
         self.labels.add(obs, labels)
         self._rounds += 1
         self._next_label = self.num_timesteps + g.every

@@ -529,6 +529,14 @@ def test_guided_ppo_fits_the_oracle_labels_of_its_mean_action_states(tmp_path):
     assert len(losses) >= 3 and losses[-1] < 0.5 * losses[0]
     saved = json.loads(open(os.path.join(res.run_dir, "hyperparams.json")).read())["guidance"]
     assert saved == model.guidance.as_dict()
+    # stall_steps: only the states a policy has held still for that many steps are labelled
+    from agents.guidance import OracleLabeller
+    lab = OracleLabeller("LMRobot-R1-v0", model.labeller.interface.spec, {}, 30, "feedback")
+    every, _, _ = lab.collect(lambda o: np.zeros(3, np.float32), [GUIDE_SEED0])
+    stalls, _, _ = lab.collect(lambda o: np.zeros(3, np.float32), [GUIDE_SEED0], stall_steps=5)
+    assert len(every) == 30 and 0 < len(stalls) <= 25 and np.allclose(stalls, every[-len(stalls):])
+    with pytest.raises(ValueError, match="stall_steps"):
+        GuidanceConfig(stall_steps=-1)
     with pytest.raises(ValueError, match="valid"):
         TrainConfig(guidance={"oracle": "feedback", "coeff": 1.0})
     with pytest.raises(ValueError, match="oracle"):
