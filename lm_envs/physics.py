@@ -36,6 +36,7 @@ from pymunk._chipmunk import lib as _cp
 
 from lm_envs import _chipmunk
 from lm_envs.obstacles import LINK_RADIUS
+from lm_envs.params import RobotParams
 from lm_envs.robot import RAIL_HALF_LENGTH, RobotModel, wrap_angle
 
 FOOT_CATEGORY = 0b01
@@ -166,9 +167,41 @@ class Scene:
     """
 
     def __init__(self, model: RobotModel, state: dict[str, Any], obstacles: tuple = ()):
+        # the order of the bodies, shapes and constraints added is part of the rollout:
+        # Chipmunk solves them in that order, so the steps below keep it
         self.model = model
-        p = model.params
-        l, r = p.l, p.foot_radius
+        self.space = space = self._new_space(model.params, bool(obstacles))
+        xi = float(state.get("xi", 0.0)) if model.has_base else 0.0
+        alpha = float(state.get("alpha", 0.0)) if model.has_platform else 0.0
+        xi_dot = float(state.get("xi_dot", 0.0)) if model.has_base else 0.0
+        alpha_dot = float(state.get("alpha_dot", 0.0)) if model.has_platform else 0.0
+        self._add_base(xi, xi_dot)
+        self._add_links(xi, xi_dot, state)
+        self._add_motors()
+        shape = self._add_surface(alpha, alpha_dot)
+        self._add_brakes()
+        self.shape_names = {self.foot: "foot", shape: "surface"}
+        self.obstacles = tuple(obstacles)
+        self.obstacle_contacts = 0
+        if self.obstacles:
+            self._add_obstacles(model.params.l)
+        # contact pairs that separated but that Chipmunk still caches (see snapshot)
+        self._separated: dict[tuple[str, str], Any] = {}
+        self._pending: dict[tuple[str, str], tuple] = {}     # restored pairs not yet touched again (restore)
+        self._pending_stamp = 0
+        space.on_collision(None, None, separate=_track_separation(self._separated, self.shape_names))
+        anchors = state.get("brake_anchors") or {}
+        self.set_brakes(bool(state.get("base_braked", False)),
+                        bool(state.get("platform_braked", False)), anchors)
+        # raw handles for the substep loop (see Fast)
+        self.c_space = space._space
+        self.c_link1, self.c_link2 = self.link1._body, self.link2._body
+        self.c_base = self.base._body if model.has_base else None
+        self.c_platform = self.platform._body if self.platform is not None else None
+        self.c_motor1, self.c_motor2 = self.motor1._constraint, self.motor2._constraint
+
+    @staticmethod
+    def _new_space(p: RobotParams, obstacles: bool) -> pymunk.Space:
         space = pymunk.Space()
         space.iterations = p.iterations
         space.gravity = (0.0, -p.gravity)
@@ -181,34 +214,31 @@ class Scene:
             # shapes' positions, a bounding-box tree's of its whole history, so only the
             # hash lets a rebuilt scene (set_state, copies) continue bit for bit
             space.use_spatial_hash(BROAD_PHASE_CELL, BROAD_PHASE_BUCKETS)
-        self.space = space
-        static = space.static_body
+        return space
 
-        xi = float(state.get("xi", 0.0)) if model.has_base else 0.0
-        alpha = float(state.get("alpha", 0.0)) if model.has_platform else 0.0
-        xi_dot = float(state.get("xi_dot", 0.0)) if model.has_base else 0.0
-        alpha_dot = float(state.get("alpha_dot", 0.0)) if model.has_platform else 0.0
-        th1, th2 = float(state["theta1"]), float(state["theta2"])
-        w1 = float(state.get("theta1_dot", 0.0))
-        w12 = w1 + float(state.get("theta2_dot", 0.0))
-
-        # --- base (shoulder)
-        if model.has_base:
-            base = pymunk.Body(model.base_mass, math.inf)
+    def _add_base(self, xi: float, xi_dot: float) -> None:
+        """The base (shoulder) on its groove, or the static body (R2's fixed shoulder)."""
+        space, static = self.space, self.space.static_body
+        if self.model.has_base:
+            base = pymunk.Body(self.model.base_mass, math.inf)
             base.position = (xi, 0.0)
             base.velocity = (xi_dot, 0.0)
             groove = pymunk.GrooveJoint(static, base, (-GROOVE_HALF_LENGTH, 0.0),
                                         (GROOVE_HALF_LENGTH, 0.0), (0.0, 0.0))
             space.add(base, groove)
-            shoulder_anchor = (0.0, 0.0)
             self.constraints = {"base_groove": groove}
         else:
             base = static
-            shoulder_anchor = (0.0, 0.0)
             self.constraints = {}
         self.base = base
 
-        # --- links
+    def _add_links(self, xi: float, xi_dot: float, state: dict[str, Any]) -> None:
+        """The two links (uniform rods) at the state's angles and rates, their pivots and the foot."""
+        p = self.model.params
+        l, r = p.l, p.foot_radius
+        th1, th2 = float(state["theta1"]), float(state["theta2"])
+        w1 = float(state.get("theta1_dot", 0.0))
+        w12 = w1 + float(state.get("theta2_dot", 0.0))
         m = p.link_mass
         inertia = m * l * l / 12.0
         link1 = pymunk.Body(m, inertia)
@@ -225,28 +255,31 @@ class Scene:
         link2.angle = th1 + th2
         link2.velocity = (evx - 0.5 * l * s12 * w12, evy + 0.5 * l * c12 * w12)
         link2.angular_velocity = w12
-        shoulder = pymunk.PivotJoint(base, link1, shoulder_anchor, (-0.5 * l, 0.0))
+        shoulder = pymunk.PivotJoint(self.base, link1, (0.0, 0.0), (-0.5 * l, 0.0))
         elbow = pymunk.PivotJoint(link1, link2, (0.5 * l, 0.0), (-0.5 * l, 0.0))
         foot = pymunk.Circle(link2, r, (0.5 * l, 0.0))
         foot.friction = p.mu
         foot.elasticity = 0.0
         foot.filter = pymunk.ShapeFilter(categories=FOOT_CATEGORY, mask=SURFACE_CATEGORY)
-        space.add(link1, link2, shoulder, elbow, foot)
+        self.space.add(link1, link2, shoulder, elbow, foot)
         self.link1, self.link2, self.foot = link1, link2, foot
         self.constraints.update(shoulder=shoulder, elbow=elbow)
 
-        # --- motors (velocity servos of the free phases)
-        self.motor1 = pymunk.SimpleMotor(base, link1, 0.0)
-        self.motor2 = pymunk.SimpleMotor(link1, link2, 0.0)
+    def _add_motors(self) -> None:
+        """The joints' velocity servos of the free phases (off: max_force 0)."""
+        self.motor1 = pymunk.SimpleMotor(self.base, self.link1, 0.0)
+        self.motor2 = pymunk.SimpleMotor(self.link1, self.link2, 0.0)
         for mot in (self.motor1, self.motor2):
             mot.max_force = 0.0
-            space.add(mot)
+            self.space.add(mot)
         self.constraints.update(motor1=self.motor1, motor2=self.motor2)
 
-        # --- surface
-        if model.has_platform:
-            plat = pymunk.Body(model.platform_mass, math.inf)
-            yc = rail_heights(model)["platform"]
+    def _add_surface(self, alpha: float, alpha_dot: float) -> Any:
+        """The contact surface: the platform on its groove (R2, R3) or the ground (R1)."""
+        p, space, static = self.model.params, self.space, self.space.static_body
+        if self.model.has_platform:
+            plat = pymunk.Body(self.model.platform_mass, math.inf)
+            yc = rail_heights(self.model)["platform"]
             plat.position = (alpha, yc)
             plat.velocity = (alpha_dot, 0.0)
             shape = pymunk.Poly.create_box(plat, (p.platform_length, PLATFORM_THICKNESS))
@@ -256,6 +289,7 @@ class Scene:
             self.platform = plat
             self.constraints["platform_groove"] = groove
         else:
+            r = p.foot_radius
             shape = pymunk.Segment(static, (-GROOVE_HALF_LENGTH, -r), (GROOVE_HALF_LENGTH, -r), 0.0)
             space.add(shape)
             self.platform = None
@@ -263,35 +297,19 @@ class Scene:
         shape.elasticity = 0.0
         shape.filter = pymunk.ShapeFilter(categories=SURFACE_CATEGORY, mask=FOOT_CATEGORY)
         self.surface_shape = shape
+        return shape
 
-        # --- brakes
-        self.base_brake = self._make_brake(base) if model.has_base else None
+    def _add_brakes(self) -> None:
+        model = self.model
+        self.base_brake = self._make_brake(self.base) if model.has_base else None
         self.platform_brake = self._make_brake(self.platform) if model.has_platform else None
         for name, brake in (("base_brake", self.base_brake), ("platform_brake", self.platform_brake)):
             if brake is not None:
                 self.constraints[name] = brake
-        self.bodies = {name: body for name, body in (("base", base if model.has_base else None), ("link1", link1),
-                                                     ("link2", link2), ("platform", self.platform))
+        self.bodies = {name: body for name, body in (("base", self.base if model.has_base else None),
+                                                     ("link1", self.link1), ("link2", self.link2),
+                                                     ("platform", self.platform))
                        if body is not None}
-        self.shape_names = {foot: "foot", shape: "surface"}
-        self.obstacles = tuple(obstacles)
-        self.obstacle_contacts = 0
-        if self.obstacles:
-            self._add_obstacles(l)
-        # contact pairs that separated but that Chipmunk still caches (see snapshot)
-        self._separated: dict[tuple[str, str], Any] = {}
-        self._pending: dict[tuple[str, str], tuple] = {}     # restored pairs not yet touched again (restore)
-        self._pending_stamp = 0
-        space.on_collision(None, None, separate=_track_separation(self._separated, self.shape_names))
-        anchors = state.get("brake_anchors") or {}
-        self.set_brakes(bool(state.get("base_braked", False)),
-                        bool(state.get("platform_braked", False)), anchors)
-        # raw handles for the substep loop (see Fast)
-        self.c_space = space._space
-        self.c_link1, self.c_link2 = link1._body, link2._body
-        self.c_base = base._body if model.has_base else None
-        self.c_platform = self.platform._body if self.platform is not None else None
-        self.c_motor1, self.c_motor2 = self.motor1._constraint, self.motor2._constraint
 
     def _add_obstacles(self, l: float) -> None:
         """Static obstacle circles, collision segments on the links, and the contact counter."""
