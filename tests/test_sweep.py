@@ -38,6 +38,10 @@ def _write(tmp_path, text, name="s.yml"):
      "not PPO arguments"),
     ("name: x\nenvs: [{id: LMRobot-R1-v0, kwargs: {control: walk}}]\nalgorithms: [ppo]\nseeds: [0]\n", "control"),
     ("name: x\nenvs: [LMRobot-R1-v0]\nalgorithms: [ppo]\nseeds: [-1]\n", "seeds"),
+    ("name: x\nenvs: [LMRobot-R1-v0]\nalgorithms: [{name: a, trainer: ppo, envs: [LMRobot-R2-v0]}]\nseeds: [0]\n",
+     "envs must be a list of the sweep's env ids"),
+    ("name: x\nenvs: [LMRobot-R1-v0]\nalgorithms: [{name: a, trainer: ppo, seeds: [1, 1]}]\nseeds: [0]\n",
+     "repeat a seed"),
 ])
 def test_bad_sweep_files_are_refused_before_anything_runs(tmp_path, body, match):
     from agents.sweep import load_sweep
@@ -52,8 +56,11 @@ def test_trials_are_the_product_in_the_train_ppo_layout(tmp_path):
 
     spec = load_sweep(os.path.join(ROOT, "sweeps", "benchmark.yml"), out=str(tmp_path))
     trials = trial_configs(spec)
-    # 3 robots x (ppo, ppo_bc) x 5 seeds in mode control, 3 robots x ppo x 5 seeds in torque control
-    assert len(trials) == 45 and len(spec.seeds) >= 5
+    # 3 robots x (ppo, ppo_bc) x 5 seeds in mode control, 3 robots x ppo x 5 seeds in torque control,
+    # R3 x ppo_unseen x its own 10 seeds
+    assert len(trials) == 55 and len(spec.seeds) >= 5
+    unseen = [t for t in trials if t["algo"] == "ppo_unseen"]
+    assert {t["env_id"] for t in unseen} == {"LMRobot-R3-v0"} and [t["seed"] for t in unseen] == list(range(100, 110))
     torque = [t for t in trials if t["env_kwargs"].get("control") == "torque"]
     assert len(torque) == 15 and {t["tag"] for t in torque} == {"ppo-control=torque"}
     assert run_dir_of(trials[0]) == os.path.join(spec.root, "runs", "LMRobot-R1-v0", "ppo", "seed0")

@@ -14,7 +14,7 @@ TRAINERS = ("ppo", "ppo_bc", "bc", "sac", "td3")
 OFF_POLICY = ("sac", "td3")     # trainers of agents.train's off-policy algorithms (conf file agents/hyperparams/<trainer>.yml)
 TOP_KEYS = {"name", "out", "envs", "algorithms", "seeds", "train", "search", "evaluation", "resources"}
 ALGO_KEYS = {"name", "trainer", "timesteps", "hyperparams", "bc", "warmstart_std", "critic_warmup", "no_curriculum",
-             "controls", "guidance"}
+             "controls", "guidance", "seeds", "envs"}
 CLONING = ("ppo_bc", "bc")      # trainers that clone the (mode-control) feedback oracle
 EVAL_KEYS = {"oracles", "random", "tasks", "task_set", "sampled", "max_steps"}
 RESOURCE_KEYS = {"cpu", "gpu"}
@@ -113,11 +113,14 @@ def load_sweep(path: str, out: str | None = None) -> SweepSpec:
     if len(set(pairs)) != len(pairs):
         raise ValueError(f"{path}: two algorithms share a name and a control; names must be unique per control")
     seeds = raw["seeds"]
-    if not (isinstance(seeds, list) and all(isinstance(s, int) and not isinstance(s, bool) and s >= 0
-                                            for s in seeds)):
-        raise ValueError(f"{path}: seeds must be a list of ints >= 0, got {seeds!r}")
-    if len(set(seeds)) != len(seeds):
-        raise ValueError(f"{path}: seeds {seeds!r} repeat a seed: two trials would write one run directory")
+    _check_seeds(seeds, f"{path}: seeds")
+    for a in algos:           # an algorithm may name its own seeds and a subset of the envs
+        if a.get("seeds") is not None:
+            _check_seeds(a["seeds"], f"{path}: {a['name']}: seeds")
+        ids = {e["id"] for e in envs}
+        if a.get("envs") is not None and not (isinstance(a["envs"], list) and set(a["envs"]) <= ids):
+            raise ValueError(f"{path}: {a['name']}: envs must be a list of the sweep's env ids {sorted(ids)}, "
+                             f"got {a['envs']!r}")
     evaluation = {"oracles": ["stroke"], "random": True, "tasks": 100, "task_set": 0, "sampled": False,
                   "max_steps": None, **(raw.get("evaluation") or {})}
     _unknown(set(evaluation), EVAL_KEYS, f"{path}: evaluation")
@@ -170,6 +173,14 @@ def _check_evaluation(ev: dict, path: str) -> None:
             raise ValueError(f"{path}: evaluation {k} must be an int >= {lo}, got {v!r}")
 
 
+def _check_seeds(seeds: Any, where: str) -> None:
+    if not (isinstance(seeds, list) and all(isinstance(s, int) and not isinstance(s, bool) and s >= 0
+                                            for s in seeds)):
+        raise ValueError(f"{where} must be a list of ints >= 0, got {seeds!r}")
+    if len(set(seeds)) != len(seeds):
+        raise ValueError(f"{where} {seeds!r} repeat a seed: two trials would write one run directory")
+
+
 def _check_search(search: dict, path: str) -> None:
     from agents.train import check_ppo_values
 
@@ -212,8 +223,11 @@ def _variant(env: dict) -> str:
 def trial_configs(spec: SweepSpec) -> list[dict]:
     """One dict per training run: envs × algorithms × grid points × seeds."""
     out = []
-    for env, algo, point, seed in itertools.product(spec.envs, spec.algorithms, _grid_points(spec), spec.seeds):
+    for env, algo, point, seed in itertools.product(spec.envs, spec.algorithms, _grid_points(spec),
+                                                    sorted({s for a in spec.algorithms for s in (a.get("seeds") or spec.seeds)})):
         if env["kwargs"].get("control", "mode") not in algo["controls"]:
+            continue
+        if seed not in (algo.get("seeds") or spec.seeds) or (algo.get("envs") and env["id"] not in algo["envs"]):
             continue
         out.append({"root": spec.root, "variant": _variant(env), "env_id": env["id"], "env_kwargs": env["kwargs"],
                     "algo": algo["name"], "trainer": algo["trainer"], "tag": _tag(algo, point, env), "seed": seed,
