@@ -150,32 +150,10 @@ def dagger(make_env: Callable[[], gym.Env], expert: Any, observations: np.ndarra
                           epochs=epochs, seed=seed, log_every=0, **bc_kwargs)
     history: list[dict] = []
     for it in range(1, iterations + 1):
-        learner = NormalisedPolicy(res.policy, res.obs_rms)
         b = beta ** it
-        new_obs, new_act, solved = [], [], 0
-        for k in range(episodes):
-            obs, _ = env.reset(seed=seed0 + (it - 1) * episodes + k)
-            expert.reset()
-            start = True
-            while True:
-                if replan:
-                    label = expert.label(obs)
-                else:
-                    label, _ = expert.predict(obs, episode_start=np.array([start]), deterministic=True)
-                start = False
-                new_obs.append(obs)
-                new_act.append(label)
-                if rng.random() < b:
-                    action = label
-                elif interface is None:
-                    action = learner.predict(obs)[0]
-                else:
-                    action = interface.env_action(obs, learner.predict(interface.observation(obs))[0])
-                obs, _, term, trunc, info = env.step(action)
-                if term or trunc:
-                    break
-            solved += bool(info["is_success"])
-        new_obs, new_act = np.asarray(new_obs, dtype=np.float64), np.asarray(new_act, dtype=np.float32)
+        learner = NormalisedPolicy(res.policy, res.obs_rms)
+        new_obs, new_act, solved = _dagger_round(env, expert, learner, interface, b, rng, replan,
+                                                 [seed0 + (it - 1) * episodes + k for k in range(episodes)])
         obs_all, act_all = np.concatenate([obs_all, new_obs]), np.concatenate([act_all, new_act])
         o, a = to_agent(new_obs, new_act)
         fit_obs, fit_act = np.concatenate([fit_obs, o]), np.concatenate([fit_act, a])
@@ -188,6 +166,37 @@ def dagger(make_env: Callable[[], gym.Env], expert: Any, observations: np.ndarra
                               obs_rms=res.obs_rms, **bc_kwargs)
     env.close()
     return DaggerResult(res, obs_all, act_all, history)
+
+
+def _dagger_round(env: gym.Env, expert: Any, learner: Any, interface: Any, beta: float, rng: np.random.Generator,
+                  replan: bool, seeds: list[int]) -> tuple[np.ndarray, np.ndarray, int]:
+    """One DAgger round: an episode per seed, each step the expert's action with
+    probability ``beta`` and the learner's mean action otherwise, every state labelled
+    by the expert. Returns the raw observations, the labels and the episodes solved."""
+    new_obs, new_act, solved = [], [], 0
+    for s in seeds:
+        obs, _ = env.reset(seed=s)
+        expert.reset()
+        start = True
+        while True:
+            if replan:
+                label = expert.label(obs)
+            else:
+                label, _ = expert.predict(obs, episode_start=np.array([start]), deterministic=True)
+            start = False
+            new_obs.append(obs)
+            new_act.append(label)
+            if rng.random() < beta:
+                action = label
+            elif interface is None:
+                action = learner.predict(obs)[0]
+            else:
+                action = interface.env_action(obs, learner.predict(interface.observation(obs))[0])
+            obs, _, term, trunc, info = env.step(action)
+            if term or trunc:
+                break
+        solved += bool(info["is_success"])
+    return np.asarray(new_obs, dtype=np.float64), np.asarray(new_act, dtype=np.float32), solved
 
 
 def save_bc(result: BCResult, directory: str, env_id: str, env_wrapper: list | None,
