@@ -62,53 +62,8 @@ def load_sweep(path: str, out: str | None = None) -> SweepSpec:
             raise ValueError(f"{path}: '{key}' is required")
     if not re.fullmatch(r"[A-Za-z0-9_.-]+", str(raw["name"])):
         raise ValueError(f"{path}: name {raw['name']!r} must be a plain folder name")
-    envs = []
-    for e in raw["envs"]:
-        e = {"id": e} if isinstance(e, str) else dict(e)
-        _unknown(set(e), {"id", "kwargs"}, f"{path}: envs entry {e}")
-        _check_env_id(e.get("id"), path)
-        if not isinstance(e.get("kwargs") or {}, dict):
-            raise ValueError(f"{path}: envs entry {e['id']}: kwargs must be a mapping, got {e['kwargs']!r}")
-        kwargs = dict(e.get("kwargs") or {})
-        from agents.config import CONTROLS
-        if kwargs.get("control", "mode") not in CONTROLS:
-            raise ValueError(f"{path}: envs entry {e['id']}: control={kwargs['control']!r} is not valid; choose one "
-                             f"of {list(CONTROLS)}")
-        envs.append({"id": str(e["id"]), "kwargs": kwargs})
-    algos = []
-    for a in raw["algorithms"]:
-        a = {"name": a, "trainer": a} if isinstance(a, str) else dict(a)
-        _unknown(set(a), ALGO_KEYS, f"{path}: algorithms entry {a.get('name')}")
-        a.setdefault("trainer", a.get("name"))
-        if a["trainer"] not in TRAINERS:
-            raise ValueError(f"{path}: trainer {a['trainer']!r} is not valid; choose one of {list(TRAINERS)}")
-        _unknown(set(a.get("bc") or {}), BC_KEYS, f"{path}: bc of {a['name']}")
-        steps = a.get("timesteps")
-        if isinstance(steps, dict):
-            unknown_ids = sorted(set(steps) - {e["id"] for e in envs})
-            if unknown_ids:
-                raise ValueError(f"{path}: {a['name']}: timesteps for {unknown_ids}, which are not among the envs")
-        for v in (steps.values() if isinstance(steps, dict) else [steps]):
-            if v is not None and (isinstance(v, bool) or not isinstance(v, int) or v < 1):
-                raise ValueError(f"{path}: {a['name']}: timesteps must be an int >= 1 or a mapping env id -> int, "
-                                 f"got {v!r}")
-        a["controls"] = list(a.get("controls") or (["mode"] if a["trainer"] in CLONING else ["mode", "torque"]))
-        from agents.config import CONTROLS
-        bad = [c for c in a["controls"] if c not in CONTROLS]
-        if bad:
-            raise ValueError(f"{path}: {a['name']}: controls {bad} are not valid; choose from {list(CONTROLS)}")
-        if not isinstance(a.get("hyperparams") or {}, dict):
-            raise ValueError(f"{path}: {a['name']}: hyperparams must be a mapping of the algorithm's arguments")
-        if a.get("guidance") is not None:
-            from agents.guidance import GuidanceConfig
-            if a["trainer"] != "ppo" or not isinstance(a["guidance"], dict):
-                raise ValueError(f"{path}: {a['name']}: guidance is a mapping of GuidanceConfig fields, for the ppo "
-                                 f"trainer only")
-            GuidanceConfig.from_dict(a["guidance"])
-        if a["trainer"] in CLONING and a["controls"] != ["mode"]:
-            raise ValueError(f"{path}: {a['name']}: the {a['trainer']} trainer clones the mode-control oracle; "
-                             f"its controls can only be ['mode']")
-        algos.append(a)
+    envs = _read_envs(raw["envs"], path)
+    algos = _read_algorithms(raw["algorithms"], envs, path)
     pairs = [(a["name"], c) for a in algos for c in a["controls"]]
     if len(set(pairs)) != len(pairs):
         raise ValueError(f"{path}: two algorithms share a name and a control; names must be unique per control")
@@ -171,6 +126,63 @@ def _check_evaluation(ev: dict, path: str) -> None:
         v = ev[k]
         if (v is not None or k != "max_steps") and (isinstance(v, bool) or not isinstance(v, int) or v < lo):
             raise ValueError(f"{path}: evaluation {k} must be an int >= {lo}, got {v!r}")
+
+
+def _read_envs(raw_envs: list, path: str) -> list[dict]:
+    """The envs entries: ids, and kwargs with a valid control."""
+    envs = []
+    for e in raw_envs:
+        e = {"id": e} if isinstance(e, str) else dict(e)
+        _unknown(set(e), {"id", "kwargs"}, f"{path}: envs entry {e}")
+        _check_env_id(e.get("id"), path)
+        if not isinstance(e.get("kwargs") or {}, dict):
+            raise ValueError(f"{path}: envs entry {e['id']}: kwargs must be a mapping, got {e['kwargs']!r}")
+        kwargs = dict(e.get("kwargs") or {})
+        from agents.config import CONTROLS
+        if kwargs.get("control", "mode") not in CONTROLS:
+            raise ValueError(f"{path}: envs entry {e['id']}: control={kwargs['control']!r} is not valid; choose one "
+                             f"of {list(CONTROLS)}")
+        envs.append({"id": str(e["id"]), "kwargs": kwargs})
+    return envs
+
+
+def _read_algorithms(raw_algos: list, envs: list[dict], path: str) -> list[dict]:
+    """The algorithms entries: trainer, timesteps, controls, hyperparameters, guidance."""
+    algos = []
+    for a in raw_algos:
+        a = {"name": a, "trainer": a} if isinstance(a, str) else dict(a)
+        _unknown(set(a), ALGO_KEYS, f"{path}: algorithms entry {a.get('name')}")
+        a.setdefault("trainer", a.get("name"))
+        if a["trainer"] not in TRAINERS:
+            raise ValueError(f"{path}: trainer {a['trainer']!r} is not valid; choose one of {list(TRAINERS)}")
+        _unknown(set(a.get("bc") or {}), BC_KEYS, f"{path}: bc of {a['name']}")
+        steps = a.get("timesteps")
+        if isinstance(steps, dict):
+            unknown_ids = sorted(set(steps) - {e["id"] for e in envs})
+            if unknown_ids:
+                raise ValueError(f"{path}: {a['name']}: timesteps for {unknown_ids}, which are not among the envs")
+        for v in (steps.values() if isinstance(steps, dict) else [steps]):
+            if v is not None and (isinstance(v, bool) or not isinstance(v, int) or v < 1):
+                raise ValueError(f"{path}: {a['name']}: timesteps must be an int >= 1 or a mapping env id -> int, "
+                                 f"got {v!r}")
+        a["controls"] = list(a.get("controls") or (["mode"] if a["trainer"] in CLONING else ["mode", "torque"]))
+        from agents.config import CONTROLS
+        bad = [c for c in a["controls"] if c not in CONTROLS]
+        if bad:
+            raise ValueError(f"{path}: {a['name']}: controls {bad} are not valid; choose from {list(CONTROLS)}")
+        if not isinstance(a.get("hyperparams") or {}, dict):
+            raise ValueError(f"{path}: {a['name']}: hyperparams must be a mapping of the algorithm's arguments")
+        if a.get("guidance") is not None:
+            from agents.guidance import GuidanceConfig
+            if a["trainer"] != "ppo" or not isinstance(a["guidance"], dict):
+                raise ValueError(f"{path}: {a['name']}: guidance is a mapping of GuidanceConfig fields, for the ppo "
+                                 f"trainer only")
+            GuidanceConfig.from_dict(a["guidance"])
+        if a["trainer"] in CLONING and a["controls"] != ["mode"]:
+            raise ValueError(f"{path}: {a['name']}: the {a['trainer']} trainer clones the mode-control oracle; "
+                             f"its controls can only be ['mode']")
+        algos.append(a)
+    return algos
 
 
 def _check_seeds(seeds: Any, where: str) -> None:
