@@ -375,6 +375,26 @@ def _callbacks(cfg: TrainConfig, hp: dict, eval_env: Any, n_envs: int, extra: li
     return out + list(extra)
 
 
+def _model(cfg: TrainConfig, hp: dict, env: Any, limit: int, model_path: str) -> Any:
+    """The run's model (new, from a clone, or loaded to resume), guided if asked, logging
+    into the run directory (progress.csv continued on resume)."""
+    algo = GuidedPPO if cfg.guidance is not None else ALGORITHM_CLASSES[cfg.algo]
+    if cfg.resume:
+        model = algo.load(model_path, env=env, device="cpu")
+    else:
+        model = algo(hp["policy"], env, seed=cfg.seed, device="cpu", verbose=0, **_algo_kwargs(hp, env))
+        if cfg.bc_warmstart:
+            warm_start(model.policy, cfg.bc_warmstart, hp["env_wrapper"], cfg.warmstart_std)
+    if cfg.guidance is not None:
+        model.guidance = cfg.guidance
+        model.labeller = OracleLabeller(cfg.env_id, hp["env_wrapper"], cfg.env_kwargs, limit, cfg.guidance.oracle)
+    logger = configure(cfg.run_dir, ["tensorboard"])
+    csv_path = os.path.join(cfg.run_dir, "progress.csv")
+    logger.output_formats.append(ContinuedCSV(csv_path) if cfg.resume else CSVOutputFormat(csv_path))
+    model.set_logger(logger)
+    return model
+
+
 CURRICULUM_FILE = "curriculum.json"
 
 
@@ -402,7 +422,7 @@ def _save_curriculum(run_dir: str, callbacks: list) -> None:
 
 
 def train(cfg: TrainConfig, callbacks: list[BaseCallback] | None = None) -> TrainResult:
-    """Train (or, with ``cfg.resume``, continue) one PPO run; see the module docstring.
+    """Train (or, with ``cfg.resume``, continue) one run; see the module docstring.
 
     ``callbacks`` are added to the run's own (evaluation, checkpoints, the conf
     file's callbacks): e.g. a sweep's reporting callback."""
@@ -422,25 +442,12 @@ def train(cfg: TrainConfig, callbacks: list[BaseCallback] | None = None) -> Trai
     write_agent_json(run_dir, cfg.algo, cfg.env_id, hp["env_wrapper"], limit, env_kwargs=cfg.env_kwargs)
     if not cfg.resume:
         with open(os.path.join(run_dir, "hyperparams.json"), "w") as fh:
-            json.dump({cfg.algo: hp["kwargs"], "algo": cfg.algo, "n_envs": n_envs, "conf_file": cfg.conf_file, "overrides": cfg.overrides,
-                       "env_kwargs": cfg.env_kwargs,
+            json.dump({cfg.algo: hp["kwargs"], "algo": cfg.algo, "n_envs": n_envs, "conf_file": cfg.conf_file,
+                       "overrides": cfg.overrides, "env_kwargs": cfg.env_kwargs,
                        **{k: _option_value(getattr(cfg, k)) for k in RUN_OPTIONS}}, fh, indent=1, default=str)
     env, eval_env = _make_envs(cfg, hp, limit)
     model_path = os.path.join(run_dir, "model.zip")
-    algo = GuidedPPO if cfg.guidance is not None else ALGORITHM_CLASSES[cfg.algo]
-    if cfg.resume:
-        model = algo.load(model_path, env=env, device="cpu")
-    else:
-        model = algo(hp["policy"], env, seed=cfg.seed, device="cpu", verbose=0, **_algo_kwargs(hp, env))
-        if cfg.bc_warmstart:
-            warm_start(model.policy, cfg.bc_warmstart, hp["env_wrapper"], cfg.warmstart_std)
-    if cfg.guidance is not None:
-        model.guidance = cfg.guidance
-        model.labeller = OracleLabeller(cfg.env_id, hp["env_wrapper"], cfg.env_kwargs, limit, cfg.guidance.oracle)
-    logger = configure(run_dir, ["tensorboard"])
-    csv_path = os.path.join(run_dir, "progress.csv")
-    logger.output_formats.append(ContinuedCSV(csv_path) if cfg.resume else CSVOutputFormat(csv_path))
-    model.set_logger(logger)
+    model = _model(cfg, hp, env, limit, model_path)
     print(f"run {run_dir}: {timesteps:,} steps, {n_envs} envs, {cfg.algo} hyperparameters {hp['kwargs']}", flush=True)
     start_steps, t0, interrupted = model.num_timesteps, time.time(), False
     _STOP.clear()
