@@ -243,5 +243,5 @@ def make_train_env(env_id: str, n_envs: int, seed: int | None = 0, hyperparams: 
     env: VecEnv = VecMonitor(SB3VecEnv(venv, layers, single.observation_space, single.action_space))
     env.seed(seed)
     if hp.get("normalize") if normalize is None else normalize:
-        env = VecNormalize(env, gamma=hp.get("ppo", {}).get("gamma", 0.99))
+        env = VecNormalize(env, gamma=hp.get("kwargs", {}).get("gamma", 0.99))
     return env
