@@ -41,6 +41,31 @@ MEDIUM_SIGMA = 0.2          # ... and the std of the Gaussian noise on the other
 OBSTACLE_EPISODE_STEPS = {"R1": 1500, "R2": 1500, "R3": 2000}   # the obstacle ids' evaluation limits
 
 
+def dataset_family(env_id: str) -> str:
+    """The dataset family of an env id: its robot, with ``-Obstacles`` for the obstacle ids."""
+    env = env_id.split(":")[-1]
+    return robot_name(env) + ("-Obstacles" if "Obstacles" in env else "")
+
+
+def dataset_id(env_id: str, name: str) -> str:
+    """``lm_envs/<family>/<name>-v0``: the Minari id of the dataset ``name`` (e.g.
+    ``"feedback-expert"``) of an env id's family."""
+    return f"lm_envs/{dataset_family(env_id)}/{name}-v0"
+
+
+def dataset_control(name: str) -> str:
+    """The control a dataset named ``<method>-<quality>`` or ``random-<control>`` acts in."""
+    from baselines import ORACLE_CONTROL, ORACLE_METHODS
+
+    method, _, rest = name.partition("-")
+    if method == "random" and rest in ("mode", "torque"):
+        return rest
+    if method not in ORACLE_METHODS or rest not in QUALITIES[:2]:
+        raise ValueError(f"dataset {name!r} is not valid: <method>-<quality> with a method of "
+                         f"{list(ORACLE_METHODS)} and a quality of {list(QUALITIES[:2])}, or random-mode / random-torque")
+    return ORACLE_CONTROL.get(method, "mode")
+
+
 @dataclass(frozen=True)
 class DatasetSpec:
     """One dataset of the set: an env id, the policy (an oracle method or "random"),
@@ -73,11 +98,13 @@ class DatasetSpec:
             raise ValueError("episodes must be >= 1, epsilon in [0, 1] and sigma >= 0")
 
     @property
+    def name(self) -> str:
+        """The dataset's name within its family: ``<method>-<quality>`` or ``random-<control>``."""
+        return f"random-{self.control}" if self.quality == "random" else f"{self.method}-{self.quality}"
+
+    @property
     def dataset_id(self) -> str:
-        name = f"random-{self.control}" if self.quality == "random" else f"{self.method}-{self.quality}"
-        env = self.env_id.split(":")[-1]
-        family = robot_name(env) + ("-Obstacles" if "Obstacles" in env else "")
-        return f"lm_envs/{family}/{name}-v0"
+        return dataset_id(self.env_id, self.name)
 
     @property
     def seed0(self) -> int:

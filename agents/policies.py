@@ -24,13 +24,15 @@ path and the field in the message. ``scripts/export_policy.py`` converts a run.
 Policy specs (``scripts/evaluate.py --policies``): ``oracle:<method>`` (one of
 ``baselines.ORACLE_METHODS``), ``random``, and ``agent:<path or glob>`` for saved
 agents and run directories (``ppo:`` and ``bc:`` are accepted too and check the
-recorded algo). Each path a glob matches is one training seed of its group.
+recorded algo). Each path a glob matches is one training seed of its group; the
+group of a run directory (``runs/<env>/<tag>/seed<k>``) is its tag.
 """
 from __future__ import annotations
 
 import glob
 import json
 import os
+import re
 import pickle
 import subprocess
 import warnings
@@ -346,7 +348,8 @@ def policies_from_spec(spec: str, env_id: str, seed: int = 0, trusted: bool = Fa
         if agent.env_id.split(":")[-1] != env_id.split(":")[-1]:
             raise ValueError(f"{p} was trained on {agent.env_id}, not {env_id}")
         norm = os.path.normpath(p)
-        if os.path.isfile(os.path.join(p, "model.zip")):         # a run: runs/<env>/<tag>/seed<k>
+        if os.path.isfile(os.path.join(p, "model.zip")) or re.fullmatch(r"seed\d+", os.path.basename(norm)):
+            # a run (runs/<env>/<tag>/seed<k>; an offline run has no model.zip): the tag is the group
             group = os.path.basename(os.path.dirname(norm))
             name = f"{group}:{os.path.basename(norm)}"
         else:

@@ -1,6 +1,7 @@
 """Sweeps on Ray Tune: the file format, a small sweep end to end (training trials,
 evaluation as Ray tasks, the aggregated report, resume without training, a failing
 trial that does not stop the others) and the same on a Ray cluster by address."""
+import importlib.util
 import os
 import shutil
 import signal
@@ -42,6 +43,18 @@ def _write(tmp_path, text, name="s.yml"):
      "envs must be a list of the sweep's env ids"),
     ("name: x\nenvs: [LMRobot-R1-v0]\nalgorithms: [{name: a, trainer: ppo, seeds: [1, 1]}]\nseeds: [0]\n",
      "repeat a seed"),
+    ("name: x\nenvs: [LMRobot-R1-v0]\nalgorithms: [{name: a, trainer: offline, offline: {algo: bc}}]\nseeds: [0]\n",
+     "needs offline"),
+    ("name: x\nenvs: [LMRobot-R1-v0]\nalgorithms: [{name: a, trainer: offline, offline: {algo: bc, dataset: "
+     "feedback-best}}]\nseeds: [0]\n", "dataset 'feedback-best' is not valid"),
+    ("name: x\nenvs: [LMRobot-R1-v0]\nalgorithms: [{name: a, trainer: offline, offline: {algo: dqn, dataset: "
+     "feedback-expert}}]\nseeds: [0]\n", "algo='dqn'"),
+    ("name: x\nenvs: [LMRobot-R1-v0]\nalgorithms: [{name: a, trainer: offline, controls: [mode], offline: {algo: bc, "
+     "dataset: dynamic-expert}}]\nseeds: [0]\n", "acts in torque control"),
+    ("name: x\nenvs: [LMRobot-R1-v0]\nalgorithms: [{name: a, trainer: offline, offline: {algo: bc, dataset: "
+     "feedback-expert, epochs: 3}}]\nseeds: [0]\n", "unknown key"),
+    ("name: x\nenvs: [LMRobot-R1-v0]\nalgorithms: [{name: a, trainer: sac, offline: {algo: bc}}]\nseeds: [0]\n",
+     "offline trainer only"),
 ])
 def test_bad_sweep_files_are_refused_before_anything_runs(tmp_path, body, match):
     from agents.sweep import load_sweep
@@ -80,37 +93,49 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-def test_sweep_runs_and_resumes(tmp_path):
-    """The tiny sweep trains 3 trials under Ray (one fails and is reported, a PPO and a
-    SAC trial finish), evaluates them next to the oracle as Ray tasks and writes the
-    report; the same command with --resume trains nothing."""
+def test_sweep_runs_and_resumes(tmp_path, monkeypatch):
+    """The tiny sweep trains its trials under Ray (one fails and is reported; a PPO, a
+    SAC and, where d3rlpy is installed, an offline BC trial on a recorded dataset
+    finish), evaluates them next to the oracle as Ray tasks and writes the report; the
+    same command with --resume trains nothing."""
     pytest.importorskip("ray")
+    offline = importlib.util.find_spec("d3rlpy") is not None
+    env = dict(os.environ, PYTHONPATH=ROOT, RAY_DISABLE_USAGE_STATS="1", MINARI_DATASETS_PATH=str(tmp_path / "minari"))
+    if offline:                                   # lm_envs/R1/feedback-expert-v0, two short episodes
+        from agents.datasets import DatasetSpec, record
+        monkeypatch.setenv("MINARI_DATASETS_PATH", env["MINARI_DATASETS_PATH"])
+        record(DatasetSpec("LMRobot-R1-v0", "feedback", "expert", episodes=2, max_episode_steps=60), log=None)
+    bc = ("\n          - {name: bc-expert, trainer: offline, offline: {algo: bc, dataset: feedback-expert, steps: 20, "
+          "hidden: [16]}}") if offline else ""
     sweep = _write(tmp_path, """
         name: tiny
         envs: [LMRobot-R1-v0]
         algorithms:
           - {name: ppo, trainer: ppo, timesteps: 1024, hyperparams: {n_epochs: 1}}
           - {name: broken, trainer: ppo, timesteps: 1024, hyperparams: {policy_kwargs: {net_arch: [-1]}}}
-          - {name: sac, trainer: sac, timesteps: 400, hyperparams: {learning_starts: 100, gradient_steps: 1}}
+          - {name: sac, trainer: sac, timesteps: 400, hyperparams: {learning_starts: 100, gradient_steps: 1}}%s
         seeds: [0]
         train: {n_envs: 2, eval_freq: 512, eval_episodes: 1, checkpoint_freq: 512, max_episode_steps: 50}
         evaluation: {oracles: [stroke], random: true, tasks: 2, max_steps: 60}
-    """)
+    """ % bc)
     out = tmp_path / "out"
-    env = dict(os.environ, PYTHONPATH=ROOT, RAY_DISABLE_USAGE_STATS="1")
     res = subprocess.run([sys.executable, SCRIPT, sweep, "--out", str(out), "--max-concurrent", "2"],
                          capture_output=True, text=True, timeout=900, env=env)
     assert res.returncode == 0, res.stderr[-3000:]
-    assert "3 trials (2 trained now, 1 failed)" in res.stdout, res.stdout[-2000:]
+    n = 4 if offline else 3
+    assert f"{n} trials ({n - 1} trained now, 1 failed)" in res.stdout, res.stdout[-2000:]
     root = out / "tiny"
     report = (root / "report.md").read_text()
     assert "| oracle:stroke | 1 |" in report and "| ppo | 1 |" in report and "## Failed trials" in report
-    assert "| sac | 1 |" in report
+    assert "| sac | 1 |" in report and (not offline or "| bc-expert | 1 |" in report)
     assert "broken/seed0" in report and "wall time per run" in report
     run = root / "runs" / "LMRobot-R1-v0" / "ppo" / "seed0"
     from agents.policies import load_policy
     assert load_policy(str(run)).algo == "ppo"            # the train_ppo.py layout: evaluate.py reads it
     assert load_policy(str(root / "runs" / "LMRobot-R1-v0" / "sac" / "seed0")).algo == "sac"
+    if offline:
+        bc_agent = load_policy(str(root / "runs" / "LMRobot-R1-v0" / "bc-expert" / "seed0"))
+        assert bc_agent.algo == "bc" and bc_agent.meta["dataset"] == "lm_envs/R1/feedback-expert-v0"
     assert (root / "report" / "LMRobot-R1-v0" / "episodes.csv").exists() and (root / "summary.csv").exists()
     mtime = (run / "model.zip").stat().st_mtime
     again = subprocess.run([sys.executable, SCRIPT, sweep, "--out", str(out), "--resume"], capture_output=True,

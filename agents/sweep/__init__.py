@@ -7,10 +7,14 @@ A sweep file (YAML)::
     envs:                           # env ids with gym.make kwargs (a task variant per entry)
       - {id: LMRobot-R1-v0}
       - {id: LMRobot-R1-v0, kwargs: {control: torque}}
-    algorithms:                     # trainers: ppo (scratch), ppo_bc (PPO from a BC clone), bc
+    algorithms:                     # trainers: ppo (scratch), ppo_bc (PPO from a BC clone), bc, sac, td3, offline
       - {name: ppo, trainer: ppo, timesteps: 400000}             # controls: [mode, torque] (default)
       - {name: ppo_bc, trainer: ppo_bc, timesteps: 200000, hyperparams: {learning_rate: 1.0e-4},
          bc: {demos: 200, dagger: 4}, warmstart_std: 0.3}        # cloning trainers: mode control only
+      - {name: sac, trainer: sac, timesteps: 300000}             # agents/hyperparams/sac.yml
+      - {name: iql-expert, trainer: offline,                     # d3rlpy (agents.offline) on the env's
+         offline: {algo: iql, dataset: feedback-expert, steps: 20000}}   # dataset lm_envs/<robot>/<dataset>-v0,
+                                                                 # in the dataset's control
     seeds: [0, 1, 2, 3, 4]
     train: {eval_freq: 20000, eval_episodes: 20, n_envs: 8}    # TrainConfig fields for every trial
     search:                         # optional, over PPO keyword arguments
@@ -24,7 +28,8 @@ Each training run is one Ray Tune trial (``tune.with_resources``) running
 ``scripts/train_ppo.py`` under ``<sweep>/runs`` and reporting its learning progress
 with ``tune.report`` from a training callback. A finished trial leaves ``trial.json``
 in its run directory and is skipped when the sweep runs again; an interrupted one
-resumes from its run directory (``model.zip`` or its newest checkpoint). Evaluation
+resumes from its run directory (``model.zip`` or its newest checkpoint; an offline
+trial starts again). Evaluation
 runs as Ray tasks on the same seeded tasks for every policy; the report
 (:mod:`agents.report`) goes to ``<sweep>/report.md``, per variant tables, CSVs and
 plots under ``<sweep>/report/``, and ``<sweep>/summary.csv``.
@@ -34,7 +39,8 @@ from __future__ import annotations
 from agents.sweep.report import write_sweep_report
 from agents.sweep.runner import (SweepResult, evaluate_spec, evaluation_jobs, init_local_ray, run_sweep, run_trial,
                                  tune_report_callback)
-from agents.sweep.spec import (ALGO_KEYS, BC_KEYS, CLONING, DONE_FILE, EVAL_KEYS, OPTUNA_KEYS, RESOURCE_KEYS, TOP_KEYS,
-                               TRAINERS, SweepSpec, load_sweep, run_dir_of, select, train_config, trial_configs)
+from agents.sweep.spec import (ALGO_KEYS, BC_KEYS, CLONING, DONE_FILE, EVAL_KEYS, OFFLINE_KEYS, OPTUNA_KEYS,
+                               RESOURCE_KEYS, TOP_KEYS, TRAINERS, SweepSpec, load_sweep, offline_config, run_dir_of,
+                               select, train_config, trial_configs)
 
-__all__ = ['ALGO_KEYS', 'BC_KEYS', 'CLONING', 'DONE_FILE', 'EVAL_KEYS', 'OPTUNA_KEYS', 'RESOURCE_KEYS', 'SweepResult', 'SweepSpec', 'TOP_KEYS', 'TRAINERS', 'evaluate_spec', 'evaluation_jobs', 'init_local_ray', 'load_sweep', 'run_dir_of', 'run_sweep', 'run_trial', 'select', 'train_config', 'trial_configs', 'tune_report_callback', 'write_sweep_report']
+__all__ = ['ALGO_KEYS', 'BC_KEYS', 'CLONING', 'DONE_FILE', 'EVAL_KEYS', 'OFFLINE_KEYS', 'OPTUNA_KEYS', 'RESOURCE_KEYS', 'SweepResult', 'SweepSpec', 'TOP_KEYS', 'TRAINERS', 'evaluate_spec', 'evaluation_jobs', 'init_local_ray', 'load_sweep', 'offline_config', 'run_dir_of', 'run_sweep', 'run_trial', 'select', 'train_config', 'trial_configs', 'tune_report_callback', 'write_sweep_report']

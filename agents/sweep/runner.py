@@ -84,6 +84,8 @@ def run_trial(config: dict) -> dict:
     t0 = time.time()
     if trial["trainer"] == "bc":
         result = _train_clone(trial, run_dir)
+    elif trial["trainer"] == "offline":
+        result = _train_offline(trial, run_dir)
     else:
         result = _train_sb3(trial, run_dir)
     wall = time.time() - t0
@@ -139,6 +141,16 @@ def _train_clone(trial: dict, out_dir: str) -> dict:
             if res.history else float("nan")}
 
 
+def _train_offline(trial: dict, run_dir: str) -> dict:
+    """A d3rlpy trial (agents.offline) on its env family's dataset; an interrupted one starts again."""
+    from agents.offline import train_offline
+    from agents.sweep.spec import offline_config
+
+    summary = train_offline(offline_config(trial), run_dir, log=None)
+    return {"gradient_steps": summary["steps"], "transitions": summary["transitions"],
+            "export_max_error": summary["export_max_error"]}
+
+
 # ------------------------------------------------------------ the evaluation
 def evaluate_spec(variant: dict, spec: str, evaluation: dict, cache: str | None = None
                   ) -> tuple[str, list[tuple[str, str, list]]]:
@@ -153,7 +165,7 @@ def evaluate_spec(variant: dict, spec: str, evaluation: dict, cache: str | None 
     path = None
     if cache:
         model = spec.partition(":")[2]
-        stamp = os.path.getmtime(os.path.join(model, "model.zip")) if spec.startswith("agent:") else 0
+        stamp = _saved_at(model) if spec.startswith("agent:") else 0
         key = json.dumps([variant, spec, evaluation, stamp], sort_keys=True, default=str)
         path = os.path.join(cache, hashlib.sha256(key.encode()).hexdigest()[:20] + ".json")
         if os.path.isfile(path):
@@ -166,6 +178,13 @@ def evaluate_spec(variant: dict, spec: str, evaluation: dict, cache: str | None 
         with open(path, "w") as fh:
             json.dump([(g, n, [e.row() for e in eps]) for g, n, eps in result], fh)
     return spec, result
+
+
+def _saved_at(run_dir: str) -> float:
+    """When a run's agent was last saved (its model.zip, or agent.json for agents
+    without an SB3 model: the clones and the offline agents)."""
+    files = [os.path.join(run_dir, f) for f in ("model.zip", "agent.json")]
+    return max(os.path.getmtime(f) for f in files if os.path.isfile(f))
 
 
 def _evaluate(variant: dict, spec: str, evaluation: dict) -> list[tuple[str, str, list]]:

@@ -10,16 +10,17 @@ from typing import Any
 
 from lm_envs.extras import require
 
-TRAINERS = ("ppo", "ppo_bc", "bc", "sac", "td3")
+TRAINERS = ("ppo", "ppo_bc", "bc", "sac", "td3", "offline")
 OFF_POLICY = ("sac", "td3")     # trainers of agents.train's off-policy algorithms (conf file agents/hyperparams/<trainer>.yml)
 TOP_KEYS = {"name", "out", "envs", "algorithms", "seeds", "train", "search", "evaluation", "resources"}
 ALGO_KEYS = {"name", "trainer", "timesteps", "hyperparams", "bc", "warmstart_std", "critic_warmup", "no_curriculum",
-             "controls", "guidance", "seeds", "envs"}
+             "controls", "guidance", "seeds", "envs", "offline"}
 CLONING = ("ppo_bc", "bc")      # trainers that clone the (mode-control) feedback oracle
 EVAL_KEYS = {"oracles", "random", "tasks", "task_set", "sampled", "max_steps"}
 RESOURCE_KEYS = {"cpu", "gpu"}
 OPTUNA_KEYS = {"num_samples", "space", "metric", "mode"}
 BC_KEYS = {"demos", "dagger", "dagger_episodes", "epochs", "refit_epochs", "expert"}
+OFFLINE_KEYS = {"algo", "dataset", "steps", "batch_size", "hidden"}    # the offline trainer (agents.offline, d3rlpy)
 DONE_FILE = "trial.json"
 
 
@@ -165,7 +166,8 @@ def _read_algorithms(raw_algos: list, envs: list[dict], path: str) -> list[dict]
             if v is not None and (isinstance(v, bool) or not isinstance(v, int) or v < 1):
                 raise ValueError(f"{path}: {a['name']}: timesteps must be an int >= 1 or a mapping env id -> int, "
                                  f"got {v!r}")
-        a["controls"] = list(a.get("controls") or (["mode"] if a["trainer"] in CLONING else ["mode", "torque"]))
+        own = _default_controls(a, path)
+        a["controls"] = list(a.get("controls") or own)
         from agents.config import CONTROLS
         bad = [c for c in a["controls"] if c not in CONTROLS]
         if bad:
@@ -181,8 +183,62 @@ def _read_algorithms(raw_algos: list, envs: list[dict], path: str) -> list[dict]
         if a["trainer"] in CLONING and a["controls"] != ["mode"]:
             raise ValueError(f"{path}: {a['name']}: the {a['trainer']} trainer clones the mode-control oracle; "
                              f"its controls can only be ['mode']")
+        if a["trainer"] == "offline" and a["controls"] != own:
+            raise ValueError(f"{path}: {a['name']}: dataset {a['offline']['dataset']!r} acts in {own[0]} control; "
+                             f"its controls can only be {own}")
         algos.append(a)
     return algos
+
+
+def _default_controls(a: dict, path: str) -> list[str]:
+    """The clones act in mode control, an offline trainer in its dataset's control."""
+    if a["trainer"] in CLONING:
+        return ["mode"]
+    if a["trainer"] == "offline":
+        return [_read_offline(a, path)]
+    if a.get("offline") is not None:
+        raise ValueError(f"{path}: {a['name']}: offline settings are for the offline trainer only")
+    return ["mode", "torque"]
+
+
+def _read_offline(a: dict, path: str) -> str:
+    """Check an offline trainer's ``offline`` mapping (algo and dataset name, e.g.
+    ``{algo: bc, dataset: feedback-expert, steps: 20000}``); returns the dataset's control."""
+    from agents.datasets import dataset_control
+    from agents.offline import OfflineConfig
+
+    o = a.get("offline")
+    if not isinstance(o, dict) or "algo" not in o or "dataset" not in o:
+        raise ValueError(f"{path}: {a['name']}: the offline trainer needs offline: {{algo: ..., dataset: ...}} "
+                         f"(keys {sorted(OFFLINE_KEYS)})")
+    _unknown(set(o), OFFLINE_KEYS, f"{path}: offline of {a['name']}")
+    if a.get("timesteps") is not None:
+        raise ValueError(f"{path}: {a['name']}: an offline trainer takes offline.steps (gradient steps), not timesteps")
+    try:
+        control = dataset_control(str(o["dataset"]))
+        OfflineConfig(dataset_id="", **_offline_fields(o))
+    except (TypeError, ValueError) as err:
+        raise ValueError(f"{path}: {a['name']}: {err}") from None
+    return control
+
+
+def _offline_fields(o: dict) -> dict:
+    """OfflineConfig's keyword arguments of an ``offline`` mapping (all but the dataset)."""
+    out = {k: v for k, v in o.items() if k != "dataset"}
+    if "hidden" in out:
+        out["hidden"] = tuple(out["hidden"]) if isinstance(out["hidden"], list) else out["hidden"]
+    return out
+
+
+def offline_config(trial: dict) -> Any:
+    """The :class:`agents.offline.OfflineConfig` of an offline trial: its dataset in the
+    family of the trial's env id, the trial's seed."""
+    from agents.datasets import dataset_id
+    from agents.offline import OfflineConfig
+
+    o = trial["offline"]
+    return OfflineConfig(dataset_id=dataset_id(trial["env_id"], str(o["dataset"])), seed=trial["seed"],
+                         **_offline_fields(o))
 
 
 def _check_seeds(seeds: Any, where: str) -> None:
@@ -247,7 +303,7 @@ def trial_configs(spec: SweepSpec) -> list[dict]:
                     "bc": dict(algo.get("bc") or {}), "warmstart_std": float(algo.get("warmstart_std", 0.0)),
                     "critic_warmup": algo.get("critic_warmup"), "no_curriculum": bool(algo.get("no_curriculum",
                                                                                               algo["trainer"] == "ppo_bc")),
-                    "guidance": algo.get("guidance"),
+                    "guidance": algo.get("guidance"), "offline": dict(algo.get("offline") or {}),
                     "train": dict(spec.train)})
     return out
 
