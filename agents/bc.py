@@ -105,6 +105,14 @@ class DaggerResult:
     history: list[dict]     # per iteration: beta, pairs, success of its (mixed) rollouts
 
 
+def _fit_view(env: gym.Env, interface: Any) -> tuple[Callable, Any, Any]:
+    """(pairs -> fit pairs, observation space, action space) of the fits: the env's own,
+    or the agent interface's."""
+    if interface is None:
+        return (lambda o, a: (o, a)), env.observation_space, env.action_space
+    return interface.pairs, interface.observation_space, interface.action_space
+
+
 def dagger(make_env: Callable[[], gym.Env], expert: Any, observations: np.ndarray, actions: np.ndarray,
            iterations: int = 4, episodes: int = 50, beta: float = 0.5, epochs: int = 200,
            refit_epochs: int = 60, policy_kwargs: dict | None = None, seed0: int = 2_000_000,
@@ -138,13 +146,7 @@ def dagger(make_env: Callable[[], gym.Env], expert: Any, observations: np.ndarra
     rng = np.random.default_rng(seed)
     obs_all = np.asarray(observations, dtype=np.float64)
     act_all = np.asarray(actions, dtype=np.float32)
-    if interface is None:
-        def to_agent(o: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-            return o, a
-        obs_space, act_space = env.observation_space, env.action_space
-    else:
-        to_agent = interface.pairs
-        obs_space, act_space = interface.observation_space, interface.action_space
+    to_agent, obs_space, act_space = _fit_view(env, interface)
     fit_obs, fit_act = to_agent(obs_all, act_all)
     res = behaviour_clone(fit_obs, fit_act, obs_space, act_space, policy_kwargs,
                           epochs=epochs, seed=seed, log_every=0, **bc_kwargs)

@@ -33,6 +33,16 @@ VALID_KWARGS = ("control", "obs_format", "params", "render_mode", "obstacles") +
 RESET_OPTIONS = ("start", "goal", "obstacles")
 
 
+def _check_choices(control: str, obs_format: str, render_mode: str | None) -> None:
+    """The env's choices, each refused with the valid ones."""
+    if control not in CONTROLS:
+        raise ValueError(f"control={control!r} is not valid; choose one of {list(CONTROLS)}")
+    if obs_format not in OBS_FORMATS:
+        raise ValueError(f"obs_format={obs_format!r} is not valid; choose one of {list(OBS_FORMATS)}")
+    if render_mode is not None and render_mode not in RENDER_MODES:
+        raise ValueError(f"render_mode={render_mode!r} is not valid; choose None or one of {list(RENDER_MODES)}")
+
+
 def _obstacle_setting(obstacles: Any) -> tuple[ObstacleLayout | None, tuple | None]:
     """(random layout, fixed circles) of the ``obstacles`` kwarg; (None, None) for None."""
     if obstacles is None:
@@ -96,16 +106,24 @@ class LMRobotEnv(gym.Env):
         if unknown:
             raise ValueError(f"unknown argument(s) {sorted(unknown)} for {type(self).__name__}; valid: "
                              f"{sorted(VALID_KWARGS)}")
-        if control not in CONTROLS:
-            raise ValueError(f"control={control!r} is not valid; choose one of {list(CONTROLS)}")
-        if obs_format not in OBS_FORMATS:
-            raise ValueError(f"obs_format={obs_format!r} is not valid; choose one of {list(OBS_FORMATS)}")
-        if render_mode is not None and render_mode not in RENDER_MODES:
-            raise ValueError(f"render_mode={render_mode!r} is not valid; choose None or one of {list(RENDER_MODES)}")
-        self.task = task = TaskConfig.from_kwargs(
+        _check_choices(control, obs_format, render_mode)
+        task = TaskConfig.from_kwargs(
             goal_range=goal_range, start_range=start_range, theta1_range=theta1_range, tolerance=tolerance,
             velocity_tolerance=velocity_tolerance, progress_weight=progress_weight, success_bonus=success_bonus,
             slip_weight=slip_weight, effort_weight=effort_weight, collision_weight=collision_weight)
+        self._set_robot(params, obstacles)
+        self.control = control
+        self.obs_format = obs_format
+        self.render_mode = render_mode
+        self._set_task(task, theta1_range)
+        self._init_kwargs = dict(**task.as_kwargs(), control=control, obs_format=obs_format, params=self.params,
+                                 render_mode=render_mode, obstacles=self._layout or self._fixed_obstacles)
+        self.metadata = dict(self.metadata, render_fps=self.params.control_hz)
+        self._set_spaces()
+        self._reset_fields()
+
+    def _set_robot(self, params: Any, obstacles: Any) -> None:
+        """The robot's parameters and model, the obstacle setting and torque control's mode table."""
         self.params = RobotParams.from_any(params)
         self.model = RobotModel(self.robot, self.params)
         self._layout, self._fixed_obstacles = _obstacle_setting(obstacles)
@@ -117,9 +135,10 @@ class LMRobotEnv(gym.Env):
                                  for m in self.model.contact_modes
                                  for rb, rp in [self.model.released(m)]}
         self._no_release_mode = Mode.FREE if self.model.sets_own_brakes else self.model.contact_modes[0]
-        self.control = control
-        self.obs_format = obs_format
-        self.render_mode = render_mode
+
+    def _set_task(self, task: TaskConfig, theta1_range: Any) -> None:
+        """The task's ranges, tolerances and reward weights (``theta1_range`` as given, for the message)."""
+        self.task = task
         self.theta1_range = task.theta1_range
         if not self._theta1_parts():
             (a, b), (c, d) = self.model.contact_theta1_intervals()
@@ -129,20 +148,19 @@ class LMRobotEnv(gym.Env):
         self.set_goal_range(task.goal_range)
         self._weights = task.weights
         self.reward_weights = task.weights.as_dict()
-        self._init_kwargs = dict(**task.as_kwargs(), control=control, obs_format=obs_format, params=self.params,
-                                 render_mode=render_mode, obstacles=self._layout or self._fixed_obstacles)
         self.tolerance = task.tolerance
         self.velocity_tolerance = task.velocity_tolerance
-        self.metadata = dict(self.metadata, render_fps=self.params.control_hz)
 
+    def _set_spaces(self) -> None:
+        """The action and observation spaces of the control and observation format."""
         m = self.model
         self.modes = m.modes
         self.sliders = m.sliders
-        self.action_space = spaces.Box(-1.0, 1.0, shape=(action_size(m, control),), dtype=np.float32)
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(action_size(m, self.control),), dtype=np.float32)
         n_obst = len(OBSTACLE_FIELDS) * MAX_OBSTACLES if self.has_obstacles else 0
         self.max_obstacles = MAX_OBSTACLES if self.has_obstacles else 0
         flat_n = len(obs_fields(self.robot)) + n_obst
-        if obs_format == "flat":
+        if self.obs_format == "flat":
             self.observation_space = spaces.Box(-np.inf, np.inf, shape=(flat_n,), dtype=np.float32)
         else:
             k = len(self.sliders)
@@ -152,8 +170,11 @@ class LMRobotEnv(gym.Env):
                 "achieved_goal": spaces.Box(-np.inf, np.inf, shape=(k,), dtype=np.float32),
                 "desired_goal": spaces.Box(-np.inf, np.inf, shape=(k,), dtype=np.float32),
             })
-        if obs_format == "goal":
+        if self.obs_format == "goal":
             self.compute_reward = self._goal_reward
+
+    def _reset_fields(self) -> None:
+        """No scene yet: the episode's fields before the first reset."""
         self._scene: Scene | None = None
         self._ctl: LowLevelController | None = None
         self._goal = np.zeros(len(self.sliders))

@@ -45,17 +45,27 @@ class Renderer:
 
     def draw(self, s: dict[str, float], goal: dict[str, float], mode: Mode,
              info: dict[str, Any], fps: int, obstacles: tuple = ()) -> np.ndarray | None:
-        pg, m, c = self.pg, self.model, COLOURS
-        r = m.params.foot_radius
-        xi, alpha = s["xi"], s["alpha"]
-        th1, th2 = s["theta1"], s["theta2"]
+        """One frame of state ``s``: shown in the window (human, returns None) or as an RGB array."""
         # follow the shoulder (R2: the platform's goal region stays in view)
-        target = xi if m.has_base else 0.0
+        target = s["xi"] if self.model.has_base else 0.0
         if self.centre is None or abs(target - self.centre) > 2.5:
             self.centre = target
-        surf = self.surface
-        surf.fill(c["bg"])
-        y_surf = -r
+        self.surface.fill(COLOURS["bg"])
+        self._draw_ground(s["alpha"], goal)
+        for ox, oy, orad in obstacles:
+            colour = COLOURS["obstacle_hit"] if info.get("collision") else COLOURS["obstacle"]
+            self.pg.draw.circle(self.surface, colour, self._px(ox, oy), max(2, int(orad * SCALE)))
+        self._draw_robot(s, info)
+        self._draw_text(s, goal, mode, info)
+        if self.render_mode == "human":
+            self._show(fps)
+            return None
+        return np.ascontiguousarray(np.transpose(self.pg.surfarray.array3d(self.surface), (1, 0, 2)))
+
+    def _draw_ground(self, alpha: float, goal: dict[str, float]) -> None:
+        """The platform with its markings and goal (or the ground), and the base goal."""
+        pg, m, c, surf = self.pg, self.model, COLOURS, self.surface
+        y_surf = -m.params.foot_radius
         if m.has_platform:
             half = 0.5 * m.params.platform_length
             x0, y0 = self._px(alpha - half, y_surf)
@@ -72,14 +82,16 @@ class Renderer:
         else:
             x0, y0 = self._px(self.centre - 6, y_surf)
             pg.draw.rect(surf, c["ground"], pg.Rect(0, y0, WIDTH, HEIGHT - y0))
-        # groove of the base and the base goal
-        if m.has_base:
+        if m.has_base:                  # groove of the base and the base goal
             gx, gy = self._px(goal["xi"], 0.0)
             pg.draw.line(surf, c["goal_base"], (gx, gy - 40), (gx, gy + 6), 3)
             pg.draw.circle(surf, c["goal_base"], (gx, gy - 44), 5)
-        for ox, oy, orad in obstacles:
-            colour = c["obstacle_hit"] if info.get("collision") else c["obstacle"]
-            pg.draw.circle(surf, colour, self._px(ox, oy), max(2, int(orad * SCALE)))
+
+    def _draw_robot(self, s: dict[str, float], info: dict[str, Any]) -> None:
+        """The base, the two links, the foot and the contact force."""
+        pg, m, c, surf = self.pg, self.model, COLOURS, self.surface
+        r = m.params.foot_radius
+        xi, th1, th2 = s["xi"], s["theta1"], s["theta2"]
         sx, sy = self._px(xi, 0.0)
         pg.draw.line(surf, (190, 190, 190), (0, sy), (WIDTH, sy), 1)
         pg.draw.rect(surf, c["base"], pg.Rect(sx - 18, sy - 10, 36, 20), border_radius=3)
@@ -95,24 +107,29 @@ class Renderer:
             px, py = self._px(fx, fy - r)
             k = 40.0  # pixels per newton
             pg.draw.line(surf, c["force"], (px, py), (int(px + k * ft), int(py - k * fn)), 3)
-        text = f"{m.name}  mode {Mode(int(mode)).name}  {info.get('stratum', '')}"
-        surf.blit(self.font.render(text, True, MODE_COLOURS[Mode(int(mode))]), (10, 10))
+
+    def _draw_text(self, s: dict[str, float], goal: dict[str, float], mode: Mode, info: dict[str, Any]) -> None:
+        """The robot, mode and stratum; the errors to the goal; the slip."""
+        font, surf = self.font, self.surface
+        text = f"{self.model.name}  mode {Mode(int(mode)).name}  {info.get('stratum', '')}"
+        surf.blit(font.render(text, True, MODE_COLOURS[Mode(int(mode))]), (10, 10))
         errs = "  ".join(f"{k}: {s[k]:+.3f} -> {v:+.3f} m" for k, v in goal.items())
-        surf.blit(self.font.render(errs, True, c["text"]), (10, 30))
+        surf.blit(font.render(errs, True, COLOURS["text"]), (10, 30))
         if info.get("slip", 0.0) > 1e-4:
-            surf.blit(self.font.render(f"slip {1000 * info['slip']:.1f} mm", True, (200, 0, 0)), (10, 50))
-        if self.render_mode == "human":
-            if self.window is None:
-                pg.display.init()
-                self.window = pg.display.set_mode((WIDTH, HEIGHT))
-                pg.display.set_caption(f"lm_envs {m.name}")
-                self.clock = pg.time.Clock()
-            self.window.blit(surf, (0, 0))
-            pg.event.pump()
-            pg.display.flip()
-            self.clock.tick(fps)
-            return None
-        return np.ascontiguousarray(np.transpose(pg.surfarray.array3d(surf), (1, 0, 2)))
+            surf.blit(font.render(f"slip {1000 * info['slip']:.1f} mm", True, (200, 0, 0)), (10, 50))
+
+    def _show(self, fps: int) -> None:
+        """The frame in the window (opened on first use), at ``fps``."""
+        pg = self.pg
+        if self.window is None:
+            pg.display.init()
+            self.window = pg.display.set_mode((WIDTH, HEIGHT))
+            pg.display.set_caption(f"lm_envs {self.model.name}")
+            self.clock = pg.time.Clock()
+        self.window.blit(self.surface, (0, 0))
+        pg.event.pump()
+        pg.display.flip()
+        self.clock.tick(fps)
 
     def close(self) -> None:
         if self.window is not None:

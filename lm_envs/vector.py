@@ -38,6 +38,24 @@ _MODES = np.array(list(Mode), dtype=object)
 _STRATA = np.array(["S0", "S1"], dtype=object)
 
 
+def _checked_args(num_envs: Any, max_episode_steps: Any, autoreset_mode: Any, threads: Any) -> AutoresetMode:
+    """The batch's own arguments, each refused with the valid choices; returns the autoreset mode."""
+    if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
+        raise ValueError(f"num_envs must be an int >= 1, got {num_envs!r}")
+    if max_episode_steps is not None and (isinstance(max_episode_steps, bool) or
+                                          not isinstance(max_episode_steps, (int, np.integer))
+                                          or max_episode_steps < 1):
+        raise ValueError(f"max_episode_steps must be None or an int >= 1, got {max_episode_steps!r}")
+    try:
+        mode = AutoresetMode(autoreset_mode)
+    except ValueError:
+        raise ValueError(f"autoreset_mode={autoreset_mode!r} is not valid; choose one of "
+                         f"{[m.value for m in AutoresetMode]}") from None
+    if threads not in (1, 2) or isinstance(threads, bool):
+        raise ValueError(f"threads must be 1 or 2 (the physics of two halves of the batch at once), got {threads!r}")
+    return mode
+
+
 class LMRobotVectorEnv(VectorEnv):
     """N LMRobot envs of one robot and one set of arguments, stepped as a batch.
 
@@ -62,19 +80,7 @@ class LMRobotVectorEnv(VectorEnv):
 
     def __init__(self, num_envs: int = 1, max_episode_steps: int | None = None,
                  autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP, threads: int = 1, **env_kwargs: Any):
-        if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
-            raise ValueError(f"num_envs must be an int >= 1, got {num_envs!r}")
-        if max_episode_steps is not None and (isinstance(max_episode_steps, bool) or
-                                              not isinstance(max_episode_steps, (int, np.integer))
-                                              or max_episode_steps < 1):
-            raise ValueError(f"max_episode_steps must be None or an int >= 1, got {max_episode_steps!r}")
-        try:
-            self.autoreset_mode = AutoresetMode(autoreset_mode)
-        except ValueError:
-            raise ValueError(f"autoreset_mode={autoreset_mode!r} is not valid; choose one of "
-                             f"{[m.value for m in AutoresetMode]}") from None
-        if threads not in (1, 2) or isinstance(threads, bool):
-            raise ValueError(f"threads must be 1 or 2 (the physics of two halves of the batch at once), got {threads!r}")
+        self.autoreset_mode = _checked_args(num_envs, max_episode_steps, autoreset_mode, threads)
         K.tell_if_cold()
         K.check_layout()
         self._init_args = dict(num_envs=int(num_envs), max_episode_steps=max_episode_steps,
@@ -98,6 +104,10 @@ class LMRobotVectorEnv(VectorEnv):
         self.action_space = batch_space(e.action_space, self.num_envs)
         self.model, self.sliders, self.modes = e.model, e.sliders, e.modes
         self.control, self.obs_format, self.has_obstacles = e.control, e.obs_format, e.has_obstacles
+        self._alloc(e)
+
+    def _alloc(self, e: LMRobotEnv) -> None:
+        """The batch's arrays (kernel rows, goals, counters) and the tables of env ``e``'s robot."""
         n = self.num_envs
         self._P, self._M = K.params_row(e.model), K.modes_table(e.model)
         self._H = np.zeros((n, K.N_HANDLES), dtype=np.int64)

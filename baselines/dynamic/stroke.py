@@ -4,6 +4,7 @@ brake-ended stroke: accelerate, lift off, coast onto the brakes)."""
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 from baselines.dynamic.config import (
     DEADBEAT_SPEED,
@@ -54,6 +55,39 @@ class StrokeControl:
         return d * bisect(lambda ud: not gap(ud) > 0.0, -b_full, a_full, STROKE_BISECTIONS)
 
 
+@dataclass(frozen=True)
+class _Lift:
+    """The stopping point of a lift-off in the stroke's direction: speed ``w`` [m/s],
+    ``rem`` [m] left to s1, the brake bound ``b_full`` and the travel after the lift-off."""
+
+    T: float
+    w: float
+    rem: float
+    b_full: float
+    travel: Travel
+
+    def reach(self, ud: float, k: int) -> float:
+        """Contact travel [m] of k steps at ud."""
+        t = k * self.T
+        return self.w * t + 0.5 * ud * t * t
+
+    def over(self, ud: float, k: int, n: int = 0) -> float:
+        """Stopping point past s1 [m] of a lift-off after k steps at ud, then n coasting steps."""
+        w_k = self.w + ud * k * self.T
+        if w_k < 0.0:                              # it would stop (and turn) before the lift-off
+            return -self.rem
+        return self.reach(ud, k) + self.travel.distance(w_k, n) - self.rem
+
+    def coast_now(self) -> tuple[int, int, int, float] | None:
+        """(n, 0, n, 0) if a lift-off now and n coasting steps stop at s1 (within LIFT_SLACK)."""
+        n_now = max(0, round(-self.over(0.0, 0) / (self.T * self.w)))
+        return (n_now, 0, n_now, 0.0) if abs(self.over(0.0, 0, n_now)) <= LIFT_SLACK else None
+
+    def solve(self, k: int, n: int, u_hi: float) -> float:
+        """The s'' in [-b_full, u_hi] with over = 0."""
+        return bisect(lambda ud: not self.over(ud, k, n) > 0.0, -self.b_full, u_hi, STROKE_BISECTIONS)
+
+
 def lift_control(control: StrokeControl, s: float, v: float, s1: float, travel: Travel,
                  s_end: float | None = None) -> tuple[float, bool]:
     """(s'', lift now) of a brake-ended stroke to s1 under the zero-order hold.
@@ -69,32 +103,16 @@ def lift_control(control: StrokeControl, s: float, v: float, s1: float, travel: 
     T, tb = control.dt, control.table
     e = s1 - s
     d = 1.0 if e > 0 else -1.0
-    rem, w = abs(e), d * v
+    w = d * v
     room = d * (s_end - s) if s_end is not None else math.inf       # leaf left before the lift-off
     umin, umax = tb.bounds(tb.clamp(s + 0.5 * v * T))
     a_full, b_full = (umax, -umin) if d > 0 else (-umin, umax)
-
-    def reach(ud: float, k: int) -> float:       # contact travel [m] of k steps at ud
-        t = k * T
-        return w * t + 0.5 * ud * t * t
-
-    def over(ud: float, k: int, n: int = 0) -> float:   # stopping point past s1 [m], n coasting steps
-        w_k = w + ud * k * T
-        if w_k < 0.0:                              # it would stop (and turn) before the lift-off
-            return -rem
-        return reach(ud, k) + travel.distance(w_k, n) - rem
-
-    def solve(k: int, n: int, u_hi: float) -> float:    # the s'' in [-b_full, u_hi] with over = 0
-        return bisect(lambda ud: not over(ud, k, n) > 0.0, -b_full, u_hi, STROKE_BISECTIONS)
-
+    lift = _Lift(T, w, abs(e), b_full, travel)
+    over, solve = lift.over, lift.solve
     if w > 0.0 and abs(over(0.0, 0)) <= LIFT_SLACK:
         return 0.0, True
     coasts = travel.coasts and w > END_SPEED
-    best = None                                    # (k + n, k, n, u cap) of a coasting end
-    if coasts:
-        n_now = max(0, round(-over(0.0, 0) / (T * w)))
-        if abs(over(0.0, 0, n_now)) <= LIFT_SLACK:
-            best = (n_now, 0, n_now, 0.0)
+    best = lift.coast_now() if coasts else None    # (k + n, k, n, u cap) of a coasting end
     closest = None                                 # (shortfall, u cap) of the largest k that stops short
     for k in range(1, LIFT_HORIZON + 1):
         if best is not None and k >= best[0]:
