@@ -23,6 +23,7 @@ from gymnasium.vector import VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from lm_envs import _kernel as K
+from lm_envs import _rows
 from lm_envs.compat import AutoresetMode
 from lm_envs.controller import CONTACT_GAP
 from lm_envs.env import LMRobotEnv, action_array
@@ -82,7 +83,7 @@ class LMRobotVectorEnv(VectorEnv):
                  autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP, threads: int = 1, **env_kwargs: Any):
         self.autoreset_mode = _checked_args(num_envs, max_episode_steps, autoreset_mode, threads)
         K.tell_if_cold()
-        K.check_layout()
+        _rows.check_layout()
         self._init_args = dict(num_envs=int(num_envs), max_episode_steps=max_episode_steps,
                                autoreset_mode=AutoresetMode(autoreset_mode).value, threads=threads, **env_kwargs)
         self.num_envs = int(num_envs)
@@ -109,7 +110,7 @@ class LMRobotVectorEnv(VectorEnv):
     def _alloc(self, e: LMRobotEnv) -> None:
         """The batch's arrays (kernel rows, goals, counters) and the tables of env ``e``'s robot."""
         n = self.num_envs
-        self._P, self._M = K.params_row(e.model), K.modes_table(e.model)
+        self._P, self._M = _rows.params_row(e.model), _rows.modes_table(e.model)
         self._H = np.zeros((n, K.N_HANDLES), dtype=np.int64)
         self._C = np.zeros((n, K.N_CTL))
         self._S = np.zeros((n, K.N_STATS))
@@ -146,9 +147,9 @@ class LMRobotVectorEnv(VectorEnv):
     def _load(self, i: int) -> None:
         """Arrays of robot i from its single env (after a reset, a set_state or a call)."""
         env = self._envs[i]
-        self._H[i] = K.handles_row(env._scene)
+        self._H[i] = _rows.handles_row(env._scene)
         self._scenes[i], self._versions[i] = env._scene, env._version
-        K.read_controller(env._ctl, self._C[i])
+        _rows.read_controller(env._ctl, self._C[i])
         self._goal[i] = env._goal
         self._prev_distance[i] = env._prev_distance
         self._elapsed[i] = env._elapsed
@@ -177,7 +178,7 @@ class LMRobotVectorEnv(VectorEnv):
         self._stale[i] = False
         if env._scene is not self._scenes[i] or env._version != self._versions[i]:
             return                      # the env changed on its own since: the batch reloads it
-        K.write_controller(self._C[i], env._ctl)
+        _rows.write_controller(self._C[i], env._ctl)
         x = self._X[i]
         env._elapsed = int(self._elapsed[i])
         env._episode_steps = int(self._tsteps[i])

@@ -1,0 +1,117 @@
+"""The Python side of the compiled step's arrays (:mod:`lm_envs._kernel`): a robot
+model's parameter row and mode table, a scene's handle row, the controller's state
+copied to and from its row, and the check of the Chipmunk fields the kernel reads.
+
+The column constants stay in :mod:`lm_envs._kernel`: numba freezes the globals of a
+compiled function into its cache, keyed by that one source file, so everything the
+compiled code reads is defined there.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pymunk
+from pymunk._chipmunk import ffi as _pffi
+
+from lm_envs import _chipmunk
+from lm_envs._kernel import (A_BODY_A, A_COUNT, A_SHAPE_A, B_ARBITERS, C_APP1, C_APP2, C_BBRAKED, C_FXF, C_MODE,
+                             C_PBRAKED, C_PHASE, C_TDX, H_BASE, H_BBRAKE, H_FOOT, H_LINK1, H_LINK2,
+                             H_MOTOR1, H_MOTOR2, H_PBRAKE, H_PLAT, H_SPACE, H_SURF, N_HANDLES, N_PARAMS, P_BRAKE_F,
+                             P_CLEAR, P_DT, P_EDGE, P_F_ALPHA, P_FOLD, P_GRAV, P_HAS_BASE, P_HAS_PLAT, P_HOLD, P_HZ,
+                             P_INV_TAU2, P_KVEL, P_L, P_LIFT, P_LINK_M, P_MU_EFF, P_PRELOAD, P_R, P_STAB, P_SUBSTEPS,
+                             P_TAU, P_UMAX, _read_i4, _read_i8, contact_impulse)
+from lm_envs.controller import FORCE_FILTER, Phase
+from lm_envs.robot import Mode
+
+
+def params_row(model) -> np.ndarray:
+    """The P row of a robot model (its RobotParams and structure)."""
+    p = model.params
+    row = np.zeros(N_PARAMS)
+    row[[P_L, P_R, P_DT, P_HZ, P_TAU]] = p.l, p.foot_radius, p.dt, p.physics_hz, p.tau_max
+    row[[P_MU_EFF, P_PRELOAD, P_KVEL, P_GRAV]] = p.mu_eff, p.preload, p.k_vel, p.gravity
+    row[[P_FOLD, P_EDGE, P_SUBSTEPS, P_UMAX]] = p.fold_guard, p.edge_guard, p.substeps, p.u_max
+    row[[P_CLEAR, P_LIFT, P_BRAKE_F, P_STAB]] = p.clearance, p.lift_speed, p.brake_force, float(p.stabiliser)
+    row[P_HOLD] = float(model.holds_in_free)
+    row[[P_LINK_M, P_HAS_BASE, P_HAS_PLAT]] = p.link_mass, float(model.has_base), float(model.has_platform)
+    row[P_F_ALPHA] = min(1.0, p.dt / FORCE_FILTER)
+    row[P_INV_TAU2] = 1.0 / (p.tau_max * p.tau_max)
+    return row
+
+
+def modes_table(model) -> np.ndarray:
+    """The M table: per Mode value, (reduced mass, base released, platform released)."""
+    table = np.zeros((len(Mode), 3))
+    for m in model.contact_modes:
+        base, plat = model.released(m)
+        table[int(m)] = model.reduced_mass(m), float(base), float(plat)
+    return table
+
+
+def _address(cdata) -> int:
+    return int(_pffi.cast("intptr_t", cdata)) if cdata is not None else 0
+
+
+def handles_row(scene) -> np.ndarray:
+    """The H row of a Scene."""
+    row = np.zeros(N_HANDLES, dtype=np.int64)
+    row[H_SPACE], row[H_LINK1], row[H_LINK2] = _address(scene.c_space), _address(scene.c_link1), _address(scene.c_link2)
+    row[H_BASE], row[H_PLAT] = _address(scene.c_base), _address(scene.c_platform)
+    row[H_MOTOR1], row[H_MOTOR2] = _address(scene.c_motor1), _address(scene.c_motor2)
+    for col, brake in ((H_BBRAKE, scene.base_brake), (H_PBRAKE, scene.platform_brake)):
+        row[col] = _address(brake._constraint) if brake is not None else 0
+    row[H_FOOT], row[H_SURF] = _address(scene.foot._shape), _address(scene.surface_shape._shape)
+    return row
+
+
+def read_controller(ctl, row: np.ndarray) -> None:
+    """Copy a LowLevelController's state (and its scene's brakes) into a C row."""
+    row[C_MODE], row[C_PHASE] = int(ctl.mode), int(ctl.phase)
+    row[C_TDX] = math.nan if ctl.touchdown_x is None else ctl.touchdown_x
+    row[C_APP1], row[C_APP2] = ctl._approach_target
+    row[C_FXF] = ctl.fx_filtered
+    row[C_BBRAKED], row[C_PBRAKED] = float(ctl.scene.base_braked), float(ctl.scene.platform_braked)
+
+
+def write_controller(row: np.ndarray, ctl) -> None:
+    """Copy a C row back into the LowLevelController and its scene's brake flags."""
+    ctl.mode, ctl.phase = Mode(int(row[C_MODE])), Phase(int(row[C_PHASE]))
+    ctl.touchdown_x = None if math.isnan(row[C_TDX]) else float(row[C_TDX])
+    ctl._approach_target = (float(row[C_APP1]), float(row[C_APP2]))
+    ctl.fx_filtered = float(row[C_FXF])
+    ctl.scene.base_braked, ctl.scene.platform_braked = bool(row[C_BBRAKED]), bool(row[C_PBRAKED])
+
+
+def check_layout() -> None:
+    """Verify the offsets this module reads beyond :func:`lm_envs._chipmunk.check_layout`
+    (a body's arbiter list, the arbiter fields) on a probe contact; raise RuntimeError
+    naming the mismatch."""
+    _chipmunk.check_layout()
+    space = pymunk.Space()
+    space.gravity = (0.0, -10.0)
+    ball = pymunk.Body(1.0, math.inf)
+    ball.position = (0.0, 0.99)
+    disc = pymunk.Circle(ball, 1.0)
+    ground = pymunk.Segment(space.static_body, (-5.0, 0.0), (5.0, 0.0), 0.0)
+    disc.friction = ground.friction = 1.0
+    space.add(ball, disc, ground)
+    space.step(0.01)
+    arbs = []
+    ball.each_arbiter(lambda a: arbs.append((a._arbiter, a.total_impulse, a.shapes)))
+    body = _address(ball._body)
+    ok = len(arbs) == 1 and _address(arbs[0][0]) == _read_i8(body + B_ARBITERS)
+    if ok:
+        arb = _address(arbs[0][0])
+        ok = (_read_i8(arb + A_SHAPE_A) in (_address(disc._shape), _address(ground._shape))
+              and _read_i8(arb + A_BODY_A) in (body, _address(space.static_body._body))
+              and _read_i4(arb + A_COUNT) == _pffi.cast("cpArbiter *", arb).count)
+    if ok:
+        fx, fy = contact_impulse(body, _address(disc._shape), _address(ground._shape))
+        imp, shapes = arbs[0][1], arbs[0][2]
+        sign = 1.0 if shapes[0] is disc else -1.0
+        ok = (fx, fy) == (sign * imp.x, sign * imp.y) and fy != 0.0
+    space.remove(ball, disc, ground)
+    if not ok:
+        raise RuntimeError(f"the batched env reads Chipmunk's cpBody and cpArbiter fields of pymunk 7.x; this "
+                           f"pymunk {pymunk.version} lays them out differently. Install 'pymunk>=7,<8' or report it.")
