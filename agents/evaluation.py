@@ -13,7 +13,10 @@ version agrees with rliable), and the oracle-normalised score
 """
 from __future__ import annotations
 
+import hashlib
+import json
 import math
+import os
 from dataclasses import asdict, dataclass
 from typing import Any, Callable, Iterable
 
@@ -44,6 +47,39 @@ class Episode:
 
 def task_seed(task_set: int, k: int) -> int:
     return task_set * TASK_STRIDE + k
+
+
+def saved_at(run_dir: str) -> float:
+    """When a saved agent was last written: its model.zip (a training run) or its
+    agent.json (agents without an SB3 model: clones, offline agents, exports)."""
+    files = [os.path.join(run_dir, f) for f in ("model.zip", "agent.json")]
+    return max((os.path.getmtime(f) for f in files if os.path.isfile(f)), default=0.0)
+
+
+def cached_episodes(cache: str | None, key: Any, run: Callable[[], list[Episode]]) -> list[Episode]:
+    """``run()``'s episodes, kept as JSON in the folder ``cache`` under a hash of ``key``
+    (with lm_envs' version) and read back while ``key`` is unchanged; ``cache=None``
+    always runs. A key names everything the episodes depend on: the env and its
+    kwargs, the policy and when it was saved (:func:`saved_at`), the tasks, the
+    episode limit, deterministic or sampled actions. Episodes depend on nothing else
+    (sampled actions are seeded by the task), so a cached policy's rows equal a new
+    run's; clear the folder after changing the env's code."""
+    if not cache:
+        return run()
+    import lm_envs
+
+    digest = hashlib.sha256(json.dumps([key, lm_envs.__version__], sort_keys=True, default=str).encode())
+    path = os.path.join(cache, digest.hexdigest()[:20] + ".json")
+    if os.path.isfile(path):
+        with open(path) as fh:
+            return [Episode(**e) for e in json.load(fh)]
+    eps = run()
+    os.makedirs(cache, exist_ok=True)
+    tmp = f"{path}.{os.getpid()}.tmp"
+    with open(tmp, "w") as fh:
+        json.dump([e.row() for e in eps], fh)
+    os.replace(tmp, path)                 # whole files only: concurrent evaluations share a cache
+    return eps
 
 
 def run_episodes(make_env: Callable[[], gym.Env], policy: Any, name: str, n_tasks: int | None = None,

@@ -571,3 +571,26 @@ def test_off_policy_runs_save_their_actor_as_data_and_evaluate(tmp_path, algo):
     assert np.allclose(a, np.clip(b, -1, 1), atol=1e-5)
     with pytest.raises(ValueError, match="takes neither"):
         TrainConfig(algo=algo, guidance={"oracle": "feedback"}).check()
+
+
+def test_cached_episodes_equal_a_new_run_and_rerun_when_the_key_changes(tmp_path):
+    """The evaluation cache gives back exactly the episodes it stored, runs again for
+    another key (another policy file time, another task count) and is off without a folder."""
+    from agents.evaluation import cached_episodes, run_episodes, saved_at
+    from baselines import make_oracle
+
+    calls = []
+
+    def run(n=2):
+        calls.append(n)
+        env = gym.make("LMRobot-R1-v0")
+        return run_episodes(lambda: env, make_oracle(env, "stroke"), "oracle:stroke", n_tasks=n)
+
+    first = cached_episodes(str(tmp_path), ["R1", "stroke", 2], run)
+    again = cached_episodes(str(tmp_path), ["R1", "stroke", 2], run)
+    assert calls == [2] and [e.row() for e in again] == [e.row() for e in first]
+    assert [e.row() for e in run()] == [e.row() for e in first]          # the cache holds what a new run gives
+    cached_episodes(str(tmp_path), ["R1", "stroke", 3], lambda: run(3))
+    cached_episodes(None, ["R1", "stroke", 2], run)
+    assert calls == [2, 2, 3, 2] and len(os.listdir(tmp_path)) == 2
+    assert saved_at(str(tmp_path / "nothing")) == 0.0

@@ -16,6 +16,8 @@ Writes <out>/results.md (agents.report.results_table: success IQM over training
 seeds with 95 % stratified-bootstrap CIs, oracle-normalised score, time relative to
 the first oracle, slip events, mode switches; success by goal direction),
 <out>/episodes.csv, the plots and, with --video, a side-by-side GIF of task 0.
+``--cache DIR`` keeps every policy's episodes (agents.evaluation.cached_episodes): the
+same command with one more training seed runs only that seed.
 """
 from __future__ import annotations
 
@@ -27,7 +29,7 @@ import gymnasium as gym
 
 import lm_envs  # noqa: F401
 from agents.config import episode_limit
-from agents.evaluation import run_episodes
+from agents.evaluation import cached_episodes, run_episodes, saved_at
 from agents.policies import make_agent_env, parse_policy_specs
 from agents.report import results_table, side_by_side_gif, write_csv, write_plots
 
@@ -46,6 +48,9 @@ def main() -> None:
     ap.add_argument("--video", action="store_true")
     ap.add_argument("--sampled", action="store_true",
                     help="also run every learned agent with sampled (stochastic) actions, as extra rows")
+    ap.add_argument("--cache", default=None,
+                    help="a folder of evaluated episodes: a policy whose files and settings are unchanged is read "
+                         "from it instead of run again (e.g. when a training seed joins); no cache with --video")
     args = ap.parse_args()
     try:
         entries = parse_policy_specs(args.policies, args.env, trusted=args.trusted)
@@ -60,11 +65,16 @@ def main() -> None:
             group = entry.group + (" (sampled)" if sampled else "")
             print(f"{entry.name}{' sampled' if sampled else ''}: {args.tasks} tasks", file=sys.stderr, flush=True)
             fr: list = []
-            eps = run_episodes(lambda: make_agent_env(args.env, entry.agent, max_episode_steps=limit,
-                                                      render_mode=render, **entry.env_kwargs),
-                               entry.policy, entry.name + (" (sampled)" if sampled else ""), args.tasks,
-                               args.task_set, frames=fr if args.video else None, deterministic=not sampled,
-                               progress=True)
+            name = entry.name + (" (sampled)" if sampled else "")
+
+            def run(entry=entry, sampled=sampled, name=name, fr=fr) -> list:
+                return run_episodes(lambda: make_agent_env(args.env, entry.agent, max_episode_steps=limit,
+                                                           render_mode=render, **entry.env_kwargs),
+                                    entry.policy, name, args.tasks, args.task_set,
+                                    frames=fr if args.video else None, deterministic=not sampled, progress=True)
+            where = (os.path.abspath(entry.agent.path), saved_at(entry.agent.path)) if entry.agent is not None else None
+            key = [args.env, name, where, entry.env_kwargs, args.tasks, args.task_set, limit, sampled]
+            eps = cached_episodes(None if args.video else args.cache, key, run)
             groups.setdefault(group, []).append(eps)
             frames.setdefault(group, fr)
             if entry.agent is not None and os.path.isfile(os.path.join(entry.agent.path, "model.zip")) and not sampled:

@@ -156,41 +156,12 @@ def evaluate_spec(variant: dict, spec: str, evaluation: dict, cache: str | None 
                   ) -> tuple[str, list[tuple[str, str, list]]]:
     """Evaluate one policy spec on the variant's seeded tasks (a Ray task's body).
 
-    ``cache``: a folder for the episodes; a result is reused while the policy (for a
-    run: its model.zip) and the evaluation settings are unchanged."""
-    import hashlib
-
-    from agents.evaluation import Episode
-
-    path = None
-    if cache:
-        model = spec.partition(":")[2]
-        stamp = _saved_at(model) if spec.startswith("agent:") else 0
-        key = json.dumps([variant, spec, evaluation, stamp], sort_keys=True, default=str)
-        path = os.path.join(cache, hashlib.sha256(key.encode()).hexdigest()[:20] + ".json")
-        if os.path.isfile(path):
-            with open(path) as fh:
-                saved = json.load(fh)
-            return spec, [(g, n, [Episode(**e) for e in eps]) for g, n, eps in saved]
-    result = _evaluate(variant, spec, evaluation)
-    if path:
-        os.makedirs(cache, exist_ok=True)
-        with open(path, "w") as fh:
-            json.dump([(g, n, [e.row() for e in eps]) for g, n, eps in result], fh)
-    return spec, result
-
-
-def _saved_at(run_dir: str) -> float:
-    """When a run's agent was last saved (its model.zip, or agent.json for agents
-    without an SB3 model: the clones and the offline agents)."""
-    files = [os.path.join(run_dir, f) for f in ("model.zip", "agent.json")]
-    return max(os.path.getmtime(f) for f in files if os.path.isfile(f))
-
-
-def _evaluate(variant: dict, spec: str, evaluation: dict) -> list[tuple[str, str, list]]:
+    ``cache``: a folder for the episodes (:func:`agents.evaluation.cached_episodes`); a
+    policy's episodes are reused while it (for a run: its saved files) and the
+    evaluation settings are unchanged."""
     import lm_envs  # noqa: F401  (registers the envs in the Ray worker)
     from agents.config import episode_limit
-    from agents.evaluation import run_episodes
+    from agents.evaluation import cached_episodes, run_episodes, saved_at
     from agents.policies import make_agent_env, policies_from_spec
 
     env_id = variant["id"]
@@ -198,11 +169,15 @@ def _evaluate(variant: dict, spec: str, evaluation: dict) -> list[tuple[str, str
     out = []
     for entry in policies_from_spec(spec, env_id):
         for sampled in ((False, True) if (evaluation["sampled"] and entry.agent) else (False,)):
-            eps = run_episodes(lambda: make_agent_env(env_id, entry.agent, max_episode_steps=limit, **entry.env_kwargs),
-                               entry.policy,
-                               entry.name, evaluation["tasks"], evaluation["task_set"], deterministic=not sampled)
-            out.append((entry.group + (" (sampled)" if sampled else ""), entry.name, eps))
-    return out
+            def run(entry=entry, sampled=sampled) -> list:
+                return run_episodes(lambda: make_agent_env(env_id, entry.agent, max_episode_steps=limit,
+                                                           **entry.env_kwargs),
+                                    entry.policy, entry.name, evaluation["tasks"], evaluation["task_set"],
+                                    deterministic=not sampled)
+            where = (os.path.abspath(entry.agent.path), saved_at(entry.agent.path)) if entry.agent is not None else None
+            key = [variant, entry.name, where, entry.env_kwargs, evaluation, sampled]
+            out.append((entry.group + (" (sampled)" if sampled else ""), entry.name, cached_episodes(cache, key, run)))
+    return spec, out
 
 
 def evaluation_jobs(spec: SweepSpec) -> list[tuple[list[str], dict, str]]:
