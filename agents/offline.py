@@ -176,18 +176,19 @@ def train_offline(cfg: OfflineConfig, out_dir: str, log: Any = print) -> dict[st
     err = export_check(algo, actor, rms, t["observations"][: min(2000, len(t["observations"]))])
     meta = save_policy(out_dir, actor, rms, cfg.algo, env_id, wrapper, episode_limit(env_id),
                        env_kwargs=info.get("env_kwargs") or {}, dataset=cfg.dataset_id, offline=asdict(cfg),
-                       transitions=int(len(t["actions"])))
+                       transitions=int(len(t["actions"])), obs_clip=None)
     return {"algo": cfg.algo, "dataset": cfg.dataset_id, "steps": cfg.steps, "wall_time_s": wall,
             "transitions": int(len(t["actions"])), "export_max_error": err, "agent": meta}
 
 
 def export_check(algo: Any, actor: Any, rms: Any, observations: np.ndarray) -> float:
     """Largest difference between d3rlpy's actions and the exported actor's on
-    ``observations`` (within the observation clip of evaluation: float32 rounding)."""
+    ``observations`` (float32 rounding: the agent is saved with ``obs_clip`` null, as
+    d3rlpy's scaler does not clip)."""
     from agents.policies import NormalisedPolicy
 
     obs = np.asarray(observations, np.float32)
-    ours = NormalisedPolicy(actor, rms).predict(obs, deterministic=True)[0]
+    ours = NormalisedPolicy(actor, rms, clip=None).predict(obs, deterministic=True)[0]
     theirs = np.clip(algo.predict(obs), -1.0, 1.0)
     err = float(np.max(np.abs(ours - theirs))) if len(obs) else 0.0
     if not math.isfinite(err) or err > 1e-3:

@@ -3,10 +3,12 @@
 A saved agent is a directory of data files; loading one runs no code from it
 (nothing is unpickled)::
 
-    agent.json          format and format_version (2), algo ("ppo", "bc"), env id,
+    agent.json          format and format_version (2), algo (one of ALGOS), env id,
                         env_kwargs (e.g. control), env_wrapper (the agent interface it
                         acts through: names of this project's wrappers only),
-                        max_episode_steps, policy (the network's architecture: space
+                        max_episode_steps, obs_clip (the clip of the normalised
+                        observation: 10 as VecNormalize where absent, null for none),
+                        policy (the network's architecture: space
                         shapes, net_arch, activation by name, ...), and provenance:
                         lm_envs version and git commit it was made with, training steps
     policy.safetensors  the network's weights (safetensors: tensors only)
@@ -31,9 +33,10 @@ from __future__ import annotations
 
 import glob
 import json
+import math
 import os
-import re
 import pickle
+import re
 import subprocess
 import warnings
 from dataclasses import dataclass, field
@@ -51,6 +54,7 @@ LEGACY_POLICY_FILE = "policy.zip"     # format_version 1: an SB3 pickle (trusted
 OBS_RMS_FILE = "obs_rms.npz"
 SPEC_KINDS = ("oracle", "random", "agent", "ppo", "bc", "sac", "td3")
 MAX_AGENT_JSON = 1 << 20              # [bytes] an agent.json is a few hundred bytes
+OBS_CLIP = 10.0                       # the clip of normalised observations: VecNormalize's clip_obs default
 
 
 class NormalisedPolicy:
@@ -60,16 +64,18 @@ class NormalisedPolicy:
     Args:
         policy: an SB3 ``ActorCriticPolicy``.
         obs_rms: the observation statistics (``RunningMeanStd``) or None (no normalisation).
-        clip: the observation clip of VecNormalize.
+        clip: the observation clip of VecNormalize (None: no clip, as d3rlpy's scaler).
     """
 
-    def __init__(self, policy: Any, obs_rms: Any, clip: float = 10.0):
+    def __init__(self, policy: Any, obs_rms: Any, clip: float | None = OBS_CLIP):
         self.policy, self.obs_rms, self.clip = policy, obs_rms, clip
 
     def predict(self, observation, state=None, episode_start=None, deterministic=True):
         obs = np.asarray(observation, dtype=np.float64)
         if self.obs_rms is not None:
-            obs = np.clip((obs - self.obs_rms.mean) / np.sqrt(self.obs_rms.var + 1e-8), -self.clip, self.clip)
+            obs = (obs - self.obs_rms.mean) / np.sqrt(self.obs_rms.var + 1e-8)
+            if self.clip is not None:
+                obs = np.clip(obs, -self.clip, self.clip)
         action, _ = self.policy.predict(obs.astype(np.float32), deterministic=deterministic)
         return action, state
 
@@ -83,7 +89,7 @@ class LoadedAgent(NormalisedPolicy):
 
     policy: Any = None
     obs_rms: Any = None
-    clip: float = 10.0
+    clip: float | None = OBS_CLIP
     path: str = ""
     meta: dict = field(default_factory=dict)
 
@@ -165,6 +171,9 @@ def read_agent_json(directory: str) -> dict:
     steps = meta.get("max_episode_steps")
     if steps is not None and (isinstance(steps, bool) or not isinstance(steps, int) or steps < 1):
         raise ValueError(f"{path}: max_episode_steps must be null or an int >= 1, got {steps!r}")
+    clip = meta.get("obs_clip", OBS_CLIP)
+    if clip is not None and (isinstance(clip, bool) or not isinstance(clip, (int, float)) or not 0 < clip < math.inf):
+        raise ValueError(f"{path}: obs_clip must be null (no clip) or a number > 0, got {clip!r}")
     return meta
 
 
@@ -241,7 +250,7 @@ def load_policy(path: str, trusted: bool = False) -> LoadedAgent:
         rms = load_obs_rms(path, shape=tuple(policy.observation_space.shape))
     else:
         policy, rms = _load_pickled(path, trusted, meta["algo"])
-    agent = LoadedAgent(policy=policy, obs_rms=rms, path=path, meta=meta)
+    agent = LoadedAgent(policy=policy, obs_rms=rms, clip=meta.get("obs_clip", OBS_CLIP), path=path, meta=meta)
     _check_against_env(agent)
     return agent
 

@@ -129,6 +129,7 @@ def test_offline_agents_train_on_a_dataset_save_as_data_and_evaluate(minari_dir,
     assert summary["export_max_error"] < 1e-4 and summary["transitions"] == minari.load_dataset(spec.dataset_id).total_steps
     agent = load_policy(out)
     assert agent.algo == algo and agent.meta["dataset"] == spec.dataset_id and agent.env_wrapper
+    assert agent.clip is None                       # d3rlpy's scaler does not clip: neither does the export
     eps = run_episodes(lambda: make_agent_env("LMRobot-R1-v0", agent, max_episode_steps=20), agent, algo, n_tasks=2)
     assert len(eps) == 2 and all(np.isfinite(e.distance) for e in eps)
     with pytest.raises(ValueError, match="algo"):

@@ -435,7 +435,7 @@ def _meta_case(agent, edit):
     ("another env", "the policy takes observations"), ("truncated", "not valid JSON"),
     ("a list", "JSON object"), ("format_version '2'", "format_version"), ("format x", "format"),
     ("algo dqn", "algo"), ("no obs_rms", "obs_rms"), ("obs_rms of another shape", "obs_rms"),
-    ("unknown env", "not an lm_envs id"), ("bad tensor", "tensor"),
+    ("unknown env", "not an lm_envs id"), ("bad tensor", "tensor"), ("obs_clip -1", "obs_clip"),
 ])
 def test_bad_saved_agents_are_refused_at_load_with_the_path(tmp_path, case, match):
     pytest.importorskip("torch")
@@ -460,6 +460,8 @@ def test_bad_saved_agents_are_refused_at_load_with_the_path(tmp_path, case, matc
         np.savez(agent / "obs_rms.npz", mean=np.zeros(3), var=np.ones(3), count=1.0)
     elif case == "unknown env":
         _meta_case(agent, lambda m: m.update(env="CartPole-v1"))
+    elif case == "obs_clip -1":
+        _meta_case(agent, lambda m: m.update(obs_clip=-1))
     elif case == "bad tensor":
         from safetensors.torch import load_file, save_file
         w = load_file(agent / "policy.safetensors")
