@@ -1,5 +1,5 @@
-"""numba's cache for lm_envs' compiled code (the batch's controller, the obstacle
-layouts' grid search): on where a cache can be written, off (with one warning) where
+"""numba's cache for lm_envs' compiled code (the controller every env steps with,
+the obstacle layouts' grid search): on where a cache can be written, off (with one warning) where
 none can; the one notice of a cold compile."""
 from __future__ import annotations
 
@@ -26,7 +26,7 @@ def _cache_available() -> bool:
 
 CACHE = _cache_available()
 if not CACHE:
-    warnings.warn("lm_envs: numba finds no writable cache for the batched env's compiled controller (read-only "
+    warnings.warn("lm_envs: numba finds no writable cache for the compiled controller (read-only "
                   "install and home); it compiles in every process (~10 s). Set NUMBA_CACHE_DIR to a writable "
                   "directory to keep it.", RuntimeWarning, stacklevel=2)
 _JIT = dict(cache=CACHE)
@@ -36,7 +36,7 @@ _told = False
 
 def tell_if_cold(dispatcher) -> None:
     """Say once per process, before its first compile, that a cold compile of
-    ``dispatcher`` (a numba function, e.g. the batch's step) is coming."""
+    ``dispatcher`` (a numba function, e.g. the controller's step) is coming."""
     global _told
     if _told:
         return
@@ -47,7 +47,7 @@ def tell_if_cold(dispatcher) -> None:
     except AttributeError:          # another numba's internals: say nothing
         cached = True
     if not cached:
-        warnings.warn(f"lm_envs: compiling the batched env's controller (numba), about {COMPILE_SECONDS} s once"
+        warnings.warn(f"lm_envs: compiling the controller (numba), about {COMPILE_SECONDS} s once"
                       f"{' per install; cached after' if CACHE else ' per process (no writable cache)'}",
                       CompileNotice, stacklevel=4)
 

@@ -1,13 +1,13 @@
-"""The low-level controller of :mod:`lm_envs.controller`, compiled, for many robots at once.
+"""The low-level controller of :mod:`lm_envs.controller`, compiled: every env's step.
 
 :class:`lm_envs.vector.LMRobotVectorEnv` steps N robots per env step with one call
-of :func:`step_batch`: a numba-compiled loop that, for each robot, runs the
+of :func:`step_batch`, and :class:`lm_envs.env.LMRobotEnv` steps its one robot with
+the same call on a batch of one: a numba-compiled loop that, for each robot, runs the
 controller's substeps and calls Chipmunk's ``cpSpaceStep`` on that robot's own
-space directly, with no Python in between. It is the same controller, statement
-for statement (same expressions in the same order, ``math`` functions from the
-same C library, no fast-math), so each robot follows exactly the trajectory of a
-single env with the same actions: ``tests/test_vector.py`` checks it bit for bit
-on all robots and both controls.
+space directly, with no Python in between. It is the same controller as
+:mod:`lm_envs.controller`, statement for statement (same expressions in the same
+order, ``math`` functions from the same C library, no fast-math):
+``tests/test_vector.py`` checks the two bit for bit on all robots and both controls.
 
 How the compiled code reaches Chipmunk:
 

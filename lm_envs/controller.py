@@ -1,7 +1,9 @@
 """The low-level controller: realises a contact mode, or raw torques, through the physics.
 
-It runs at every physics substep (``RobotParams.physics_hz``) and is written in
-plain ``math`` on Python floats, since it is the hot path of ``env.step``.
+It runs at every physics substep (``RobotParams.physics_hz``). This module is the
+controller's reference, in plain ``math`` on Python floats; ``env.step`` and the
+batch run the same statements compiled (:mod:`lm_envs._kernel`), and
+``tests/test_vector.py`` checks the two bit for bit through :meth:`LowLevelController.step_command`.
 
 Phases of the mode controller:
 
@@ -419,6 +421,15 @@ class LowLevelController:
         return g1, g2
 
     # -------------------------------------------------------- torque control
+    def step_command(self, cmd: tuple[float, float, float, float], mode_control: bool) -> StepStats:
+        """One step of the compiled kernel's command (``LMRobotEnv._command``): (mode
+        value, u1, u2, -) in mode control, else (tau1, tau2, base brake, platform brake)
+        with -1 for the controller's own brakes."""
+        if mode_control:
+            return self.step_mode(Mode(int(cmd[0])), cmd[1], cmd[2])
+        own = cmd[2] < 0.0
+        return self.step_torque(cmd[0], cmd[1], None if own else cmd[2] > 0.0, None if own else cmd[3] > 0.0)
+
     def step_torque(self, tau1: float, tau2: float, base_braked: bool | None,
                     platform_braked: bool | None) -> StepStats:
         """Raw torques (clipped to tau_max) held for one env step; no controller.

@@ -33,6 +33,54 @@ VALID_KWARGS = ("control", "obs_format", "params", "render_mode", "obstacles") +
 RESET_OPTIONS = ("start", "goal", "obstacles")
 
 
+# Scene.read's keys in the order of the kernel's state row (X_XI ... X_W2)
+_STATE_KEYS = ("xi", "xi_dot", "alpha", "alpha_dot", "theta1", "theta2", "theta1_dot", "theta2_dot")
+
+
+class _KernelRows:
+    """One robot's arrays of :func:`lm_envs._kernel.step_batch` (a batch of one): the
+    model's parameter row and mode table, the scene's handles (reloaded whenever the
+    env holds another scene), the controller's row (copied in before and out after
+    every step, so Python code always reads the controller as it is)."""
+
+    def __init__(self, model: RobotModel):
+        from lm_envs import _kernel as K
+        from lm_envs import _rows
+
+        K.tell_if_cold()
+        self.K, self.rows = K, _rows
+        self.P, self.M = _rows.params_row(model), _rows.modes_table(model)
+        self.H = np.zeros((1, K.N_HANDLES), dtype=np.int64)
+        self.C, self.S, self.X = np.zeros((1, K.N_CTL)), np.zeros((1, K.N_STATS)), np.zeros((1, K.N_STATE))
+        self.cmd = np.zeros((1, 4))
+        self.active = np.ones(1, dtype=bool)
+        self.scene: Scene | None = None
+
+    def step(self, scene: Scene, ctl: LowLevelController, cmd: tuple, mode_control: bool) -> StepStats:
+        """One step of ``ctl`` on ``scene``; the step's statistics."""
+        K = self.K
+        if scene is not self.scene:             # the handles of the scene the env holds now, never a dropped one
+            self.H[0] = self.rows.handles_row(scene)
+            self.scene = scene
+        self.rows.read_controller(ctl, self.C[0])
+        self.cmd[0] = cmd
+        K.step_batch(self.H, self.C, self.P, self.M, mode_control, self.cmd, self.S, self.X, self.active)
+        self.rows.write_controller(self.C[0], ctl)
+        s = self.S[0].tolist()
+        stats = StepStats(s[K.S_SLIP], int(s[K.S_CSUB]), s[K.S_SAT], bool(s[K.S_FOLD]), bool(s[K.S_EDGE]),
+                          (s[K.S_T1], s[K.S_T2]), (s[K.S_PK1], s[K.S_PK2]), s[K.S_EFFORT])
+        if s[K.S_LOST]:
+            stats.extra["lost_contact"] = int(s[K.S_LOST])
+        return stats
+
+    def after(self) -> tuple[dict[str, float], tuple[bool, float, float]]:
+        """(Scene.read(), Scene.contact()) after the step, from the kernel's state row
+        (the same floats: lm_envs._kernel.read_state)."""
+        x = self.X[0].tolist()
+        state = dict(zip(_STATE_KEYS, x[:8]))
+        return state, (x[self.K.X_TOUCH] != 0.0, x[self.K.X_FT], x[self.K.X_FN])
+
+
 def _check_choices(control: str, obs_format: str, render_mode: str | None) -> None:
     """The env's choices, each refused with the valid ones."""
     if control not in CONTROLS:
@@ -186,6 +234,8 @@ class LMRobotEnv(gym.Env):
         self._episode_steps = 0         # steps since the last reset (truncation; set_state keeps it)
         self._version = 0               # bumped by every change of scene or controller (the batch reloads)
         self._owner: tuple | None = None  # (weakref to an LMRobotVectorEnv, index) of a batch holding this env
+        self._krows: _KernelRows | None = None   # this robot's row of the compiled step (made at the first step)
+        self._stepped: tuple | None = None       # (state, contact) the step's physics left, if it read them
 
     def _pull(self) -> None:
         """Bring this env up to date with the batch that steps it (if any) before Python reads it."""
@@ -377,25 +427,13 @@ class LMRobotEnv(gym.Env):
             raise RuntimeError("call reset() before step()")
         a = self._check_action(action)
         self._version += 1
-        ctl = self._ctl
         touches = self._scene.obstacle_contacts
-        if self.control == "mode":
-            k = len(self.modes)
-            scores = a[:k]
-            mode = self.modes[scores.index(max(scores))]   # argmax, first on ties
-            um = self.params.u_max
-            stats = ctl.step_mode(mode, um * min(1.0, max(-1.0, a[k])), um * min(1.0, max(-1.0, a[k + 1])))
-        else:
-            tm = self.params.tau_max
-            t1, t2 = tm * min(1.0, max(-1.0, a[0])), tm * min(1.0, max(-1.0, a[1]))
-            if self.model.sets_own_brakes:
-                stats = ctl.step_torque(t1, t2, a[2] > 0, a[3] > 0)
-            else:
-                stats = ctl.step_torque(t1, t2, None, None)
+        self._stepped = None
+        stats = self._physics(a)
         self._elapsed += 1
         self._episode_steps += 1
-        self._contact = self._scene.contact()
-        obs = self._obs()
+        state, self._contact = self._stepped or (None, self._scene.contact())
+        obs = self._obs(state)
         info = self._info(stats)
         if self.has_obstacles:
             info["collision"] = self._scene.obstacle_contacts > touches
@@ -415,6 +453,32 @@ class LMRobotEnv(gym.Env):
             self.render()
         return obs, float(reward), bool(success), False, info
 
+    def _physics(self, a: list[float]) -> StepStats:
+        """The step's substeps: the compiled controller of the batch (lm_envs._kernel)
+        on this robot's row; ``lm_envs.controller`` is the same controller in Python
+        (its reference, bit for bit: tests/test_vector.py)."""
+        k = self._krows
+        if k is None:
+            k = self._krows = _KernelRows(self.model)
+        stats = k.step(self._scene, self._ctl, self._command(a), self.control == "mode")
+        self._stepped = k.after()          # the state and contact after the step, as Scene.read and contact give them
+        return stats
+
+    def _command(self, a: list[float]) -> tuple[float, float, float, float]:
+        """The kernel's command of a checked action: (mode index, u1, u2, -) or
+        (tau1, tau2, base brake, platform brake; -1: the controller's own brakes)."""
+        if self.control == "mode":
+            k = len(self.modes)
+            scores = a[:k]
+            mode = self.modes[scores.index(max(scores))]   # argmax, first on ties
+            um = self.params.u_max
+            return float(int(mode)), um * min(1.0, max(-1.0, a[k])), um * min(1.0, max(-1.0, a[k + 1])), 0.0
+        tm = self.params.tau_max
+        t1, t2 = tm * min(1.0, max(-1.0, a[0])), tm * min(1.0, max(-1.0, a[1]))
+        if self.model.sets_own_brakes:
+            return t1, t2, float(a[2] > 0), float(a[3] > 0)
+        return t1, t2, -1.0, -1.0
+
     def _goal_reward(self, achieved_goal: Any, desired_goal: Any, info: Any) -> np.ndarray | float:
         """``compute_reward`` (bound only for obs_format="goal", as SB3 detects goal envs
         by that attribute). Goal-format reward: minus the Euclidean goal distance [m]; vectorised over
@@ -431,8 +495,9 @@ class LMRobotEnv(gym.Env):
         """Goal minus position per slider [m]."""
         return errors(self._goal_list, [s[k] for k in self.sliders])
 
-    def _obs(self):
-        s = self._scene.read()
+    def _obs(self, s: dict[str, float] | None = None):
+        """The observation of state ``s`` (Scene.read's fields; read now if None)."""
+        s = self._scene.read() if s is None else s
         for v in s.values():
             # NaN fails both comparisons; beyond FLOAT32_MAX the float32 observation would hold inf
             # (the other fields are bounded: angles, goals and circles within 100 m)
@@ -585,6 +650,7 @@ class LMRobotEnv(gym.Env):
             self._scene.dispose()
             self._scene = None
             self._ctl = None
+        self._krows = None              # and its handles of the dropped scene
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None

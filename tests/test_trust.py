@@ -334,7 +334,7 @@ def test_the_batch_compiles_without_a_writable_cache(tmp_path):
         env=dict(os.environ, PYTHONPATH=str(pkg), NUMBA_CACHE_DIR="/dev/null/numba",
                  XDG_CACHE_HOME="/dev/null/cache", HOME="/dev/null"))
     assert out.returncode == 0 and out.stdout.strip() == "ok", out.stderr[-3000:]
-    assert "no writable cache" in out.stderr and "compiling the batched env" in out.stderr
+    assert "no writable cache" in out.stderr and "compiling the controller" in out.stderr
 
 
 # ---------------------------------------------------------------- fuzzing call sequences

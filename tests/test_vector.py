@@ -1,5 +1,7 @@
-"""The native batched env (gym.make_vec, lm_envs.vector) against N single envs."""
+"""The compiled step against the Python controller, and the native batched env
+(gym.make_vec, lm_envs.vector) against N single envs."""
 import math
+import types
 
 import gymnasium as gym
 import numpy as np
@@ -47,6 +49,32 @@ def _run_both(vec, ref, steps, seed=3, actions=None):
             assert _equal(x, y), f"step {t}: {name} differs"
         dones += int(np.sum(out[2] | out[3]))
     return dones
+
+
+def _python_physics(env, a):
+    """The step's substeps in lm_envs.controller, the compiled step's reference."""
+    return env._ctl.step_command(env._command(a), env.control == "mode")
+
+
+@pytest.mark.parametrize("env_id,kwargs", [(e, {"control": c}) for e in lm_envs.ENV_IDS for c in ("mode", "torque")]
+                         + [("LMRobot-R3-Obstacles-v0", {}), ("LMRobot-R2-Obstacles-v0", {"obs_format": "goal"})])
+def test_the_compiled_step_is_the_python_controller_bit_for_bit(env_id, kwargs):
+    """env.step runs the compiled controller (lm_envs._kernel); the same env stepped by
+    lm_envs.controller gives the same obs, reward, flags, info and state, bit for bit,
+    through episodes that end and reset."""
+    env = gym.make(env_id, max_episode_steps=40, **kwargs)
+    ref = gym.make(env_id, max_episode_steps=40, **kwargs)
+    ref.unwrapped._physics = types.MethodType(_python_physics, ref.unwrapped)
+    rng = np.random.default_rng(11)
+    assert _equal(env.reset(seed=4), ref.reset(seed=4))
+    for t in range(120):
+        a = rng.uniform(-1, 1, size=env.action_space.shape).astype(np.float32)
+        out, want = env.step(a), ref.step(a)
+        for name, x, y in zip(("obs", "reward", "terminated", "truncated", "info"), out, want):
+            assert _equal(x, y), f"step {t}: {name} differs"
+        assert _equal(env.unwrapped.get_state(), ref.unwrapped.get_state()), f"step {t}: state differs"
+        if out[2] or out[3]:
+            assert _equal(env.reset(), ref.reset())
 
 
 @pytest.mark.parametrize("control", ["mode", "torque"])
