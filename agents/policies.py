@@ -105,6 +105,12 @@ class LoadedAgent(NormalisedPolicy):
     def env_wrapper(self) -> list:
         return list(self.meta.get("env_wrapper") or [])
 
+    @property
+    def stochastic(self) -> bool:
+        """Whether the policy samples its actions (PPO, SAC, the clones); a TD3 actor (TD3,
+        the offline agents) has only its deterministic action, so no sampled rows."""
+        return (self.meta.get("policy") or {}).get("class") != "TD3Actor"
+
 
 def provenance() -> dict[str, Any]:
     """The lm_envs version and, inside a git checkout, the commit (None elsewhere)."""

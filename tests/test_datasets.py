@@ -130,6 +130,7 @@ def test_offline_agents_train_on_a_dataset_save_as_data_and_evaluate(minari_dir,
     agent = load_policy(out)
     assert agent.algo == algo and agent.meta["dataset"] == spec.dataset_id and agent.env_wrapper
     assert agent.clip is None                       # d3rlpy's scaler does not clip: neither does the export
+    assert not agent.stochastic                     # a TD3 actor: no sampled rows in the evaluation
     eps = run_episodes(lambda: make_agent_env("LMRobot-R1-v0", agent, max_episode_steps=20), agent, algo, n_tasks=2)
     assert len(eps) == 2 and all(np.isfinite(e.distance) for e in eps)
     with pytest.raises(ValueError, match="algo"):

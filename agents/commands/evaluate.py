@@ -10,7 +10,8 @@ the recorded algo); each directory a glob matches is one training seed of its
 group. Every spec is loaded and checked before any episode runs. Every policy runs
 tasks reset(seed=task_set * 100000 + k), k < --tasks; learned agents see the env
 through the wrappers recorded in their agent.json and act deterministically (the
-mean action; --sampled adds rows with sampled actions).
+mean action; --sampled adds rows with sampled actions for the agents whose policy
+samples: PPO, SAC, the clones; not TD3 actors).
 
 Writes <out>/results.md (agents.report.results_table: success IQM over training
 seeds with 95 % stratified-bootstrap CIs, oracle-normalised score, time relative to
@@ -47,7 +48,8 @@ def main() -> None:
                     "older versions): unpickling runs code, so only for files you made yourself")
     ap.add_argument("--video", action="store_true")
     ap.add_argument("--sampled", action="store_true",
-                    help="also run every learned agent with sampled (stochastic) actions, as extra rows")
+                    help="also run every learned agent whose policy samples (PPO, SAC, clones) with sampled actions, as "
+                         "extra rows")
     ap.add_argument("--cache", default=None,
                     help="a folder of evaluated episodes: a policy whose files and settings are unchanged is read "
                          "from it instead of run again (e.g. when a training seed joins); no cache with --video")
@@ -61,7 +63,7 @@ def main() -> None:
     render = "rgb_array" if args.video else None
     groups, run_dirs, frames = {}, {}, {}
     for entry in entries:
-        for sampled in ((False, True) if (args.sampled and entry.agent) else (False,)):
+        for sampled in ((False, True) if (args.sampled and entry.agent and entry.agent.stochastic) else (False,)):
             group = entry.group + (" (sampled)" if sampled else "")
             print(f"{entry.name}{' sampled' if sampled else ''}: {args.tasks} tasks", file=sys.stderr, flush=True)
             fr: list = []

@@ -168,7 +168,7 @@ def evaluate_spec(variant: dict, spec: str, evaluation: dict, cache: str | None 
     limit = evaluation["max_steps"] or episode_limit(env_id)
     out = []
     for entry in policies_from_spec(spec, env_id):
-        for sampled in ((False, True) if (evaluation["sampled"] and entry.agent) else (False,)):
+        for sampled in ((False, True) if (evaluation["sampled"] and entry.agent and entry.agent.stochastic) else (False,)):
             def run(entry=entry, sampled=sampled) -> list:
                 return run_episodes(lambda: make_agent_env(env_id, entry.agent, max_episode_steps=limit,
                                                            **entry.env_kwargs),
