@@ -1,6 +1,7 @@
 """The Python side of the compiled step's arrays (:mod:`lm_envs._kernel`): a robot
 model's parameter row and mode table, a scene's handle row, the controller's state
-copied to and from its row, and the check of the Chipmunk fields the kernel reads.
+copied to and from its row, the check of the Chipmunk fields the kernel reads, and
+:class:`KernelRows`, the batch of one a single env steps with.
 
 The column constants stay in :mod:`lm_envs._kernel`: numba freezes the globals of a
 compiled function into its cache, keyed by that one source file, so everything the
@@ -9,19 +10,21 @@ compiled code reads is defined there.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import pymunk
 from pymunk._chipmunk import ffi as _pffi
 
 from lm_envs import _chipmunk
+from lm_envs import _kernel as K
 from lm_envs._kernel import (A_BODY_A, A_COUNT, A_SHAPE_A, B_ARBITERS, C_APP1, C_APP2, C_BBRAKED, C_FXF, C_MODE,
                              C_PBRAKED, C_PHASE, C_TDX, H_BASE, H_BBRAKE, H_FOOT, H_LINK1, H_LINK2,
                              H_MOTOR1, H_MOTOR2, H_PBRAKE, H_PLAT, H_SPACE, H_SURF, N_HANDLES, N_PARAMS, P_BRAKE_F,
                              P_CLEAR, P_DT, P_EDGE, P_F_ALPHA, P_FOLD, P_GRAV, P_HAS_BASE, P_HAS_PLAT, P_HOLD, P_HZ,
                              P_INV_TAU2, P_KVEL, P_L, P_LIFT, P_LINK_M, P_MU_EFF, P_PRELOAD, P_R, P_STAB, P_SUBSTEPS,
                              P_TAU, P_UMAX, _read_i4, _read_i8, contact_impulse)
-from lm_envs.controller import FORCE_FILTER, Phase
+from lm_envs.controller import FORCE_FILTER, Phase, StepStats
 from lm_envs.robot import Mode
 
 
@@ -115,3 +118,46 @@ def check_layout() -> None:
     if not ok:
         raise RuntimeError(f"the batched env reads Chipmunk's cpBody and cpArbiter fields of pymunk 7.x; this "
                            f"pymunk {pymunk.version} lays them out differently. Install 'pymunk>=7,<8' or report it.")
+
+
+# Scene.read's keys in the order of the kernel's state row (X_XI ... X_W2)
+_STATE_KEYS = ("xi", "xi_dot", "alpha", "alpha_dot", "theta1", "theta2", "theta1_dot", "theta2_dot")
+
+
+class KernelRows:
+    """One robot's arrays of :func:`lm_envs._kernel.step_batch` (a batch of one): the
+    model's parameter row and mode table, the scene's handles (reloaded whenever the
+    env holds another scene), the controller's row (copied in before and out after
+    every step, so Python code always reads the controller as it is)."""
+
+    def __init__(self, model: Any):
+        K.tell_if_cold()
+        self.P, self.M = params_row(model), modes_table(model)
+        self.H = np.zeros((1, K.N_HANDLES), dtype=np.int64)
+        self.C, self.S, self.X = np.zeros((1, K.N_CTL)), np.zeros((1, K.N_STATS)), np.zeros((1, K.N_STATE))
+        self.cmd = np.zeros((1, 4))
+        self.active = np.ones(1, dtype=bool)
+        self.scene: Any = None
+
+    def step(self, scene: Any, ctl: Any, cmd: tuple, mode_control: bool) -> StepStats:
+        """One step of ``ctl`` (a LowLevelController) on ``scene``; the step's statistics."""
+        if scene is not self.scene:             # the handles of the scene the env holds now, never a dropped one
+            self.H[0] = handles_row(scene)
+            self.scene = scene
+        read_controller(ctl, self.C[0])
+        self.cmd[0] = cmd
+        K.step_batch(self.H, self.C, self.P, self.M, mode_control, self.cmd, self.S, self.X, self.active)
+        write_controller(self.C[0], ctl)
+        s = self.S[0].tolist()
+        stats = StepStats(s[K.S_SLIP], int(s[K.S_CSUB]), s[K.S_SAT], bool(s[K.S_FOLD]), bool(s[K.S_EDGE]),
+                          (s[K.S_T1], s[K.S_T2]), (s[K.S_PK1], s[K.S_PK2]), s[K.S_EFFORT])
+        if s[K.S_LOST]:
+            stats.extra["lost_contact"] = int(s[K.S_LOST])
+        return stats
+
+    def after(self) -> tuple[dict[str, float], tuple[bool, float, float]]:
+        """(Scene.read(), Scene.contact()) after the step, from the kernel's state row
+        (the same floats: lm_envs._kernel.read_state)."""
+        x = self.X[0].tolist()
+        state = dict(zip(_STATE_KEYS, x[:8]))
+        return state, (x[K.X_TOUCH] != 0.0, x[K.X_FT], x[K.X_FN])

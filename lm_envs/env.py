@@ -33,54 +33,6 @@ VALID_KWARGS = ("control", "obs_format", "params", "render_mode", "obstacles") +
 RESET_OPTIONS = ("start", "goal", "obstacles")
 
 
-# Scene.read's keys in the order of the kernel's state row (X_XI ... X_W2)
-_STATE_KEYS = ("xi", "xi_dot", "alpha", "alpha_dot", "theta1", "theta2", "theta1_dot", "theta2_dot")
-
-
-class _KernelRows:
-    """One robot's arrays of :func:`lm_envs._kernel.step_batch` (a batch of one): the
-    model's parameter row and mode table, the scene's handles (reloaded whenever the
-    env holds another scene), the controller's row (copied in before and out after
-    every step, so Python code always reads the controller as it is)."""
-
-    def __init__(self, model: RobotModel):
-        from lm_envs import _kernel as K
-        from lm_envs import _rows
-
-        K.tell_if_cold()
-        self.K, self.rows = K, _rows
-        self.P, self.M = _rows.params_row(model), _rows.modes_table(model)
-        self.H = np.zeros((1, K.N_HANDLES), dtype=np.int64)
-        self.C, self.S, self.X = np.zeros((1, K.N_CTL)), np.zeros((1, K.N_STATS)), np.zeros((1, K.N_STATE))
-        self.cmd = np.zeros((1, 4))
-        self.active = np.ones(1, dtype=bool)
-        self.scene: Scene | None = None
-
-    def step(self, scene: Scene, ctl: LowLevelController, cmd: tuple, mode_control: bool) -> StepStats:
-        """One step of ``ctl`` on ``scene``; the step's statistics."""
-        K = self.K
-        if scene is not self.scene:             # the handles of the scene the env holds now, never a dropped one
-            self.H[0] = self.rows.handles_row(scene)
-            self.scene = scene
-        self.rows.read_controller(ctl, self.C[0])
-        self.cmd[0] = cmd
-        K.step_batch(self.H, self.C, self.P, self.M, mode_control, self.cmd, self.S, self.X, self.active)
-        self.rows.write_controller(self.C[0], ctl)
-        s = self.S[0].tolist()
-        stats = StepStats(s[K.S_SLIP], int(s[K.S_CSUB]), s[K.S_SAT], bool(s[K.S_FOLD]), bool(s[K.S_EDGE]),
-                          (s[K.S_T1], s[K.S_T2]), (s[K.S_PK1], s[K.S_PK2]), s[K.S_EFFORT])
-        if s[K.S_LOST]:
-            stats.extra["lost_contact"] = int(s[K.S_LOST])
-        return stats
-
-    def after(self) -> tuple[dict[str, float], tuple[bool, float, float]]:
-        """(Scene.read(), Scene.contact()) after the step, from the kernel's state row
-        (the same floats: lm_envs._kernel.read_state)."""
-        x = self.X[0].tolist()
-        state = dict(zip(_STATE_KEYS, x[:8]))
-        return state, (x[self.K.X_TOUCH] != 0.0, x[self.K.X_FT], x[self.K.X_FN])
-
-
 def _check_choices(control: str, obs_format: str, render_mode: str | None) -> None:
     """The env's choices, each refused with the valid ones."""
     if control not in CONTROLS:
@@ -234,7 +186,7 @@ class LMRobotEnv(gym.Env):
         self._episode_steps = 0         # steps since the last reset (truncation; set_state keeps it)
         self._version = 0               # bumped by every change of scene or controller (the batch reloads)
         self._owner: tuple | None = None  # (weakref to an LMRobotVectorEnv, index) of a batch holding this env
-        self._krows: _KernelRows | None = None   # this robot's row of the compiled step (made at the first step)
+        self._krows: Any = None         # this robot's lm_envs._rows.KernelRows (made at the first step)
         self._stepped: tuple | None = None       # (state, contact) the step's physics left, if it read them
 
     def _pull(self) -> None:
@@ -459,7 +411,8 @@ class LMRobotEnv(gym.Env):
         (its reference, bit for bit: tests/test_vector.py)."""
         k = self._krows
         if k is None:
-            k = self._krows = _KernelRows(self.model)
+            from lm_envs._rows import KernelRows     # numba starts at the first step, not at import
+            k = self._krows = KernelRows(self.model)
         stats = k.step(self._scene, self._ctl, self._command(a), self.control == "mode")
         self._stepped = k.after()          # the state and contact after the step, as Scene.read and contact give them
         return stats
