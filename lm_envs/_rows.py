@@ -86,10 +86,16 @@ def write_controller(row: np.ndarray, ctl) -> None:
     ctl.scene.base_braked, ctl.scene.platform_braked = bool(row[C_BBRAKED]), bool(row[C_PBRAKED])
 
 
+_LAYOUT_CHECKED = False
+
+
 def check_layout() -> None:
     """Verify the offsets this module reads beyond :func:`lm_envs._chipmunk.check_layout`
-    (a body's arbiter list, the arbiter fields) on a probe contact; raise RuntimeError
-    naming the mismatch."""
+    (a body's arbiter list, the arbiter fields) on a probe contact, once per process;
+    raise RuntimeError naming the mismatch."""
+    global _LAYOUT_CHECKED
+    if _LAYOUT_CHECKED:
+        return
     _chipmunk.check_layout()
     space = pymunk.Space()
     space.gravity = (0.0, -10.0)
@@ -115,8 +121,9 @@ def check_layout() -> None:
         sign = 1.0 if shapes[0] is disc else -1.0
         ok = (fx, fy) == (sign * imp.x, sign * imp.y) and fy != 0.0
     space.remove(ball, disc, ground)
+    _LAYOUT_CHECKED = ok
     if not ok:
-        raise RuntimeError(f"the batched env reads Chipmunk's cpBody and cpArbiter fields of pymunk 7.x; this "
+        raise RuntimeError(f"lm_envs' compiled step reads Chipmunk's cpBody and cpArbiter fields of pymunk 7.x; this "
                            f"pymunk {pymunk.version} lays them out differently. Install 'pymunk>=7,<8' or report it.")
 
 
@@ -131,6 +138,7 @@ class KernelRows:
     every step, so Python code always reads the controller as it is)."""
 
     def __init__(self, model: Any):
+        check_layout()                          # before the kernel reads any Chipmunk struct
         K.tell_if_cold()
         self.P, self.M = params_row(model), modes_table(model)
         self.H = np.zeros((1, K.N_HANDLES), dtype=np.int64)
