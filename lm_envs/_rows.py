@@ -1,11 +1,10 @@
 """The Python side of the compiled step's arrays (:mod:`lm_envs._kernel`): a robot
 model's parameter row and mode table, a scene's handle row, the controller's state
 copied to and from its row, the check of the Chipmunk fields the kernel reads, and
-:class:`KernelRows`, the batch of one a single env steps with.
+:class:`KernelRows`, the arrays every env (a single env: a batch of one) steps with.
 
-The column constants stay in :mod:`lm_envs._kernel`: numba freezes the globals of a
-compiled function into its cache, keyed by that one source file, so everything the
-compiled code reads is defined there.
+The column constants stay in :mod:`lm_envs._kernel` and :mod:`lm_envs._task_rows`,
+next to the compiled code that reads them.
 """
 from __future__ import annotations
 
@@ -18,13 +17,15 @@ from pymunk._chipmunk import ffi as _pffi
 
 from lm_envs import _chipmunk
 from lm_envs import _kernel as K
+from lm_envs import _task_rows as TR
 from lm_envs._kernel import (A_BODY_A, A_COUNT, A_SHAPE_A, B_ARBITERS, C_APP1, C_APP2, C_BBRAKED, C_FXF, C_MODE,
                              C_PBRAKED, C_PHASE, C_TDX, H_BASE, H_BBRAKE, H_FOOT, H_LINK1, H_LINK2,
                              H_MOTOR1, H_MOTOR2, H_PBRAKE, H_PLAT, H_SPACE, H_SURF, N_HANDLES, N_PARAMS, P_BRAKE_F,
                              P_CLEAR, P_DT, P_EDGE, P_F_ALPHA, P_FOLD, P_GRAV, P_HAS_BASE, P_HAS_PLAT, P_HOLD, P_HZ,
                              P_INV_TAU2, P_KVEL, P_L, P_LIFT, P_LINK_M, P_MU_EFF, P_PRELOAD, P_R, P_STAB, P_SUBSTEPS,
                              P_TAU, P_UMAX, _read_i4, _read_i8, contact_impulse)
-from lm_envs.controller import FORCE_FILTER, Phase, StepStats
+from lm_envs.actions import action_size
+from lm_envs.controller import FORCE_FILTER, Phase
 from lm_envs.robot import Mode
 
 
@@ -132,40 +133,109 @@ _STATE_KEYS = ("xi", "xi_dot", "alpha", "alpha_dot", "theta1", "theta2", "theta1
 
 
 class KernelRows:
-    """One robot's arrays of :func:`lm_envs._kernel.step_batch` (a batch of one): the
-    model's parameter row and mode table, the scene's handles (reloaded whenever the
-    env holds another scene), the controller's row (copied in before and out after
-    every step, so Python code always reads the controller as it is)."""
+    """The arrays of :func:`lm_envs._task_rows.step_rows` for ``n`` robots of one model
+    and task: the model's parameter row and mode table, the scenes' handles, the
+    controllers' rows, the step's statistics and state, the goals and the task's
+    outputs (observation, task numbers). A single env holds one with ``n = 1``; the
+    batch holds one with a row per robot.
 
-    def __init__(self, model: Any):
+    Args:
+        model: the robots' RobotModel.
+        n: the number of robots.
+        control: "mode" or "torque".
+        obs_format: "flat" or "goal".
+        task: the TaskConfig (tolerances, reward weights).
+        obs_width: the observation's width (the obstacle features Python appends included).
+    """
+
+    def __init__(self, model: Any, n: int, control: str, obs_format: str, task: Any, obs_width: int):
         check_layout()                          # before the kernel reads any Chipmunk struct
         K.tell_if_cold()
+        ns = len(model.sliders)
         self.P, self.M = params_row(model), modes_table(model)
-        self.H = np.zeros((1, K.N_HANDLES), dtype=np.int64)
-        self.C, self.S, self.X = np.zeros((1, K.N_CTL)), np.zeros((1, K.N_STATS)), np.zeros((1, K.N_STATE))
-        self.cmd = np.zeros((1, 4))
-        self.active = np.ones(1, dtype=bool)
-        self.scene: Any = None
+        self.H = np.zeros((n, K.N_HANDLES), dtype=np.int64)
+        self.C, self.S, self.X = np.zeros((n, K.N_CTL)), np.zeros((n, K.N_STATS)), np.zeros((n, K.N_STATE))
+        self.cmd = np.zeros((n, 4))
+        self.goal, self.prev = np.zeros((n, ns)), np.zeros(n)
+        self.obs = np.zeros((n, obs_width), dtype=np.float32)
+        self.ag, self.dg = np.zeros((n, ns), dtype=np.float32), np.zeros((n, ns), dtype=np.float32)
+        self.I, self.ok = np.zeros((n, TR.N_INFO)), np.ones(n, dtype=bool)
+        self.sliders, self.speeds = TR.slider_columns(model.sliders)
+        self.mode_index = np.array([int(m) for m in model.modes], dtype=np.int64)
+        self.T = TR.task_row(task, model.params.mu)
+        self.mode_control, self.flat, self.own_brakes = control == "mode", obs_format == "flat", model.sets_own_brakes
+        self.scene: Any = None                  # (a single env's) the scene whose handles row 0 holds
+        self.A, self.active = np.zeros((n, action_size(model, control))), np.ones(n, dtype=bool)
+        self.released = TR.release_modes(model)
+        self.collision_weight = task.weights.collision_weight
 
-    def step(self, scene: Any, ctl: Any, cmd: tuple, mode_control: bool) -> StepStats:
-        """One step of ``ctl`` (a LowLevelController) on ``scene``; the step's statistics."""
+    def step(self, A: np.ndarray, active: np.ndarray, rows: slice = slice(None)) -> None:
+        """One env step of the active robots among ``rows`` from their action rows ``A``
+        (float64, checked)."""
+        r = rows
+        TR.step_rows(self.H[r], self.C[r], self.P, self.M, self.mode_control, A[r], self.cmd[r], self.S[r],
+                     self.X[r], active[r], self.mode_index, self.own_brakes, self.goal[r], self.prev[r], self.sliders,
+                     self.speeds, self.T, self.released, self.flat, self.obs[r], self.ag[r], self.dg[r], self.I[r],
+                     self.ok[r])
+
+    def step_env(self, scene: Any, ctl: Any, a: np.ndarray, prev_distance: float) -> None:
+        """A single env's step (row 0) of ``ctl`` on ``scene`` from a checked action;
+        the controller's state is copied in before and out after."""
         if scene is not self.scene:             # the handles of the scene the env holds now, never a dropped one
             self.H[0] = handles_row(scene)
             self.scene = scene
         read_controller(ctl, self.C[0])
-        self.cmd[0] = cmd
-        K.step_batch(self.H, self.C, self.P, self.M, mode_control, self.cmd, self.S, self.X, self.active)
+        self.A[0] = a
+        self.prev[0] = prev_distance
+        self.step(self.A, self.active)
         write_controller(self.C[0], ctl)
-        s = self.S[0].tolist()
-        stats = StepStats(s[K.S_SLIP], int(s[K.S_CSUB]), s[K.S_SAT], bool(s[K.S_FOLD]), bool(s[K.S_EDGE]),
-                          (s[K.S_T1], s[K.S_T2]), (s[K.S_PK1], s[K.S_PK2]), s[K.S_EFFORT])
-        if s[K.S_LOST]:
-            stats.extra["lost_contact"] = int(s[K.S_LOST])
-        return stats
 
-    def after(self) -> tuple[dict[str, float], tuple[bool, float, float]]:
-        """(Scene.read(), Scene.contact()) after the step, from the kernel's state row
-        (the same floats: lm_envs._kernel.read_state)."""
-        x = self.X[0].tolist()
-        state = dict(zip(_STATE_KEYS, x[:8]))
-        return state, (x[K.X_TOUCH] != 0.0, x[K.X_FT], x[K.X_FN])
+    def info(self, collision: np.ndarray | None = None, clearance: np.ndarray | None = None,
+             rewards: bool = True) -> dict[str, Any]:
+        """Every robot's step info (lm_envs._task_rows.batch_info) of copies of the rows
+        now; obstacle envs pass ``collision`` and ``clearance``."""
+        info = TR.batch_info({"I": self.I.copy(), "S": self.S.copy(), "X": self.X.copy(), "C": self.C}, rewards)
+        return info if collision is None else TR.with_obstacles(info, collision, clearance, self.collision_weight)
+
+    def row_info(self, i: int, collision: bool | None = None, clearance: float | None = None,
+                 rewards: bool = True) -> dict[str, Any]:
+        """Robot i's step info (lm_envs._task_rows.row_info): Python scalars."""
+        info = TR.row_info({"I": self.I[i].tolist(), "S": self.S[i].tolist(), "X": self.X[i].tolist(),
+                            "C": self.C[i].tolist()}, rewards)
+        return info if collision is None else TR.with_obstacles(info, collision, clearance, self.collision_weight)
+
+    def reward(self) -> np.ndarray:
+        """The flat format's reward per robot without the collision term (a view)."""
+        return self.I[:, TR.I_REWARD]
+
+    def load(self, i: int, scene: Any, ctl: Any, goal: np.ndarray) -> None:
+        """Robot i from a scene and its controller (after a reset or set_state): its
+        handles, controller row, goal and state, the statistics of no step, and its
+        observation and task numbers; ``prev[i]`` becomes its goal distance."""
+        self.H[i] = handles_row(scene)
+        read_controller(ctl, self.C[i])
+        self.goal[i] = goal
+        self.S[i] = 0.0
+        self.S[i, K.S_SAT] = 1.0               # StepStats(): never saturated
+        K.read_state(self.H[i], self.P, self.X[i])
+        r = slice(i, i + 1)
+        TR.task_rows(self.C[r], self.X[r], self.S[r], self.goal[r], self.prev[r], self.sliders, self.speeds,
+                     self.mode_index, self.T, self.mode_control, self.released, self.flat, self.obs[r], self.ag[r],
+                     self.dg[r], self.I[r], self.ok[r], self.active[:1])
+
+    def observation(self, i: int | None = None, extra: np.ndarray | None = None) -> Any:
+        """A copy of robot i's observation (all robots' if None), with the obstacle
+        features ``extra`` in its last columns."""
+        r = slice(None) if i is None else i
+        obs = self.obs[r].copy()
+        if extra is not None:
+            obs[..., obs.shape[-1] - extra.shape[-1]:] = extra
+        if self.flat:
+            return obs
+        return {"observation": obs, "achieved_goal": self.ag[r].copy(), "desired_goal": self.dg[r].copy()}
+
+    def state(self, i: int) -> tuple[dict[str, float], tuple[bool, float, float]]:
+        """(Scene.read(), Scene.contact()) of robot i now, from its state row (the same
+        floats: lm_envs._kernel.read_state)."""
+        x = self.X[i].tolist()
+        return dict(zip(_STATE_KEYS, x[:8])), (x[K.X_TOUCH] != 0.0, x[K.X_FT], x[K.X_FN])

@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import dataclasses
-import math
 from typing import Any, Mapping, Sequence
 
 import gymnasium as gym
@@ -10,7 +9,7 @@ import numpy as np
 from gymnasium import spaces
 
 from lm_envs.actions import action_size, encode_mode_action
-from lm_envs.controller import CONTACT_GAP, LowLevelController, Phase, StepStats, brakes_for
+from lm_envs.controller import LowLevelController, Phase, brakes_for
 from lm_envs.obstacles import (MAX_OBSTACLES, OBSTACLE_FIELDS, ObstacleLayout, arm_clearance,
                                check_obstacles, obstacle_features)
 from lm_envs.observation import obs_fields, state_fields
@@ -19,15 +18,12 @@ from lm_envs.physics import Scene
 from lm_envs.robot import Mode, RobotModel
 from lm_envs.state import check_seed, check_start, check_state, finite
 from lm_envs.task import (COLLISION_WEIGHT, DEFAULT_GOAL_RANGE, DEFAULT_START_RANGE, DEFAULT_THETA1_RANGE,
-                          DEFAULT_TOLERANCE, DEFAULT_VELOCITY_TOLERANCE, EFFORT_WEIGHT, PROGRESS_WEIGHT, SLIP_EVENT,
-                          SLIP_WEIGHT, SUCCESS_BONUS, TASK_KWARGS, TaskConfig, dense_reward, distance, errors,
-                          finite_pair, friction_margin, goal_reward, is_success, reward_terms)
+                          DEFAULT_TOLERANCE, DEFAULT_VELOCITY_TOLERANCE, EFFORT_WEIGHT, PROGRESS_WEIGHT, SLIP_WEIGHT,
+                          SUCCESS_BONUS, TASK_KWARGS, TaskConfig, finite_pair, goal_reward)
 
 CONTROLS = ("mode", "torque")
 OBS_FORMATS = ("flat", "goal")
 RENDER_MODES = ("rgb_array", "human")
-
-FLOAT32_MAX = float(np.finfo(np.float32).max)   # the observation's dtype: a state beyond it is a divergence
 
 VALID_KWARGS = ("control", "obs_format", "params", "render_mode", "obstacles") + TASK_KWARGS
 RESET_OPTIONS = ("start", "goal", "obstacles")
@@ -129,12 +125,6 @@ class LMRobotEnv(gym.Env):
         self._layout, self._fixed_obstacles = _obstacle_setting(obstacles)
         self.has_obstacles = obstacles is not None
         self.obstacles: tuple = ()
-        # torque control's info["mode"]: the contact mode of each (base, platform) released pattern
-        # (a slider the robot lacks counts as released: it never brakes)
-        self._mode_by_release = {(rb or not self.model.has_base, rp or not self.model.has_platform): m
-                                 for m in self.model.contact_modes
-                                 for rb, rp in [self.model.released(m)]}
-        self._no_release_mode = Mode.FREE if self.model.sets_own_brakes else self.model.contact_modes[0]
 
     def _set_task(self, task: TaskConfig, theta1_range: Any) -> None:
         """The task's ranges, tolerances and reward weights (``theta1_range`` as given, for the message)."""
@@ -162,6 +152,7 @@ class LMRobotEnv(gym.Env):
         flat_n = len(obs_fields(self.robot)) + n_obst
         if self.obs_format == "flat":
             self.observation_space = spaces.Box(-np.inf, np.inf, shape=(flat_n,), dtype=np.float32)
+            self._obs_width = flat_n
         else:
             k = len(self.sliders)
             self.observation_space = spaces.Dict({
@@ -170,6 +161,8 @@ class LMRobotEnv(gym.Env):
                 "achieved_goal": spaces.Box(-np.inf, np.inf, shape=(k,), dtype=np.float32),
                 "desired_goal": spaces.Box(-np.inf, np.inf, shape=(k,), dtype=np.float32),
             })
+            self._obs_width = self.observation_space["observation"].shape[0]
+        self._n_obstacle_features = n_obst
         if self.obs_format == "goal":
             self.compute_reward = self._goal_reward
 
@@ -186,8 +179,9 @@ class LMRobotEnv(gym.Env):
         self._episode_steps = 0         # steps since the last reset (truncation; set_state keeps it)
         self._version = 0               # bumped by every change of scene or controller (the batch reloads)
         self._owner: tuple | None = None  # (weakref to an LMRobotVectorEnv, index) of a batch holding this env
-        self._krows: Any = None         # this robot's lm_envs._rows.KernelRows (made at the first step)
-        self._stepped: tuple | None = None       # (state, contact) the step's physics left, if it read them
+        self._krows: Any = None         # this robot's lm_envs._rows.KernelRows (made at the first reset)
+        self._state_now: dict[str, float] = {}
+        self._prev_distance = 0.0
 
     def _pull(self) -> None:
         """Bring this env up to date with the batch that steps it (if any) before Python reads it."""
@@ -238,15 +232,13 @@ class LMRobotEnv(gym.Env):
         mode = self.modes[int(np.argmax(a[:k]))]
         return mode, np.clip(a[k:], -1.0, 1.0) * self.params.u_max
 
-    def _check_action(self, action: Any) -> list[float]:
-        """Validated action as a list of floats (NaN/inf and wrong shapes raise)."""
+    def _check_action(self, action: Any) -> np.ndarray:
+        """Validated action as float64 (NaN/inf and wrong shapes raise)."""
         a = action_array(action, self.action_space.shape,
                          f"{self.spec.id if self.spec else self.robot} ({self.control} control)")
-        out = a.tolist()
-        for v in out:
-            if not math.isfinite(v):
-                raise ValueError(f"action contains NaN or inf: {a!r}")
-        return out
+        if not np.isfinite(a).all():
+            raise ValueError(f"action contains NaN or inf: {a!r}")
+        return a
 
     # ================================================================== reset
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
@@ -265,16 +257,14 @@ class LMRobotEnv(gym.Env):
         }
         self._build(state)
         self._ctl.settle()
-        self._contact = self._scene.contact()
+        k = self._load_rows()
         if not self._contact[0]:
             raise RuntimeError(f"reset left the foot off its surface (start {start}); please report the seed")
-        self._prev_distance = self._distance()
         self._elapsed = 0
         self._episode_steps = 0
-        obs = self._obs()
-        info = self._info(StepStats())
+        info = k.row_info(0, rewards=False)
         self._last_info = info
-        return obs, info
+        return self._observation(k), info
 
     def _task(self, options: dict[str, Any] | None) -> tuple[dict[str, float], dict[str, float], tuple]:
         rng = self.np_random
@@ -380,57 +370,60 @@ class LMRobotEnv(gym.Env):
         a = self._check_action(action)
         self._version += 1
         touches = self._scene.obstacle_contacts
-        self._stepped = None
-        stats = self._physics(a)
+        k = self._krows
+        k.step_env(self._scene, self._ctl, a, self._prev_distance)
         self._elapsed += 1
         self._episode_steps += 1
-        state, self._contact = self._stepped or (None, self._scene.contact())
-        obs = self._obs(state)
-        info = self._info(stats)
-        if self.has_obstacles:
-            info["collision"] = self._scene.obstacle_contacts > touches
-            info["obstacle_clearance"] = self._clearance()
-        dist = info["distance"]
-        success = info["is_success"]
-        terms = reward_terms(self._weights, self._prev_distance, dist, success, stats.slip, stats.effort,
-                             info["collision"] if self.has_obstacles else None)
-        info.update(terms)
-        if self.obs_format == "goal":
-            reward = float(goal_reward(obs["achieved_goal"], obs["desired_goal"]))
-        else:
-            reward = dense_reward(terms)
-        self._prev_distance = dist
+        self._check_finite(k)
+        self._state_now, self._contact = k.state(0)
+        self._prev_distance = float(k.prev[0])
+        obs = self._observation(k)
+        info, reward = self._step_info(k, touches, obs)
         self._last_info = info
         if self.render_mode == "human":
             self.render()
-        return obs, float(reward), bool(success), False, info
+        return obs, reward, info["is_success"], False, info
 
-    def _physics(self, a: list[float]) -> StepStats:
-        """The step's substeps: the compiled controller of the batch (lm_envs._kernel)
-        on this robot's row; ``lm_envs.controller`` is the same controller in Python
-        (its reference, bit for bit: tests/test_vector.py)."""
-        k = self._krows
-        if k is None:
-            from lm_envs._rows import KernelRows     # numba starts at the first step, not at import
-            k = self._krows = KernelRows(self.model)
-        stats = k.step(self._scene, self._ctl, self._command(a), self.control == "mode")
-        self._stepped = k.after()          # the state and contact after the step, as Scene.read and contact give them
-        return stats
+    def _step_info(self, k: Any, touches: int, obs: Any) -> tuple[dict[str, Any], float]:
+        """The step's info and reward from the kernel rows (lm_envs._task_rows)."""
+        collision = clearance = None
+        if self.has_obstacles:
+            collision, clearance = self._scene.obstacle_contacts > touches, self._clearance()
+        info = k.row_info(0, collision, clearance)
+        if self.obs_format == "goal":
+            return info, float(goal_reward(obs["achieved_goal"], obs["desired_goal"]))
+        reward = k.reward()[0]
+        return info, float(reward + info["reward_collision"] if self.has_obstacles else reward)
 
-    def _command(self, a: list[float]) -> tuple[float, float, float, float]:
-        """The kernel's command of a checked action: (mode index, u1, u2, -) or
-        (tau1, tau2, base brake, platform brake; -1: the controller's own brakes)."""
-        if self.control == "mode":
-            k = len(self.modes)
-            scores = a[:k]
-            mode = self.modes[scores.index(max(scores))]   # argmax, first on ties
-            um = self.params.u_max
-            return float(int(mode)), um * min(1.0, max(-1.0, a[k])), um * min(1.0, max(-1.0, a[k + 1])), 0.0
-        tm = self.params.tau_max
-        t1, t2 = tm * min(1.0, max(-1.0, a[0])), tm * min(1.0, max(-1.0, a[1]))
-        if self.model.sets_own_brakes:
-            return t1, t2, float(a[2] > 0), float(a[3] > 0)
-        return t1, t2, -1.0, -1.0
+    def _rows(self) -> Any:
+        """This env's kernel rows (lm_envs._rows.KernelRows, a batch of one)."""
+        if self._krows is None:
+            from lm_envs._rows import KernelRows     # numba starts at the first reset, not at import
+            self._krows = KernelRows(self.model, 1, self.control, self.obs_format, self.task, self._obs_width)
+        return self._krows
+
+    def _load_rows(self) -> Any:
+        """The kernel rows from the scene and controller now (after a reset or set_state):
+        the state, contact, goal distance and observation the next step starts from."""
+        k = self._rows()
+        k.load(0, self._scene, self._ctl, self._goal)
+        k.scene = self._scene
+        self._check_finite(k)
+        self._state_now, self._contact = k.state(0)
+        self._prev_distance = float(k.prev[0])
+        return k
+
+    def _check_finite(self, k: Any) -> None:
+        if not k.ok[0]:
+            raise RuntimeError(f"physics diverged (state {k.state(0)[0]} is not finite in float32); please report "
+                               f"the seed and actions")
+
+    def _observation(self, k: Any) -> Any:
+        """The observation of the kernel rows' state, with the obstacle features."""
+        extra = None
+        if self.has_obstacles:
+            extra = np.array(obstacle_features(self.obstacles, self._state_now["xi"]), dtype=np.float32)
+        return k.observation(0, extra)
 
     def _goal_reward(self, achieved_goal: Any, desired_goal: Any, info: Any) -> np.ndarray | float:
         """``compute_reward`` (bound only for obs_format="goal", as SB3 detects goal envs
@@ -440,82 +433,10 @@ class LMRobotEnv(gym.Env):
         return goal_reward(achieved_goal, desired_goal)
 
     # ======================================================== obs and info
-    def _distance(self) -> float:
-        self._state_now = s = self._scene.read()
-        return distance(self._errors(s))
-
-    def _errors(self, s: Mapping[str, float]) -> list[float]:
-        """Goal minus position per slider [m]."""
-        return errors(self._goal_list, [s[k] for k in self.sliders])
-
-    def _obs(self, s: dict[str, float] | None = None):
-        """The observation of state ``s`` (Scene.read's fields; read now if None)."""
-        s = self._scene.read() if s is None else s
-        for v in s.values():
-            # NaN fails both comparisons; beyond FLOAT32_MAX the float32 observation would hold inf
-            # (the other fields are bounded: angles, goals and circles within 100 m)
-            if not -FLOAT32_MAX < v < FLOAT32_MAX:
-                raise RuntimeError(f"physics diverged (state {s} is not finite in float32); please report the seed "
-                                   f"and actions")
-        self._state_now = s
-        th1, th2 = s["theta1"], s["theta2"]
-        h = self.model.foot_height(th1, th2)
-        sliders, goal = self.sliders, self._goal_list
-        pos = [s[k] for k in sliders]
-        vals = pos + [s[k + "_dot"] for k in sliders]
-        vals += [th1, th2, s["theta1_dot"], s["theta2_dot"], h, 1.0 if self._contact[0] else 0.0]
-        mode = self._ctl.mode
-        vals += [1.0 if md == mode else 0.0 for md in self.modes]
-        extra = obstacle_features(self.obstacles, s["xi"]) if self.has_obstacles else []
-        if self.obs_format == "flat":
-            vals += goal
-            vals += [g - x for g, x in zip(goal, pos)]
-            return np.array(vals + extra, dtype=np.float32)
-        return {"observation": np.array(vals + extra, dtype=np.float32),
-                "achieved_goal": np.array(pos, dtype=np.float32),
-                "desired_goal": np.array(goal, dtype=np.float32)}
-
-    def _info(self, stats: StepStats) -> dict[str, Any]:
-        s = self._state_now
-        tol, vtol = self.tolerance, self.velocity_tolerance
-        err = self._errors(s)
-        success = bool(is_success(err, [s[k + "_dot"] for k in self.sliders], tol, vtol))
-        touching, ft, fn = self._contact
-        margin = friction_margin(touching, ft, fn, self.params.mu)
-        stratum = "S1" if (touching or self.model.foot_height(s["theta1"], s["theta2"]) <= CONTACT_GAP) else "S0"
-        return {
-            "is_success": success,
-            "distance": distance(err),
-            "mode": self._ctl.mode if self.control == "mode" else self._torque_mode(touching),
-            "phase": self._ctl.phase.name,
-            "stratum": stratum,
-            "contact": touching,
-            "contact_force": np.array((ft, fn)),
-            "friction_margin": margin,
-            "slip": stats.slip,
-            "slip_event": stats.slip > SLIP_EVENT,
-            "saturation": stats.saturation,
-            "fold_guard": stats.fold_guard,
-            "edge_guard": stats.edge_guard,
-            "torque": np.array(stats.torque),
-            "torque_peak": np.array(stats.torque_peak),
-            "effort": stats.effort,
-        }
-
     def _clearance(self) -> float:
         """Smallest robot-obstacle distance [m] now (lm_envs.obstacles.arm_clearance)."""
         s = self._state_now
         return float(arm_clearance(self.model, s["xi"], s["theta1"], s["theta2"], self.obstacles))
-
-    def _torque_mode(self, touching: bool) -> Mode:
-        """In torque control, the contact mode the physics realises (info["mode"]): FREE
-        with the foot off the surface, else the contact mode whose released sliders
-        (RobotModel.released) are the unbraked ones; R3 in contact with both brakes on
-        counts as FREE (no slider can move)."""
-        if not touching:
-            return Mode.FREE
-        sc = self._scene
-        return self._mode_by_release.get((not sc.base_braked, not sc.platform_braked), self._no_release_mode)
 
     # ================================================================= state
     def get_state(self) -> dict[str, Any]:
@@ -554,8 +475,7 @@ class LMRobotEnv(gym.Env):
         checked = check_state(self.model, state, {p.name: int(p) for p in Phase}, self.has_obstacles)
         self._build(checked)
         self._elapsed = checked["elapsed_steps"]
-        self._contact = self._scene.contact()
-        self._prev_distance = self._distance()
+        self._load_rows()
 
     # ============================================================== pickling
     def __getstate__(self) -> dict[str, Any]:

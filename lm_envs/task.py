@@ -1,18 +1,17 @@
-"""The task layer: the task's keywords (:class:`TaskConfig`), success, goal distance,
-reward terms, reward and the contact facts of the info, computed once for the single env (:class:`lm_envs.env.LMRobotEnv`) and the
-batch (:class:`lm_envs.vector.LMRobotVectorEnv`).
+"""The task layer: the task's keywords (:class:`TaskConfig`), and the rules of one
+robot's step: success, goal distance, reward terms, reward and the friction margin.
 
-Every function takes per-slider sequences whose entries are floats (one env) or equal-
-length arrays (one entry per robot of a batch) and uses operations that mean the same
-on both (``+ - * abs``, comparisons, ``&``; a square root and a mask where the types
-need their own), so that one robot of a batch gets the numbers of its single env bit
-for bit (``tests/test_vector.py``). Changing a reward
-term or the success rule here changes both; the rollout hashes record the result.
+The rules are plain functions of floats that :mod:`lm_envs._task_rows` compiles into
+the step of every env, single or batched (a single env is a batch of one), so they
+are written once and run once per robot. Changing a reward term or the success rule
+here changes every env; the rollout hashes record the result. (numba caches compiled
+code by the file it was compiled from: :mod:`lm_envs._jit` clears the cache whenever
+a source of the compiled step, this file among them, changes.)
 """
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -62,6 +61,7 @@ class RewardWeights:
 
     def as_dict(self) -> dict[str, float]:
         return {k: getattr(self, k) for k in REWARD_KWARGS}
+
 
 
 def finite_pair(value: Any, name: str) -> tuple[float, float]:
@@ -123,48 +123,43 @@ class TaskConfig:
                 "tolerance": self.tolerance, "velocity_tolerance": self.velocity_tolerance, **self.weights.as_dict()}
 
 
-def errors(goal: Sequence[Any], position: Sequence[Any]) -> list[Any]:
-    """Goal minus position per slider [m]."""
-    return [g - x for g, x in zip(goal, position)]
-
-
-def distance(err: Sequence[Any]) -> Any:
-    """The Euclidean goal distance [m] of the per-slider errors."""
+def distance(err: Sequence[float]) -> float:
+    """The Euclidean goal distance [m] of the per-slider errors (goal minus position)."""
     d2 = err[0] * err[0]
-    for e in err[1:]:
-        d2 = d2 + e * e
-    return np.sqrt(d2) if isinstance(d2, np.ndarray) else math.sqrt(d2)
+    for j in range(1, len(err)):
+        d2 = d2 + err[j] * err[j]
+    return math.sqrt(d2)
 
 
-def is_success(err: Sequence[Any], velocity: Sequence[Any], tolerance: float, velocity_tolerance: float) -> Any:
+def is_success(err: Sequence[float], velocity: Sequence[float], tolerance: float, velocity_tolerance: float) -> bool:
     """Every slider within ``tolerance`` [m] of its goal and slower than
     ``velocity_tolerance`` [m/s]."""
     ok = abs(err[0]) <= tolerance
-    for e in err[1:]:
-        ok = ok & (abs(e) <= tolerance)
-    for v in velocity:
-        ok = ok & (abs(v) <= velocity_tolerance)
+    for j in range(1, len(err)):
+        ok = ok and abs(err[j]) <= tolerance
+    for j in range(len(velocity)):
+        ok = ok and abs(velocity[j]) <= velocity_tolerance
     return ok
 
 
-def reward_terms(w: RewardWeights, prev_distance: Any, dist: Any, success: Any, slip: Any, effort: Any,
-                 collision: Any = None) -> dict[str, Any]:
-    """The dense reward's terms (info["reward_*"]); ``collision`` only on obstacle envs."""
-    terms = {"reward_progress": w.progress_weight * (prev_distance - dist),
-             "reward_success": w.success_bonus * success,
-             "reward_slip": -w.slip_weight * slip,
-             "reward_effort": -w.effort_weight * effort}
-    if collision is not None:
-        terms["reward_collision"] = 0.0 - w.collision_weight * collision
-    return terms
+def reward_terms(w: Sequence[float], prev_distance: float, dist: float, success: bool, slip: float,
+                 effort: float) -> tuple[float, float, float, float]:
+    """The dense reward's terms info["reward_progress"], ["reward_success"],
+    ["reward_slip"] and ["reward_effort"] for the weights ``w`` (progress, success,
+    slip, effort: :data:`REWARD_KWARGS`' order)."""
+    return w[0] * (prev_distance - dist), w[1] * success, -w[2] * slip, -w[3] * effort
 
 
-def dense_reward(terms: Mapping[str, Any]) -> Any:
-    """The flat format's reward: the sum of the terms, in one fixed order."""
-    r = terms["reward_progress"] + terms["reward_slip"] + terms["reward_effort"] + terms["reward_success"]
-    if "reward_collision" in terms:
-        r = r + terms["reward_collision"]
-    return r
+def dense_reward(progress: float, success: float, slip: float, effort: float) -> float:
+    """The flat format's reward: the sum of the terms, in one fixed order (obstacle
+    envs add :func:`collision_term`)."""
+    return progress + slip + effort + success
+
+
+def collision_term(weight: Any, collision: Any) -> Any:
+    """info["reward_collision"] of obstacle envs: minus ``weight`` on a step with a
+    robot-obstacle contact (floats or arrays)."""
+    return 0.0 - weight * collision
 
 
 def goal_reward(achieved_goal: Any, desired_goal: Any) -> np.ndarray:
@@ -175,11 +170,6 @@ def goal_reward(achieved_goal: Any, desired_goal: Any) -> np.ndarray:
     return -d
 
 
-def friction_margin(touching: Any, ft: Any, fn: Any, mu: float) -> Any:
+def friction_margin(touching: bool, ft: float, fn: float, mu: float) -> float:
     """1 - |f_t| / (mu f_n) of a contact, 1 without one (or below FORCE_FLOOR)."""
-    if isinstance(fn, np.ndarray):
-        ok = touching & (fn > FORCE_FLOOR)
-        out = np.ones(fn.shape)
-        out[ok] = 1.0 - np.abs(ft[ok]) / (mu * fn[ok])
-        return out
     return 1.0 - abs(ft) / (mu * fn) if (touching and fn > FORCE_FLOOR) else 1.0

@@ -1,8 +1,9 @@
 """Native batched environments: ``gym.make_vec("LMRobot-R3-v0", num_envs=N)``.
 
-:class:`LMRobotVectorEnv` steps N robots with one call of the compiled controller
-(:mod:`lm_envs._kernel`) and builds observations, rewards and infos with array
-arithmetic, instead of N Python env steps. Everything else is the single env's
+:class:`LMRobotVectorEnv` steps N robots with one call of the compiled step
+(:func:`lm_envs._task_rows.step_rows`: commands, controller, observation and task
+numbers; the single env makes the same call on a batch of one), instead of N Python
+env steps. Everything else is the single env's
 own code: each robot is an :class:`lm_envs.env.LMRobotEnv` that samples its tasks
 (with its own seeded generator), builds and settles its scene on reset, holds its
 state for ``call("get_state")`` and renders. The batch is a drop-in for
@@ -25,18 +26,12 @@ from gymnasium.vector.utils import batch_space
 from lm_envs import _kernel as K
 from lm_envs import _rows
 from lm_envs.compat import AutoresetMode
-from lm_envs.controller import CONTACT_GAP
 from lm_envs.env import LMRobotEnv, action_array
 from lm_envs.obstacles import arm_clearance, obstacle_features
-from lm_envs.robot import Mode
 from lm_envs.state import check_seed
-from lm_envs.task import (SLIP_EVENT, dense_reward, distance, errors, friction_margin, goal_reward, is_success,
-                          reward_terms)
+from lm_envs.task import goal_reward
 
 NUMBA_CACHE = K.CACHE      # whether compiled code can be cached here (agent-side kernels follow it)
-_PHASE_NAMES = np.array(["CONTACT", "FREE", "TOUCHDOWN", "LIFTOFF"], dtype=object)
-_MODES = np.array(list(Mode), dtype=object)
-_STRATA = np.array(["S0", "S1"], dtype=object)
 
 
 def _checked_args(num_envs: Any, max_episode_steps: Any, autoreset_mode: Any, threads: Any) -> AutoresetMode:
@@ -108,16 +103,10 @@ class LMRobotVectorEnv(VectorEnv):
         self._alloc(e)
 
     def _alloc(self, e: LMRobotEnv) -> None:
-        """The batch's arrays (kernel rows, goals, counters) and the tables of env ``e``'s robot."""
+        """The batch's kernel rows (lm_envs._rows.KernelRows: one row per robot) and counters."""
         n = self.num_envs
-        self._P, self._M = _rows.params_row(e.model), _rows.modes_table(e.model)
-        self._H = np.zeros((n, K.N_HANDLES), dtype=np.int64)
-        self._C = np.zeros((n, K.N_CTL))
-        self._S = np.zeros((n, K.N_STATS))
-        self._X = np.zeros((n, K.N_STATE))
-        self._cmd = np.zeros((n, 4))
-        self._goal = np.zeros((n, len(self.sliders)))
-        self._prev_distance = np.zeros(n)
+        k = self._k = _rows.KernelRows(e.model, n, e.control, e.obs_format, e.task, e._obs_width)
+        self._H, self._C, self._S, self._X, self._goal, self._prev_distance = k.H, k.C, k.S, k.X, k.goal, k.prev
         self._elapsed = np.zeros(n, dtype=np.int64)
         self._tsteps = np.zeros(n, dtype=np.int64)      # steps since each robot's reset (truncation)
         self._started = np.zeros(n, dtype=bool)
@@ -128,12 +117,6 @@ class LMRobotVectorEnv(VectorEnv):
         self._scenes: list = [None] * n
         self._versions = [-1] * n
         self._last_infos: dict | None = None
-        self._slider_cols = [{"xi": K.X_XI, "alpha": K.X_ALPHA}[s] for s in self.sliders]
-        self._vel_cols = [{"xi": K.X_XI_DOT, "alpha": K.X_ALPHA_DOT}[s] for s in self.sliders]
-        self._mode_index = np.array([int(m) for m in self.modes])
-        # torque control's info["mode"] in contact, by 2 * (base released) + (platform released)
-        self._mode_by_release = np.array([e._mode_by_release.get((rb, rp), e._no_release_mode)
-                                          for rb in (False, True) for rp in (False, True)], dtype=object)
 
     # ------------------------------------------------------------ sync with the envs
     @property
@@ -147,16 +130,13 @@ class LMRobotVectorEnv(VectorEnv):
     def _load(self, i: int) -> None:
         """Arrays of robot i from its single env (after a reset, a set_state or a call)."""
         env = self._envs[i]
-        self._H[i] = _rows.handles_row(env._scene)
+        self._k.load(i, env._scene, env._ctl, env._goal)
         self._scenes[i], self._versions[i] = env._scene, env._version
-        _rows.read_controller(env._ctl, self._C[i])
-        self._goal[i] = env._goal
         self._prev_distance[i] = env._prev_distance
         self._elapsed[i] = env._elapsed
         self._tsteps[i] = env._episode_steps
         self._started[i] = True
         self._stale[i] = False
-        K.read_state(self._H[i], self._P, self._X[i])
 
     def _refresh(self) -> None:
         """Before a compiled step: reload every robot whose single env changed (another
@@ -179,12 +159,10 @@ class LMRobotVectorEnv(VectorEnv):
         if env._scene is not self._scenes[i] or env._version != self._versions[i]:
             return                      # the env changed on its own since: the batch reloads it
         _rows.write_controller(self._C[i], env._ctl)
-        x = self._X[i]
         env._elapsed = int(self._elapsed[i])
         env._episode_steps = int(self._tsteps[i])
         env._prev_distance = float(self._prev_distance[i])
-        env._contact = (bool(x[K.X_TOUCH]), float(x[K.X_FT]), float(x[K.X_FN]))
-        env._state_now = env._scene.read()
+        env._state_now, env._contact = self._k.state(i)
         if self._last_infos is not None:
             env._last_info = self._env_info(self._last_infos, i)
 
@@ -247,17 +225,9 @@ class LMRobotVectorEnv(VectorEnv):
         return self._batch_obs(obs_list), infos
 
     def _batch_obs(self, single: dict[int, Any]) -> Any:
-        """The batch observation now: robots in ``single`` from their own obs, the rest from the arrays."""
-        if self.obs_format == "flat":
-            obs = self._obs_rows()
-            for i, o in single.items():
-                obs[i] = o
-            return obs
-        o = self._obs_rows()
-        for i, d in single.items():
-            for key in o:
-                o[key][i] = d[key]
-        return o
+        """The batch observation now (the robots in ``single`` were just reset and loaded:
+        their rows hold the observation their reset returned)."""
+        return self._obs_rows()
 
     # ------------------------------------------------------------------- step
     def _check_actions(self, actions: Any) -> np.ndarray:
@@ -266,20 +236,6 @@ class LMRobotVectorEnv(VectorEnv):
             bad = sorted(set(np.flatnonzero(~np.all(np.isfinite(a), axis=1)).tolist()))
             raise ValueError(f"actions of env(s) {bad} contain NaN or inf")
         return a
-
-    def _commands(self, a: np.ndarray) -> None:
-        cmd = self._cmd
-        p = self.model.params
-        if self.control == "mode":
-            k = len(self.modes)
-            cmd[:, 0] = self._mode_index[np.argmax(a[:, :k], axis=1)]
-            cmd[:, 1:3] = p.u_max * np.clip(a[:, k:k + 2], -1.0, 1.0)
-        else:
-            cmd[:, 0:2] = p.tau_max * np.clip(a[:, 0:2], -1.0, 1.0)
-            if self.model.sets_own_brakes:
-                cmd[:, 2:4] = a[:, 2:4] > 0
-            else:
-                cmd[:, 2:4] = -1.0
 
     def step(self, actions: Any):
         self._check_open()
@@ -294,15 +250,14 @@ class LMRobotVectorEnv(VectorEnv):
         resetting = self._autoreset.copy() if self.autoreset_mode == AutoresetMode.NEXT_STEP else np.zeros(n, bool)
         stepping = ~resetting
         touches = [e._scene.obstacle_contacts for e in self._envs] if self.has_obstacles else None
-        self._commands(a)
-        self._physics(stepping)
+        self._physics(a, stepping)
         self._elapsed[stepping] += 1
         self._tsteps[stepping] += 1
         self._stale[:] = True
-        if not np.all(np.isfinite(self._X[stepping])):
-            bad = np.flatnonzero(stepping & ~np.all(np.isfinite(self._X), axis=1)).tolist()
-            raise RuntimeError(f"physics diverged in env(s) {bad} (non-finite state); please report the seeds and "
-                               f"actions")
+        if not self._k.ok[stepping].all():
+            bad = np.flatnonzero(stepping & ~self._k.ok).tolist()
+            raise RuntimeError(f"physics diverged in env(s) {bad} (state not finite in float32); please report the "
+                               f"seeds and actions")
         obs = self._obs_rows()
         rewards, success, infos = self._step_infos(obs, touches)
         terminated = success & stepping
@@ -321,18 +276,14 @@ class LMRobotVectorEnv(VectorEnv):
             self.render()
         return obs, rewards, terminated, truncated, infos
 
-    def _physics(self, stepping: np.ndarray) -> None:
+    def _physics(self, a: np.ndarray, stepping: np.ndarray) -> None:
         """One compiled step of every stepping robot (two halves on two threads if asked)."""
-        mode = self.control == "mode"
         if self._pool is None:
-            K.step_batch(self._H, self._C, self._P, self._M, mode, self._cmd, self._S, self._X, stepping)
+            self._k.step(a, stepping)
             return
-        halves = [slice(0, self.num_envs // 2), slice(self.num_envs // 2, self.num_envs)]
-        H, C, cmd, S, X, P, M = self._H, self._C, self._cmd, self._S, self._X, self._P, self._M
-        other = self._pool.submit(K.step_batch, H[halves[1]], C[halves[1]], P, M, mode, cmd[halves[1]],
-                                  S[halves[1]], X[halves[1]], stepping[halves[1]])
-        r = halves[0]
-        K.step_batch(H[r], C[r], P, M, mode, cmd[r], S[r], X[r], stepping[r])
+        half = self.num_envs // 2
+        other = self._pool.submit(self._k.step, a, stepping, slice(half, self.num_envs))
+        self._k.step(a, stepping, slice(0, half))
         other.result()
 
     def _same_step_reset(self, obs: Any, infos: dict, done: np.ndarray) -> tuple[Any, dict]:
@@ -370,68 +321,32 @@ class LMRobotVectorEnv(VectorEnv):
 
     # ---------------------------------------------------------- obs and infos
     def _obs_rows(self) -> Any:
-        X = self._X
-        pos = X[:, self._slider_cols]
-        cols = [pos, X[:, self._vel_cols], X[:, [K.X_TH1, K.X_TH2, K.X_W1, K.X_W2, K.X_H, K.X_TOUCH]],
-                (self._C[:, [K.C_MODE]] == self._mode_index[None, :]).astype(np.float64)]
-        extra = (np.array([obstacle_features(e.obstacles, x) for e, x in zip(self._envs, X[:, K.X_XI])])
-                 if self.has_obstacles else None)
-        if self.obs_format == "flat":
-            cols += [self._goal, self._goal - pos]
-            if extra is not None:
-                cols.append(extra)
-            return np.concatenate(cols, axis=1).astype(np.float32)
-        if extra is not None:
-            cols.append(extra)
-        return {"observation": np.concatenate(cols, axis=1).astype(np.float32),
-                "achieved_goal": pos.astype(np.float32), "desired_goal": self._goal.astype(np.float32)}
+        """The batch observation of the rows (a copy), with the obstacle features."""
+        extra = None
+        if self.has_obstacles:
+            extra = np.array([obstacle_features(e.obstacles, x) for e, x in zip(self._envs, self._X[:, K.X_XI])],
+                             dtype=np.float32)
+        return self._k.observation(None, extra)
 
     def _step_infos(self, obs: Any, touches: list | None) -> tuple[np.ndarray, np.ndarray, dict]:
-        X, S, e0, n = self._X, self._S, self._envs[0], self.num_envs
-        err = errors(list(self._goal.T), [X[:, c] for c in self._slider_cols])
-        success = is_success(err, [X[:, c] for c in self._vel_cols], e0.tolerance, e0.velocity_tolerance)
-        dist = distance(err)
-        touching = X[:, K.X_TOUCH] != 0.0
-        ft, fn = X[:, K.X_FT], X[:, K.X_FN]
-        margin = friction_margin(touching, ft, fn, self.model.params.mu)
-        slip = S[:, K.S_SLIP].copy()
-        info = {
-            "is_success": success, "distance": dist, "mode": self._info_modes(touching),
-            "phase": _PHASE_NAMES[self._C[:, K.C_PHASE].astype(np.int64)],
-            "stratum": _STRATA[(touching | (X[:, K.X_H] <= CONTACT_GAP)).astype(np.int64)],
-            "contact": touching, "contact_force": np.stack([ft, fn], axis=1), "friction_margin": margin,
-            "slip": slip, "slip_event": slip > SLIP_EVENT, "saturation": S[:, K.S_SAT].copy(),
-            "fold_guard": S[:, K.S_FOLD] != 0.0, "edge_guard": S[:, K.S_EDGE] != 0.0,
-            "torque": S[:, [K.S_T1, K.S_T2]].copy(), "torque_peak": S[:, [K.S_PK1, K.S_PK2]].copy(),
-            "effort": S[:, K.S_EFFORT].copy(),
-        }
+        """Rewards, successes and the batch info (with Gymnasium's masks) of the step."""
+        collision = clearance = None
         if self.has_obstacles:
-            info["collision"] = np.array([e._scene.obstacle_contacts > t for e, t in zip(self._envs, touches)])
-            info["obstacle_clearance"] = np.array([float(arm_clearance(self.model, x[K.X_XI], x[K.X_TH1],
-                                                                         x[K.X_TH2], e.obstacles))
-                                                   for e, x in zip(self._envs, X)])
-        terms = reward_terms(e0._weights, self._prev_distance, dist, success, slip, info["effort"],
-                             info["collision"] if self.has_obstacles else None)
-        info.update(terms)
+            collision = np.array([e._scene.obstacle_contacts > t for e, t in zip(self._envs, touches)])
+            clearance = np.array([float(arm_clearance(self.model, x[K.X_XI], x[K.X_TH1], x[K.X_TH2], e.obstacles))
+                                  for e, x in zip(self._envs, self._X)])
+        info = self._k.info(collision, clearance)
         if self.obs_format == "goal":
             reward = goal_reward(obs["achieved_goal"], obs["desired_goal"])
         else:
-            reward = dense_reward(terms)
-        self._prev_distance = dist
+            reward = self._k.reward().copy()
+            if self.has_obstacles:
+                reward = reward + info["reward_collision"]
         infos = {}
-        masks = np.ones((len(info), n), dtype=bool)       # one allocation for every key's mask
+        masks = np.ones((len(info), self.num_envs), dtype=bool)       # one allocation for every key's mask
         for (k, v), mask in zip(info.items(), masks):
             infos[k], infos["_" + k] = v, mask
-        return reward, success, infos
-
-    def _info_modes(self, touching: np.ndarray) -> np.ndarray:
-        """info["mode"]: the controller's mode, or in torque control the mode physics realises."""
-        if self.control == "mode":
-            return _MODES[self._C[:, K.C_MODE].astype(np.int64)]
-        released = 2 * (self._C[:, K.C_BBRAKED] == 0.0) + (self._C[:, K.C_PBRAKED] == 0.0)
-        out = self._mode_by_release[released]
-        out[~touching] = Mode.FREE
-        return out
+        return reward, info["is_success"], infos
 
     # --------------------------------------------------- Gymnasium's vector API
     def call(self, name: str, *args: Any, **kwargs: Any) -> tuple[Any, ...]:

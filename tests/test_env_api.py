@@ -268,32 +268,39 @@ def test_torque_control_reports_the_realised_contact_mode():
     assert r1.step(np.zeros(2, np.float32))[4]["mode"] == Mode.LOCOMOTION
 
 
-def test_the_task_layer_gives_one_robot_of_a_batch_its_single_env_numbers():
-    """lm_envs.task on floats (a single env) and on arrays (a batch): the same numbers
-    bit for bit, on random errors, speeds, contacts and collisions."""
+def test_the_compiled_task_numbers_are_the_task_rules_bit_for_bit():
+    """lm_envs.task's rules (plain floats) and their compiled form in
+    lm_envs._task_rows.score: the same success, distance, friction margin and reward
+    terms bit for bit, on random errors, speeds, contacts and forces."""
+    from lm_envs import _kernel as K
+    from lm_envs import _task_rows as TR
     from lm_envs import task as T
 
     rng = np.random.default_rng(3)
-    n, w = 200, T.RewardWeights(collision_weight=2.5)
-    err = [rng.normal(0, 0.05, n), rng.normal(0, 0.05, n)]
-    vel = [rng.normal(0, 0.01, n), rng.normal(0, 0.01, n)]
-    prev, slip, effort = rng.uniform(0, 2, n), rng.uniform(0, 1e-3, n), rng.uniform(0, 1, n)
-    touching, ft, fn = rng.random(n) < 0.7, rng.normal(0, 0.5, n), np.abs(rng.normal(0, 1, n)) * (rng.random(n) < 0.9)
-    collision = rng.random(n) < 0.3
-    dist = T.distance(err)
-    ok = T.is_success(err, vel, 0.02, 0.01)
-    terms = T.reward_terms(w, prev, dist, ok, slip, effort, collision)
-    margin = T.friction_margin(touching, ft, fn, 0.6)
-    reward = T.dense_reward(terms)
-    assert 0 < ok.sum() < n and 0 < (margin < 1).sum() < n
-    for i in range(n):
-        e = [float(err[0][i]), float(err[1][i])]
-        d = T.distance(e)
-        s = T.is_success(e, [float(vel[0][i]), float(vel[1][i])], 0.02, 0.01)
-        t = T.reward_terms(w, float(prev[i]), d, s, float(slip[i]), float(effort[i]), bool(collision[i]))
-        assert d == dist[i] and s == ok[i] and T.dense_reward(t) == reward[i]
-        assert all(t[k] == terms[k][i] for k in t)
-        assert T.friction_margin(bool(touching[i]), float(ft[i]), float(fn[i]), 0.6) == margin[i]
+    w = T.RewardWeights(success_bonus=7.0)
+    task = T.TaskConfig(weights=w)
+    sliders, speeds = TR.slider_columns(("xi", "alpha"))
+    row, released = TR.task_row(task, 0.6), np.zeros(4, dtype=np.int64)
+    seen = set()
+    for _ in range(300):
+        x, s, c = np.zeros(K.N_STATE), np.zeros(K.N_STATS), np.zeros(K.N_CTL)
+        x[sliders] = rng.normal(0, 0.02, 2)
+        x[speeds] = rng.normal(0, 0.01, 2)
+        x[K.X_TOUCH] = float(rng.random() < 0.7)
+        x[K.X_FT], x[K.X_FN] = rng.normal(0, 0.5), abs(rng.normal(0, 1)) * (rng.random() < 0.9)
+        s[K.S_SLIP], s[K.S_EFFORT] = rng.uniform(0, 2e-3), rng.uniform(0, 1)
+        goal, prev, out = np.zeros(2), rng.uniform(0, 2), np.zeros(TR.N_INFO)
+        dist = TR.score(x, s, c, goal, prev, sliders, speeds, row, True, released, out)
+        err, vel = [0.0 - x[q] for q in sliders], [x[q] for q in speeds]
+        ok = T.is_success(err, vel, task.tolerance, task.velocity_tolerance)
+        terms = T.reward_terms([w.progress_weight, w.success_bonus, w.slip_weight, w.effort_weight], prev,
+                               T.distance(err), ok, s[K.S_SLIP], s[K.S_EFFORT])
+        assert dist == T.distance(err) == out[TR.I_DIST] and bool(out[TR.I_SUCCESS]) == ok
+        assert tuple(out[TR.I_R_PROGRESS:TR.I_R_EFFORT + 1]) == terms and out[TR.I_REWARD] == T.dense_reward(*terms)
+        assert out[TR.I_MARGIN] == T.friction_margin(bool(x[K.X_TOUCH]), x[K.X_FT], x[K.X_FN], 0.6)
+        assert bool(out[TR.I_SLIP_EVENT]) == (s[K.S_SLIP] > T.SLIP_EVENT)
+        seen.add((ok, out[TR.I_MARGIN] < 1.0))
+    assert len(seen) == 4                       # success and failure, with and without a friction margin
     with pytest.raises(ValueError, match="slip_weight must be a finite number >= 0"):
         T.RewardWeights(slip_weight=-1.0)
     with pytest.raises(ValueError, match="slip_weight"):

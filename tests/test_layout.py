@@ -72,3 +72,22 @@ def test_nothing_outside_lm_envs_imports_its_private_modules():
     bad = [(m, t) for m, p in mods.items() if not m.startswith("lm_envs")
            for t in _imports(p, mods) if t.startswith("lm_envs.") and any(part.startswith("_") for part in t.split(".")[1:])]
     assert not bad, bad
+
+
+def test_a_change_in_any_source_of_the_compiled_step_clears_the_numba_cache(tmp_path):
+    """numba stamps a cached function with its own file only; lm_envs._jit keeps one
+    digest of every source the compiled step is built from and clears lm_envs' cached
+    functions when it differs (and only theirs)."""
+    from lm_envs import _jit
+
+    ours, other = tmp_path / "_kernel.step_batch-512.py311.nbi", tmp_path / "mypkg.f-3.py311.nbi"
+    for f in (ours, other):
+        f.write_text("x")
+    _jit._clear_stale(str(tmp_path))
+    assert not ours.exists() and other.exists() and (tmp_path / _jit._STAMP).exists()
+    ours.write_text("x")                        # compiled again from the same sources: kept
+    _jit._clear_stale(str(tmp_path))
+    assert ours.exists()
+    (tmp_path / _jit._STAMP).write_text("an older digest")
+    _jit._clear_stale(str(tmp_path))
+    assert not ours.exists() and other.exists()

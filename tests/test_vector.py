@@ -51,9 +51,27 @@ def _run_both(vec, ref, steps, seed=3, actions=None):
     return dones
 
 
-def _python_physics(env, a):
-    """The step's substeps in lm_envs.controller, the compiled step's reference."""
-    return env._ctl.step_command(env._command(a), env.control == "mode")
+def _python_step_env(k, scene, ctl, a, prev_distance):
+    """KernelRows.step_env with the substeps in lm_envs.controller (the compiled
+    step's reference); the command and the task numbers from the same rows."""
+    from lm_envs import _kernel as K
+    from lm_envs import _rows
+    from lm_envs import _task_rows as TR
+
+    if scene is not k.scene:
+        k.H[0], k.scene = _rows.handles_row(scene), scene
+    TR._encode(np.asarray(a, dtype=np.float64), k.mode_control, k.mode_index, k.P[K.P_UMAX], k.P[K.P_TAU],
+               k.own_brakes, k.cmd[0])
+    st = ctl.step_command(tuple(float(v) for v in k.cmd[0]), k.mode_control)
+    k.S[0] = 0.0
+    k.S[0, [K.S_SLIP, K.S_CSUB, K.S_SAT, K.S_FOLD, K.S_EDGE, K.S_EFFORT]] = (
+        st.slip, st.contact_substeps, st.saturation, st.fold_guard, st.edge_guard, st.effort)
+    k.S[0, [K.S_T1, K.S_T2, K.S_PK1, K.S_PK2]] = (*st.torque, *st.torque_peak)
+    _rows.read_controller(ctl, k.C[0])
+    K.read_state(k.H[0], k.P, k.X[0])
+    k.prev[0] = prev_distance
+    TR.task_rows(k.C, k.X, k.S, k.goal, k.prev, k.sliders, k.speeds, k.mode_index, k.T, k.mode_control, k.released,
+                 k.flat, k.obs, k.ag, k.dg, k.I, k.ok, k.active)
 
 
 @pytest.mark.parametrize("env_id,kwargs", [(e, {"control": c}) for e in lm_envs.ENV_IDS for c in ("mode", "torque")]
@@ -64,9 +82,10 @@ def test_the_compiled_step_is_the_python_controller_bit_for_bit(env_id, kwargs):
     through episodes that end and reset."""
     env = gym.make(env_id, max_episode_steps=40, **kwargs)
     ref = gym.make(env_id, max_episode_steps=40, **kwargs)
-    ref.unwrapped._physics = types.MethodType(_python_physics, ref.unwrapped)
     rng = np.random.default_rng(11)
     assert _equal(env.reset(seed=4), ref.reset(seed=4))
+    k = ref.unwrapped._krows
+    k.step_env = types.MethodType(_python_step_env, k)
     for t in range(120):
         a = rng.uniform(-1, 1, size=env.action_space.shape).astype(np.float32)
         out, want = env.step(a), ref.step(a)
