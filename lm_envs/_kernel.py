@@ -44,8 +44,9 @@ from pymunk._chipmunk import ffi as _pffi
 from pymunk._chipmunk import lib as _cp
 
 from lm_envs import _chipmunk
-from lm_envs.controller import (APPROACH_GAIN, APPROACH_HEIGHT, CLEARANCE_GAIN, CONTACT_GAP, DLS_DAMPING,
-                                LOST_CONTACT_GAP, TOUCH_GAP, _BRANCH_COS, Phase)
+from lm_envs.controller import (APPROACH_HEIGHT, CONTACT_GAP, DLS_DAMPING, LOST_CONTACT_GAP,
+                                TOUCH_GAP, _BRANCH_COS, Phase, approach_rates, contact_force_demand, dls_rates, free_rates,
+                                gravity_torques_of, guarded_leaf_rate)
 from lm_envs.robot import (Mode, allocate, contact_torques_of, jacobian_of, max_contact_fx_of, theta2_at_height_of,
                            theta2_rate_at_constant_height_of, wrap_angle)
 
@@ -61,9 +62,11 @@ def _fmod(x, y):
     return lambda x, y: np.fmod(x, y)
 
 
-# the model's plain-float geometry, compiled from its own source where the kernel calls it
+# the model's plain-float geometry and the controller's substep arithmetic, compiled from
+# their own source where the kernel calls them
 for _f in (allocate, wrap_angle, jacobian_of, contact_torques_of, theta2_at_height_of, max_contact_fx_of,
-           theta2_rate_at_constant_height_of):
+           theta2_rate_at_constant_height_of, guarded_leaf_rate, contact_force_demand, gravity_torques_of,
+           approach_rates, free_rates, dls_rates):
     register_jitable(_f)
 _allocate, _wrap, _max_fx, _theta2_at_height = allocate, wrap_angle, max_contact_fx_of, theta2_at_height_of
 
@@ -303,42 +306,21 @@ def _contact_substeps(h, c, P, M, k, u1, n, s):
             s[S_LOST] += 1.0
             break
         vb, vp = _slip(h, s, l, r, s1, s12, dt)
-        want = (2.0 * l * s1 + r) * u1
         off = l * c1 + l * c12
-        if off * want > 0.0:
-            room = abs(off) - fold_guard - abs(vb - vp) / k_vel
-            vlim = math.sqrt(2.0 * a_brake * room) if room > 0.0 else 0.0
-            if abs(want) > vlim:
-                want = math.copysign(vlim, want)
-                s[S_FOLD] = 1.0
-        elif off * want < 0.0:
-            th_e = edge_guard if c1 > 0.0 else math.pi - edge_guard
-            room = (abs(2.0 * l * (math.cos(th_e) - c1) + r * (th_e - th1))
-                    - abs(vb - vp) / k_vel)
-            if (th1 - th_e) * (th1 - 0.5 * math.pi) >= 0.0:
-                room = 0.0
-            vlim = math.sqrt(2.0 * a_edge * room) if room > 0.0 else 0.0
-            if abs(want) > vlim:
-                want = math.copysign(vlim, want)
-                s[S_EDGE] = 1.0
-        if abs(off) < 0.5 * fold_guard:
-            fx_w = 0.0
+        want, fold, edge = guarded_leaf_rate((2.0 * l * s1 + r) * u1, off, th1, c1, abs(vb - vp), l, r, fold_guard,
+                                             edge_guard, k_vel, a_brake, a_edge)
+        fx_w, at_fold = contact_force_demand(want, off, vb - vp, m_red, k_vel, fx_pos, fx_neg, fold_guard)
+        if fold or at_fold:
             s[S_FOLD] = 1.0
-        else:
-            fx_w = m_red * k_vel * (want - (vb - vp))
-            if fx_w > fx_pos:
-                fx_w = fx_pos
-            elif fx_w < -fx_neg:
-                fx_w = -fx_neg
+        if edge:
+            s[S_EDGE] = 1.0
         fx_w = c[C_FXF] + f_alpha * (fx_w - c[C_FXF])
         c[C_FXF] = fx_w
         fx, fy, t1, t2, scale = _allocate(l, mu_eff, preload, tau_max, s1, c1, s12, c12, fx_w)
         if scale < s[S_SAT]:
             s[S_SAT] = scale
         if P[P_GRAV]:
-            m, g = P[P_LINK_M], P[P_GRAV]
-            g1 = m * g * (0.5 * l * c1) + m * g * (l * c1 + 0.5 * l * c12)
-            g2 = m * g * (0.5 * l * c12)
+            g1, g2 = gravity_torques_of(l, P[P_LINK_M], P[P_GRAV], c1, c12)
             t1 = max(-tau_max, min(tau_max, t1 + g1))
             t2 = max(-tau_max, min(tau_max, t2 + g2))
         _set_torque(cl1, t1 - t2)
@@ -380,24 +362,11 @@ def _servo_substeps(h, c, P, M, u1, u2, n, s):
         if phase == _FREE or approach:
             umax = u_max
             if approach:
-                a = APPROACH_GAIN * (c[C_APP1] - th1)
-                b = APPROACH_GAIN * _wrap(c[C_APP2] - (th12 - th1))
-                a = max(-2 * umax, min(2 * umax, a))
-                b = max(-2 * umax, min(2 * umax, b))
+                a, b = approach_rates(c[C_APP1], c[C_APP2], th1, th12, umax)
             else:
                 a = max(-umax, min(umax, u1))
                 b = max(-umax, min(umax, u2))
-            vy = jy1 * a + jy2 * b
-            vmin = CLEARANCE_GAIN * (clearance - hh)
-            if vy < vmin:
-                corr = (vmin - vy) / (jy1 * jy1 + jy2 * jy2 + 1e-9)
-                a += corr * jy1
-                b += corr * jy2
-            lo = edge_guard - th1
-            hi = math.pi - edge_guard - th1
-            a = max(CLEARANCE_GAIN * lo, min(CLEARANCE_GAIN * hi, a))
-            a = max(-2 * umax, min(2 * umax, a))
-            b = max(-2 * umax, min(2 * umax, b))
+            a, b = free_rates(a, b, th1, hh, jy1, jy2, umax, clearance, edge_guard)
         else:
             jx1 = -l * s1 - l * s12
             jx2 = -l * s12
@@ -414,17 +383,7 @@ def _servo_substeps(h, c, P, M, u1, u2, n, s):
                     _set_rate(cm1, 0.0)
                     _set_rate(cm2, 0.0)
                     break
-            a11 = jx1 * jx1 + jx2 * jx2 + lam2
-            a12 = jx1 * jy1 + jx2 * jy2
-            a22 = jy1 * jy1 + jy2 * jy2 + lam2
-            det = a11 * a22 - a12 * a12
-            z1 = (a22 * vx - a12 * vy) / det
-            z2 = (a11 * vy - a12 * vx) / det
-            a = jx1 * z1 + jy1 * z2
-            b = jx2 * z1 + jy2 * z2
-            umax = 2.0 * u_max
-            a = max(-umax, min(umax, a))
-            b = max(-umax, min(umax, b))
+            a, b = dls_rates(jx1, jx2, jy1, jy2, vx, vy, lam2, 2.0 * u_max)
         _set_rate(cm1, -a)
         _set_rate(cm2, -b)
         _space_step(h[H_SPACE], dt)

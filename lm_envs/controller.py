@@ -103,6 +103,100 @@ def slip_substep(stats: StepStats, cl1, cl2, cb, cp, l: float, r: float, s1: flo
     return vb, vp
 
 
+# The substeps' arithmetic as functions of floats: the Python controller calls them and
+# lm_envs._kernel compiles them from this source (register_jitable), so each is written once.
+def guarded_leaf_rate(want: float, off: float, th1: float, c1: float, slip_rate: float, l: float, r: float,
+                      fold_guard: float, edge_guard: float, k_vel: float, a_brake: float,
+                      a_edge: float) -> tuple[float, bool, bool]:
+    """A CONTACT substep's leaf-rate demand ``want`` braked to stop short of the fold
+    (heading for it: at ``fold_guard`` from the shoulder) and of the stretched arm (at
+    theta1 = edge_guard from 0 or pi), the loop's lag ``slip_rate / k_vel`` off the room;
+    ``off`` is the foot's offset from the shoulder. Returns (want, fold guard hit, edge
+    guard hit)."""
+    if off * want > 0.0:     # heading for the fold: brake to stop at fold_guard
+        room = abs(off) - fold_guard - slip_rate / k_vel  # loop lag
+        vlim = math.sqrt(2.0 * a_brake * room) if room > 0.0 else 0.0
+        if abs(want) > vlim:
+            return math.copysign(vlim, want), True, False
+    elif off * want < 0.0:   # stretching the arm: brake to stop at theta1 = edge_guard from 0 or pi
+        th_e = edge_guard if c1 > 0.0 else math.pi - edge_guard
+        room = (abs(2.0 * l * (math.cos(th_e) - c1) + r * (th_e - th1))
+                - slip_rate / k_vel)
+        if (th1 - th_e) * (th1 - 0.5 * math.pi) >= 0.0:
+            room = 0.0       # already at or past the edge
+        vlim = math.sqrt(2.0 * a_edge * room) if room > 0.0 else 0.0
+        if abs(want) > vlim:
+            return math.copysign(vlim, want), False, True
+    return want, False, False
+
+
+def contact_force_demand(want: float, off: float, slip: float, m_red: float, k_vel: float, fx_pos: float,
+                         fx_neg: float, fold_guard: float) -> tuple[float, bool]:
+    """A CONTACT substep's tangential force demand [N] for the leaf rate ``want``
+    (``slip``: the sliders' relative rate now), within what the torque cone gives
+    unsaturated at this theta1; none at the fold, where no normal force is to be had
+    (coast). Returns (demand, fold guard hit)."""
+    if abs(off) < 0.5 * fold_guard:
+        return 0.0, True
+    fx_w = m_red * k_vel * (want - slip)
+    if fx_w > fx_pos:
+        fx_w = fx_pos
+    elif fx_w < -fx_neg:
+        fx_w = -fx_neg
+    return fx_w, False
+
+
+def gravity_torques_of(l: float, m: float, g: float, c1: float, c12: float) -> tuple[float, float]:
+    """Joint torques that hold the links' weight (tau = -sum J_com^T m g): link 1's
+    centre of mass at l/2 along it, link 2's at l along link 1 + l/2 along link 2."""
+    g1 = m * g * (0.5 * l * c1) + m * g * (l * c1 + 0.5 * l * c12)
+    g2 = m * g * (0.5 * l * c12)
+    return g1, g2
+
+
+def approach_rates(th1_t: float, th2_t: float, th1: float, th12: float, umax: float) -> tuple[float, float]:
+    """A touch-down's joint-space approach: joint rates toward (th1_t, th2_t) [rad], the
+    configuration at clearance above the touch-down point, within 2 umax (link 2's
+    absolute angle is th12)."""
+    a = APPROACH_GAIN * (th1_t - th1)
+    b = APPROACH_GAIN * wrap_angle(th2_t - (th12 - th1))
+    return max(-2 * umax, min(2 * umax, a)), max(-2 * umax, min(2 * umax, b))
+
+
+def free_rates(a: float, b: float, th1: float, h: float, jy1: float, jy2: float, umax: float, clearance: float,
+               edge_guard: float) -> tuple[float, float]:
+    """FREE's joint rates from the commanded (a, b): raised to bring the foot (height
+    ``h``, vertical Jacobian row (jy1, jy2)) up to the clearance height, theta1 kept
+    inside the edge guard, both within 2 umax."""
+    vy = jy1 * a + jy2 * b
+    vmin = CLEARANCE_GAIN * (clearance - h)
+    if vy < vmin:
+        corr = (vmin - vy) / (jy1 * jy1 + jy2 * jy2 + 1e-9)
+        a += corr * jy1
+        b += corr * jy2
+    lo = edge_guard - th1          # FREE keeps theta1 where contact strokes live
+    hi = math.pi - edge_guard - th1
+    a = max(CLEARANCE_GAIN * lo, min(CLEARANCE_GAIN * hi, a))
+    a = max(-2 * umax, min(2 * umax, a))
+    b = max(-2 * umax, min(2 * umax, b))
+    return a, b
+
+
+def dls_rates(jx1: float, jx2: float, jy1: float, jy2: float, vx: float, vy: float, lam2: float,
+              umax: float) -> tuple[float, float]:
+    """Joint rates for the foot velocity (vx, vy) by damped least squares,
+    qdot = J^T (J J^T + lam^2 I)^-1 v, within ``umax``."""
+    a11 = jx1 * jx1 + jx2 * jx2 + lam2
+    a12 = jx1 * jy1 + jx2 * jy2
+    a22 = jy1 * jy1 + jy2 * jy2 + lam2
+    det = a11 * a22 - a12 * a12
+    z1 = (a22 * vx - a12 * vy) / det
+    z2 = (a11 * vy - a12 * vx) / det
+    a = jx1 * z1 + jy1 * z2
+    b = jx2 * z1 + jy2 * z2
+    return max(-umax, min(umax, a)), max(-umax, min(umax, b))
+
+
 class _TorqueAccount:
     """Joint torques over the substeps of one env step: last, peaks, summed effort
     (sum of (tau1^2 + tau2^2) / tau_max^2)."""
@@ -134,7 +228,7 @@ class _ModeStep:
         self.tau_max, self.inv_tau2 = p.tau_max, 1.0 / (p.tau_max * p.tau_max)
         self.mu_eff, self.preload, self.k_vel = p.mu_eff, p.preload, p.k_vel
         self.f_alpha = min(1.0, p.dt / FORCE_FILTER)
-        self.grav = p.gravity
+        self.grav, self.link_mass = p.gravity, p.link_mass
         self.fold_guard, self.edge_guard = p.fold_guard, p.edge_guard
         self.substeps, self.u_max = p.substeps, p.u_max
         self.clearance, self.lift_speed = p.clearance, p.lift_speed
@@ -264,41 +358,19 @@ class LowLevelController:
                 stats.extra["lost_contact"] = stats.extra.get("lost_contact", 0) + 1
                 break
             vb, vp = slip_substep(stats, cl1, cl2, cb, cp, l, r, s1, s12, dt)
-            want = (2.0 * l * s1 + r) * u1
             off = l * c1 + l * c12   # foot offset from the shoulder; d(off)/dt = -d(delta)/dt
-            if off * want > 0.0:     # heading for the fold: brake to stop at fold_guard
-                room = abs(off) - fold_guard - abs(vb - vp) / k_vel  # loop lag
-                vlim = math.sqrt(2.0 * k.a_brake * room) if room > 0.0 else 0.0
-                if abs(want) > vlim:
-                    want = math.copysign(vlim, want)
-                    stats.fold_guard = True
-            elif off * want < 0.0:   # stretching the arm: brake to stop at theta1 = edge_guard from 0 or pi
-                th_e = edge_guard if c1 > 0.0 else math.pi - edge_guard
-                room = (abs(2.0 * l * (math.cos(th_e) - c1) + r * (th_e - th1))
-                        - abs(vb - vp) / k_vel)
-                if (th1 - th_e) * (th1 - 0.5 * math.pi) >= 0.0:
-                    room = 0.0       # already at or past the edge
-                vlim = math.sqrt(2.0 * k.a_edge * room) if room > 0.0 else 0.0
-                if abs(want) > vlim:
-                    want = math.copysign(vlim, want)
-                    stats.edge_guard = True
-            if abs(off) < 0.5 * fold_guard:
-                fx_w = 0.0           # no normal force to be had at the fold: coast
-                stats.fold_guard = True
-            else:
-                fx_w = m_red * k_vel * (want - (vb - vp))
-                # never ask more than the torque cone gives unsaturated at this theta1
-                if fx_w > k.fx_pos:
-                    fx_w = k.fx_pos
-                elif fx_w < -k.fx_neg:
-                    fx_w = -k.fx_neg
+            want, fold, edge = guarded_leaf_rate((2.0 * l * s1 + r) * u1, off, th1, c1, abs(vb - vp), l, r,
+                                                 fold_guard, edge_guard, k_vel, k.a_brake, k.a_edge)
+            fx_w, at_fold = contact_force_demand(want, off, vb - vp, m_red, k_vel, k.fx_pos, k.fx_neg, fold_guard)
+            stats.fold_guard = stats.fold_guard or fold or at_fold
+            stats.edge_guard = stats.edge_guard or edge
             # smooth the demand: steps in torque on a stiff light chain lift the foot
             fx_w = self.fx_filtered = self.fx_filtered + k.f_alpha * (fx_w - self.fx_filtered)
             fx, fy, t1, t2, scale = allocate(l, k.mu_eff, k.preload, tau_max, s1, c1, s12, c12, fx_w)
             if scale < stats.saturation:
                 stats.saturation = scale
             if k.grav:
-                g1, g2 = self._gravity_torques(c1, c12)
+                g1, g2 = gravity_torques_of(l, k.link_mass, k.grav, c1, c12)
                 t1 = max(-tau_max, min(tau_max, t1 + g1))
                 t2 = max(-tau_max, min(tau_max, t2 + g2))
             F.set_torque(cl1, t1 - t2)
@@ -338,25 +410,11 @@ class LowLevelController:
                 if approach:
                     # far above, or on the wrong elbow branch: servo in joint space to the
                     # configuration at clearance above the touch-down point first
-                    th1_t, th2_t = self._approach_target
-                    a = APPROACH_GAIN * (th1_t - th1)
-                    b = APPROACH_GAIN * wrap_angle(th2_t - (th12 - th1))
-                    a = max(-2 * umax, min(2 * umax, a))
-                    b = max(-2 * umax, min(2 * umax, b))
+                    a, b = approach_rates(*self._approach_target, th1, th12, umax)
                 else:
                     a = max(-umax, min(umax, u1))
                     b = max(-umax, min(umax, u2))
-                vy = jy1 * a + jy2 * b
-                vmin = CLEARANCE_GAIN * (clearance - h)
-                if vy < vmin:
-                    corr = (vmin - vy) / (jy1 * jy1 + jy2 * jy2 + 1e-9)
-                    a += corr * jy1
-                    b += corr * jy2
-                lo = edge_guard - th1          # FREE keeps theta1 where contact strokes live
-                hi = math.pi - edge_guard - th1
-                a = max(CLEARANCE_GAIN * lo, min(CLEARANCE_GAIN * hi, a))
-                a = max(-2 * umax, min(2 * umax, a))
-                b = max(-2 * umax, min(2 * umax, b))
+                a, b = free_rates(a, b, th1, h, jy1, jy2, umax, clearance, edge_guard)
             else:
                 jx1 = -l * s1 - l * s12
                 jx2 = -l * s12
@@ -373,18 +431,7 @@ class LowLevelController:
                         F.set_rate(cm1, 0.0)
                         F.set_rate(cm2, 0.0)
                         break  # same substep, now as CONTACT
-                # damped least squares: qdot = J^T (J J^T + lam^2 I)^-1 v
-                a11 = jx1 * jx1 + jx2 * jx2 + lam2
-                a12 = jx1 * jy1 + jx2 * jy2
-                a22 = jy1 * jy1 + jy2 * jy2 + lam2
-                det = a11 * a22 - a12 * a12
-                z1 = (a22 * vx - a12 * vy) / det
-                z2 = (a11 * vy - a12 * vx) / det
-                a = jx1 * z1 + jy1 * z2
-                b = jx2 * z1 + jy2 * z2
-                umax = 2.0 * u_max
-                a = max(-umax, min(umax, a))
-                b = max(-umax, min(umax, b))
+                a, b = dls_rates(jx1, jx2, jy1, jy2, vx, vy, lam2, 2.0 * u_max)
             F.set_rate(cm1, -a)
             F.set_rate(cm2, -b)
             F.step(cs, dt)
@@ -410,15 +457,6 @@ class LowLevelController:
             sc.link2.torque = t2
             sc.space.step(p.dt)
         self._apply_phase_actuation()
-
-    def _gravity_torques(self, c1: float, c12: float) -> tuple[float, float]:
-        """Joint torques that hold the links' weight (tau = -sum J_com^T m g)."""
-        p = self.model.params
-        l, m, g = p.l, p.link_mass, p.gravity
-        # link1 COM at l/2 along link1; link2 COM at l along link1 + l/2 along link2
-        g1 = m * g * (0.5 * l * c1) + m * g * (l * c1 + 0.5 * l * c12)
-        g2 = m * g * (0.5 * l * c12)
-        return g1, g2
 
     # -------------------------------------------------------- torque control
     def step_command(self, cmd: tuple[float, float, float, float], mode_control: bool) -> StepStats:
