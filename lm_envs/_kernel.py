@@ -46,7 +46,7 @@ from pymunk._chipmunk import lib as _cp
 from lm_envs import _chipmunk
 from lm_envs.controller import (APPROACH_HEIGHT, CONTACT_GAP, DLS_DAMPING, LOST_CONTACT_GAP,
                                 TOUCH_GAP, _BRANCH_COS, Phase, approach_rates, contact_force_demand, dls_rates, free_rates,
-                                gravity_torques_of, guarded_leaf_rate)
+                                gravity_torques_of, guarded_leaf_rate, servo_rates)
 from lm_envs.robot import (Mode, allocate, contact_torques_of, jacobian_of, max_contact_fx_of, theta2_at_height_of,
                            theta2_rate_at_constant_height_of, wrap_angle)
 
@@ -66,7 +66,7 @@ def _fmod(x, y):
 # their own source where the kernel calls them
 for _f in (allocate, wrap_angle, jacobian_of, contact_torques_of, theta2_at_height_of, max_contact_fx_of,
            theta2_rate_at_constant_height_of, guarded_leaf_rate, contact_force_demand, gravity_torques_of,
-           approach_rates, free_rates, dls_rates):
+           approach_rates, free_rates, servo_rates, dls_rates):
     register_jitable(_f)
 _allocate, _wrap, _max_fx, _theta2_at_height = allocate, wrap_angle, max_contact_fx_of, theta2_at_height_of
 
@@ -360,13 +360,8 @@ def _servo_substeps(h, c, P, M, u1, u2, n, s):
         jy2 = l * c12
         approach = phase == _TOUCHDOWN and _needs_approach(c1, c12, hh)
         if phase == _FREE or approach:
-            umax = u_max
-            if approach:
-                a, b = approach_rates(c[C_APP1], c[C_APP2], th1, th12, umax)
-            else:
-                a = max(-umax, min(umax, u1))
-                b = max(-umax, min(umax, u2))
-            a, b = free_rates(a, b, th1, hh, jy1, jy2, umax, clearance, edge_guard)
+            a, b = servo_rates(approach, c[C_APP1], c[C_APP2], u1, u2, th1, th12, hh, jy1, jy2, u_max, clearance,
+                               edge_guard)
         else:
             jx1 = -l * s1 - l * s12
             jx2 = -l * s12

@@ -163,6 +163,19 @@ def approach_rates(th1_t: float, th2_t: float, th1: float, th12: float, umax: fl
     return max(-2 * umax, min(2 * umax, a)), max(-2 * umax, min(2 * umax, b))
 
 
+def servo_rates(approach: bool, th1_t: float, th2_t: float, u1: float, u2: float, th1: float, th12: float, h: float,
+                jy1: float, jy2: float, umax: float, clearance: float, edge_guard: float) -> tuple[float, float]:
+    """The joint rates of a FREE substep (the command (u1, u2) within ``umax``) or, with
+    ``approach``, of a far touch-down's joint-space approach to (th1_t, th2_t), kept
+    above the clearance height and inside the edge guard (:func:`free_rates`)."""
+    if approach:
+        a, b = approach_rates(th1_t, th2_t, th1, th12, umax)
+    else:
+        a = max(-umax, min(umax, u1))
+        b = max(-umax, min(umax, u2))
+    return free_rates(a, b, th1, h, jy1, jy2, umax, clearance, edge_guard)
+
+
 def free_rates(a: float, b: float, th1: float, h: float, jy1: float, jy2: float, umax: float, clearance: float,
                edge_guard: float) -> tuple[float, float]:
     """FREE's joint rates from the commanded (a, b): raised to bring the foot (height
@@ -406,15 +419,10 @@ class LowLevelController:
             jy2 = l * c12
             approach = phase == Phase.TOUCHDOWN and self._touchdown_needs_approach(c1, c12, h)
             if phase == Phase.FREE or approach:
-                umax = u_max
-                if approach:
-                    # far above, or on the wrong elbow branch: servo in joint space to the
-                    # configuration at clearance above the touch-down point first
-                    a, b = approach_rates(*self._approach_target, th1, th12, umax)
-                else:
-                    a = max(-umax, min(umax, u1))
-                    b = max(-umax, min(umax, u2))
-                a, b = free_rates(a, b, th1, h, jy1, jy2, umax, clearance, edge_guard)
+                # approach: far above, or on the wrong elbow branch; servo in joint space to
+                # the configuration at clearance above the touch-down point first
+                a, b = servo_rates(approach, *self._approach_target, u1, u2, th1, th12, h, jy1, jy2, u_max, clearance,
+                                   edge_guard)
             else:
                 jx1 = -l * s1 - l * s12
                 jx2 = -l * s12
