@@ -249,3 +249,21 @@ def test_gymnasium_vector_wrappers_work_on_the_batch():
         out, exp = vec.step(a), ref.step(a)
         assert np.array_equal(out[0], exp[0]) and np.array_equal(out[1], exp[1])
     assert out[3].all() and np.array_equal(out[4]["episode"]["r"], exp[4]["episode"]["r"])
+
+
+def test_the_speed_tables_read_another_versions_ratios_side_by_side():
+    """lm-envs benchmark-envs --against: a reference run's Markdown rows are matched to
+    this run's by their leading cells (single env, batch, PPO) and the speed-up is
+    theirs / ours for ratios to the physics, ours / theirs for throughput."""
+    from agents.commands.benchmark_envs import batched_rows, table_rows, with_reference
+
+    ref = table_rows("| LMRobot-R1-v0 | torque | 6,561 | 3.7 | 1.70 |\n"
+                     "| LMRobot-R1-v0 | torque | 1 | 8 | 1,505 | 12,036 | 1.48 |\n"
+                     "| LMRobot-R1-v0 | native | 2 | 2,295 | 0.87 |\n| env | control | a | b | c |")
+    assert len(ref) == 3
+    assert with_reference("| LMRobot-R1-v0 | torque | 9,000 | 3.7 | 0.85 |", ref).endswith("| 1.70 | 2.00 |")
+    assert with_reference("| LMRobot-R1-v0 | torque | 1 | 8 | 1 | 1 | 1.48 |", ref).endswith("| 1.48 | 1.00 |")
+    assert with_reference("| LMRobot-R1-v0 | native | 2 | 2,500 | 1.74 |", ref, True).endswith("| 0.87 | 2.00 |")
+    assert with_reference("| LMRobot-R2-v0 | mode | 1 | 1 | 1 |", ref).endswith("- | - |")
+    (n, per_env, total, ratio), = batched_rows("LMRobot-R1-v0", "mode", (2,), 40)
+    assert n == 2 and total == pytest.approx(2 * per_env) and ratio > 0.5

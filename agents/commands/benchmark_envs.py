@@ -119,21 +119,25 @@ def first_step_seconds(root: str, cache_dir: str | None = None) -> float:
     return float(out.stdout.strip().splitlines()[-1])
 
 
+def _key(cells: list[str]) -> tuple[str, ...]:
+    """A row's leading cells: (env, control), (env, control, threads, N) or (env, backend, threads)."""
+    return tuple(cells[:4] if len(cells) == 7 else cells[:3] if cells[1] in ("native", "dummy") else cells[:2])
+
+
 def table_rows(markdown: str) -> dict[tuple[str, ...], str]:
-    """The ratio column of this script's Markdown tables, keyed by each row's leading
-    cells (env, control[, threads, N])."""
+    """The ratio column of this script's Markdown tables, keyed by :func:`_key`."""
     rows = {}
     for line in markdown.splitlines():
         cells = [c.strip() for c in line.strip().strip("|").split("|")]
         if len(cells) in (5, 7) and cells[0].startswith("LMRobot"):
-            rows[tuple(cells[:2] if len(cells) == 5 else cells[:4])] = cells[-1]
+            rows[_key(cells)] = cells[-1]
     return rows
 
 
 def reference_tables(root: str, args: argparse.Namespace) -> tuple[str, dict]:
     """(commit, ratios) of this script's tables run in the checkout ``root``."""
     cmd = [sys.executable, os.path.join(root, "scripts", "benchmark_envs.py"), "--steps", str(args.steps),
-           "--batch-steps", str(args.batch_steps), "--ppo-steps", "0", "--sizes", *map(str, args.sizes)]
+           "--batch-steps", str(args.batch_steps), "--ppo-steps", str(args.ppo_steps), "--sizes", *map(str, args.sizes)]
     out = subprocess.run(cmd, env=dict(os.environ, PYTHONPATH=root, PYTHONWARNINGS="ignore"), cwd=root,
                          capture_output=True, text=True, check=True).stdout
     commit = subprocess.run(["git", "-C", root, "rev-parse", "--short", "HEAD"], capture_output=True,
@@ -141,17 +145,18 @@ def reference_tables(root: str, args: argparse.Namespace) -> tuple[str, dict]:
     return commit, table_rows(out)
 
 
-def with_reference(line: str, ref: dict | None) -> str:
-    """A table row with the reference version's ratio and this version's speed-up appended."""
+def with_reference(line: str, ref: dict | None, higher_is_faster: bool = False) -> str:
+    """A table row with the reference version's figure (its last column) and this
+    version's speed-up appended (a ratio to the physics: lower is faster; a throughput
+    ratio: higher is)."""
     if ref is None:
         return line
-    key = tuple(c.strip() for c in line.strip().strip("|").split("|"))
-    key = key[:2] if len(key) == 5 else key[:4]
-    theirs = ref.get(key)
+    theirs = ref.get(_key([c.strip() for c in line.strip().strip("|").split("|")]))
     if theirs is None:
         return line + " - | - |"
     ours = float(re.sub(r"[^0-9.]", "", line.rsplit("|", 2)[-2]))
-    return line + f" {theirs} | {float(theirs) / ours:.2f} |"
+    speedup = ours / float(theirs) if higher_is_faster else float(theirs) / ours
+    return line + f" {theirs} | {speedup:.2f} |"
 
 
 def main() -> None:
@@ -204,14 +209,15 @@ def main() -> None:
     if args.ppo_steps:
         print("\nSB3 PPO training throughput (ppo.yml settings: 8 envs, n_steps 256, 10 epochs, 256x256 MLP; "
               "one process, one torch thread):\n")
-        print("| env | env backend | env threads | PPO env steps/s | / Pendulum-v1 |")
-        print("|---|---|---|---|---|")
+        print("| env | env backend | env threads | PPO env steps/s | / Pendulum-v1 |" + extra.replace("ratio", "/ Pendulum-v1"))
+        print("|---|---|---|---|---|" + sep)
         pend = ppo_steps_per_second("Pendulum-v1", "dummy", args.ppo_steps)
         print(f"| Pendulum-v1 | DummyVecEnv | 1 | {pend:,.0f} | 1.00 |", flush=True)
         for env_id in ("LMRobot-R1-v0", "LMRobot-R3-v0"):
             for backend, threads in (("native", 1), ("native", 2), ("dummy", 1)):
                 sps = ppo_steps_per_second(env_id, backend, args.ppo_steps, threads)
-                print(f"| {env_id} | {backend} | {threads} | {sps:,.0f} | {sps / pend:.2f} |", flush=True)
+                print(with_reference(f"| {env_id} | {backend} | {threads} | {sps:,.0f} | {sps / pend:.2f} |", ref, True),
+                      flush=True)
 
 
 def first_step_table(against: str | None, ref_commit: str | None) -> None:
