@@ -195,3 +195,29 @@ def test_sweep_runs_on_a_cluster_by_address(tmp_path):
             except (ProcessLookupError, subprocess.TimeoutExpired):
                 continue
         shutil.rmtree(ray_tmp, ignore_errors=True)
+
+
+def test_progress_reports_to_tune_are_throttled(tmp_path, monkeypatch):
+    """An off-policy rollout ends after every env step: the sweep's progress callback
+    reports to Ray Tune at most once per ``every`` seconds, and at the end of training."""
+    pytest.importorskip("ray")
+    from types import SimpleNamespace
+
+    from ray import tune
+
+    from agents.sweep.runner import tune_report_callback
+
+    sent = []
+    monkeypatch.setattr(tune, "report", sent.append)
+    cb = tune_report_callback(str(tmp_path), every=3600.0)
+    cb.model = SimpleNamespace(ep_info_buffer=[{"r": 1.0}], ep_success_buffer=[1.0, 0.0])
+    for t in range(100):
+        cb.num_timesteps = t
+        cb.on_rollout_end()
+    cb.on_training_end()
+    assert [m["timesteps"] for m in sent] == [0, 99] and sent[0]["rollout_success"] == 0.5
+    often = tune_report_callback(str(tmp_path), every=0.0)
+    often.model, often.num_timesteps = cb.model, 1
+    for _ in range(3):
+        often.on_rollout_end()
+    assert len(sent) == 5

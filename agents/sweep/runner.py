@@ -18,20 +18,35 @@ from agents.sweep.spec import DONE_FILE, SweepSpec, _steps, _variant, run_dir_of
 from agents.sweep.report import write_sweep_report
 
 
-def tune_report_callback(run_dir: str) -> Any:
-    """An SB3 callback that reports learning progress to Ray Tune after every rollout:
-    timesteps, the rollout success rate and mean return, and the success of the run's
-    last evaluation (its ``eval/evaluations.npz``)."""
+REPORT_SECONDS = 5.0     # [s] at most one progress report per this much wall time: an off-policy rollout
+                         # ends after every env step, and each report reads the run's evaluations
+
+
+def tune_report_callback(run_dir: str, every: float = REPORT_SECONDS) -> Any:
+    """An SB3 callback that reports learning progress to Ray Tune at the end of a
+    rollout when ``every`` seconds have passed since its last report, and at the end
+    of training: timesteps, the rollout success rate and mean return, and the success
+    of the run's last evaluation (its ``eval/evaluations.npz``)."""
     from ray import tune
     from stable_baselines3.common.callbacks import BaseCallback
 
     log = os.path.join(run_dir, "eval", "evaluations.npz")
 
     class TuneReport(BaseCallback):
+        last = -float("inf")
+
         def _on_step(self) -> bool:
             return True
 
         def _on_rollout_end(self) -> None:
+            if time.monotonic() - self.last >= every:
+                self._report()
+
+        def _on_training_end(self) -> None:
+            self._report()
+
+        def _report(self) -> None:
+            self.last = time.monotonic()
             metrics = {"timesteps": int(self.num_timesteps)}
             if self.model.ep_info_buffer:
                 metrics["ep_rew_mean"] = float(np.mean([ep["r"] for ep in self.model.ep_info_buffer]))
