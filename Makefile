@@ -21,7 +21,7 @@ demo: install-demo
 	$(PY) -m agents.cli demo --env LMRobot-R3-v0 --gif docs/r3_demo.gif
 
 test: install
-	$(PY) -m pytest -q -n 2 --durations=12
+	$(PY) -m pytest -q -n 2 --dist worksteal --durations=12
 
 test-slow: install
 	$(PY) -m pytest -q -m slow

@@ -7,6 +7,8 @@ import subprocess
 import sys
 import textwrap
 
+import pytest
+
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 CHECK = textwrap.dedent("""
@@ -43,6 +45,7 @@ CHECK = textwrap.dedent("""
 """)
 
 
+@pytest.mark.early
 def test_installed_wheel_runs_the_quick_start_and_the_shipped_agent(tmp_path):
     build = subprocess.run([sys.executable, "-m", "pip", "wheel", ROOT, "--no-deps", "-q", "-w", str(tmp_path / "dist")],
                            capture_output=True, text=True, timeout=600)

@@ -97,6 +97,7 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
+@pytest.mark.early
 def test_sweep_runs_and_resumes(tmp_path, monkeypatch):
     """The tiny sweep trains its trials under Ray (one fails and is reported; a PPO, a
     SAC and, where d3rlpy is installed, an offline BC trial on a recorded dataset
