@@ -162,7 +162,6 @@ class LMRobotEnv(gym.Env):
                 "desired_goal": spaces.Box(-np.inf, np.inf, shape=(k,), dtype=np.float32),
             })
             self._obs_width = self.observation_space["observation"].shape[0]
-        self._n_obstacle_features = n_obst
         if self.obs_format == "goal":
             self.compute_reward = self._goal_reward
 
