@@ -169,14 +169,16 @@ class KernelRows:
         self.released = TR.release_modes(model)
         self.collision_weight = task.weights.collision_weight
 
-    def step(self, A: np.ndarray, active: np.ndarray, rows: slice = slice(None)) -> None:
-        """One env step of the active robots among ``rows`` from their action rows ``A``
-        (float64, checked)."""
-        r = rows
-        TR.step_rows(self.H[r], self.C[r], self.P, self.M, self.mode_control, A[r], self.cmd[r], self.S[r],
-                     self.X[r], active[r], self.mode_index, self.own_brakes, self.goal[r], self.prev[r], self.sliders,
-                     self.speeds, self.T, self.released, self.flat, self.obs[r], self.ag[r], self.dg[r], self.I[r],
-                     self.ok[r])
+    def step(self, A: np.ndarray, active: np.ndarray, rows: slice | None = None) -> None:
+        """One env step of the active robots (among ``rows``: all if None) from their
+        action rows ``A`` (float64, checked)."""
+        per_row = (self.H, self.C, A, self.cmd, self.S, self.X, active, self.goal, self.prev, self.obs, self.ag,
+                   self.dg, self.I, self.ok)
+        if rows is not None:                    # a half of a batch (threads=2); no slicing on the single env's path
+            per_row = tuple(x[rows] for x in per_row)
+        H, C, A, cmd, S, X, active, goal, prev, obs, ag, dg, info, ok = per_row
+        TR.step_rows(H, C, self.P, self.M, self.mode_control, A, cmd, S, X, active, self.mode_index, self.own_brakes,
+                     goal, prev, self.sliders, self.speeds, self.T, self.released, self.flat, obs, ag, dg, info, ok)
 
     def step_env(self, scene: Any, ctl: Any, a: np.ndarray, prev_distance: float) -> None:
         """A single env's step (row 0) of ``ctl`` on ``scene`` from a checked action;

@@ -47,7 +47,7 @@ _MODE_FREE = int(Mode.FREE)
 
 
 @numba.njit(**_JIT)
-def _encode(a, mode_control, mode_index, u_max, tau_max, own_brakes, cmd):
+def encode_command(a, mode_control, mode_index, u_max, tau_max, own_brakes, cmd):
     """The kernel's command of one checked action row: (mode value, u1, u2) in mode
     control, the argmax of the mode scores (the first on ties); (tau1, tau2, base
     brake, platform brake; -1: the controller's own brakes) in torque control."""
@@ -169,7 +169,7 @@ def step_rows(H, C, P, M, mode_control, A, cmd, S, X, active, mode_index, own_br
     Runs without the GIL (two threads can step two halves of a batch)."""
     for i in range(A.shape[0]):
         if active[i]:
-            _encode(A[i], mode_control, mode_index, P[K.P_UMAX], P[K.P_TAU], own_brakes, cmd[i])
+            encode_command(A[i], mode_control, mode_index, P[K.P_UMAX], P[K.P_TAU], own_brakes, cmd[i])
     K.step_batch(H, C, P, M, mode_control, cmd, S, X, active)
     task_rows(C, X, S, goal, prev_distance, sliders, speeds, mode_index, T, mode_control, released, flat, obs, ag, dg,
               info, ok, active)
@@ -263,12 +263,12 @@ def row_info(rows: dict[str, list], rewards: bool = True) -> dict[str, Any]:
 
 def with_obstacles(info: dict[str, Any], collision: Any, clearance: Any, weight: float) -> dict[str, Any]:
     """An obstacle env's info: ``collision`` and ``obstacle_clearance`` after the
-    statistics, the collision term after the reward terms (the info's order)."""
-    out = {}
-    for key, value in info.items():
-        out[key] = value
-        if key == "effort":
-            out["collision"], out["obstacle_clearance"] = collision, clearance
-    if "reward_effort" in info:
+    statistics of :data:`STEP_INFO`, the collision term after the reward terms."""
+    keys = list(info)
+    cut = len(STEP_INFO)
+    out = {k: info[k] for k in keys[:cut]}
+    out["collision"], out["obstacle_clearance"] = collision, clearance
+    out.update((k, info[k]) for k in keys[cut:])
+    if len(keys) > cut:
         out["reward_collision"] = collision_term(weight, collision)
     return out

@@ -226,10 +226,12 @@ class LMRobotEnv(gym.Env):
         """Action vector -> (Mode, u [rad/s]) for control='mode'."""
         if self.control != "mode":
             raise ValueError("decode_action is for control='mode'")
-        a = np.asarray(self._check_action(action))
-        k = len(self.modes)
-        mode = self.modes[int(np.argmax(a[:k]))]
-        return mode, np.clip(a[k:], -1.0, 1.0) * self.params.u_max
+        from lm_envs._task_rows import encode_command      # the step's own encoding (numba: loaded lazily)
+        k = self._rows()
+        cmd = np.zeros(4)
+        encode_command(self._check_action(action), True, k.mode_index, self.params.u_max, self.params.tau_max,
+                       False, cmd)
+        return Mode(int(cmd[0])), cmd[1:3].copy()
 
     def _check_action(self, action: Any) -> np.ndarray:
         """Validated action as float64 (NaN/inf and wrong shapes raise)."""

@@ -60,7 +60,7 @@ def _python_step_env(k, scene, ctl, a, prev_distance):
 
     if scene is not k.scene:
         k.H[0], k.scene = _rows.handles_row(scene), scene
-    TR._encode(np.asarray(a, dtype=np.float64), k.mode_control, k.mode_index, k.P[K.P_UMAX], k.P[K.P_TAU],
+    TR.encode_command(np.asarray(a, dtype=np.float64), k.mode_control, k.mode_index, k.P[K.P_UMAX], k.P[K.P_TAU],
                k.own_brakes, k.cmd[0])
     st = ctl.step_command(tuple(float(v) for v in k.cmd[0]), k.mode_control)
     k.S[0] = 0.0
