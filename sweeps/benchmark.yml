@@ -37,6 +37,14 @@ algorithms:
   - {name: cql-feedback-expert, trainer: offline, offline: {algo: cql, dataset: feedback-expert, steps: 5000}, seeds: [0, 1, 2]}
   - {name: bc-dynamic-expert, trainer: offline, offline: {algo: bc, dataset: dynamic-expert, steps: 5000}, seeds: [0, 1, 2]}
   - {name: iql-dynamic-expert, trainer: offline, offline: {algo: iql, dataset: dynamic-expert, steps: 5000}, seeds: [0, 1, 2]}
+  - {name: td3bc-feedback-medium, trainer: offline, offline: {algo: td3_bc, dataset: feedback-medium, steps: 5000}, seeds: [0, 1, 2]}
+  - {name: cql-feedback-medium, trainer: offline, offline: {algo: cql, dataset: feedback-medium, steps: 5000}, seeds: [0, 1, 2]}
+  - {name: td3bc-dynamic-expert, trainer: offline, offline: {algo: td3_bc, dataset: dynamic-expert, steps: 5000}, seeds: [0, 1, 2]}
+  - {name: cql-dynamic-expert, trainer: offline, offline: {algo: cql, dataset: dynamic-expert, steps: 5000}, seeds: [0, 1, 2]}
+  - {name: bc-dynamic-medium, trainer: offline, offline: {algo: bc, dataset: dynamic-medium, steps: 5000}, seeds: [0, 1, 2]}
+  - {name: iql-dynamic-medium, trainer: offline, offline: {algo: iql, dataset: dynamic-medium, steps: 5000}, seeds: [0, 1, 2]}
+  - {name: td3bc-dynamic-medium, trainer: offline, offline: {algo: td3_bc, dataset: dynamic-medium, steps: 5000}, seeds: [0, 1, 2]}
+  - {name: cql-dynamic-medium, trainer: offline, offline: {algo: cql, dataset: dynamic-medium, steps: 5000}, seeds: [0, 1, 2]}
 seeds: [0, 1, 2, 3, 4]
 train: {eval_freq: 50000, eval_episodes: 20, checkpoint_freq: 100000}
 evaluation: {oracles: [stroke, feedback, dynamic], random: true, tasks: 100, sampled: true}

@@ -70,16 +70,18 @@ def test_trials_are_the_product_in_the_train_ppo_layout(tmp_path):
     spec = load_sweep(os.path.join(ROOT, "sweeps", "benchmark.yml"), out=str(tmp_path))
     trials = trial_configs(spec)
     # 3 robots x (ppo, ppo_bc) x 5 seeds in mode control, 3 robots x ppo x 5 seeds in torque control,
-    # R3 x ppo_unseen x its own 10 seeds; 3 robots x (sac, td3, 6 offline on feedback data) x 3 seeds in
-    # mode control, 3 robots x 2 offline on dynamic-oracle data x 3 seeds in torque control
-    assert len(trials) == 55 + 3 * 8 * 3 + 3 * 2 * 3 and len(spec.seeds) >= 5
+    # R3 x ppo_unseen x its own 10 seeds; 3 robots x (sac, td3, 4 offline algorithms x 2 feedback datasets)
+    # x 3 seeds in mode control, 3 robots x 4 offline algorithms x 2 dynamic-oracle datasets x 3 seeds in
+    # torque control
+    assert len(trials) == 55 + 3 * 10 * 3 + 3 * 8 * 3 and len(spec.seeds) >= 5
     unseen = [t for t in trials if t["algo"] == "ppo_unseen"]
     assert {t["env_id"] for t in unseen} == {"LMRobot-R3-v0"} and [t["seed"] for t in unseen] == list(range(100, 110))
     torque = [t for t in trials if t["env_kwargs"].get("control") == "torque"]
-    assert len(torque) == 15 + 18 and {t["tag"] for t in torque} == {
-        "ppo-control=torque", "bc-dynamic-expert-control=torque", "iql-dynamic-expert-control=torque"}
+    assert len(torque) == 15 + 72 and {t["tag"] for t in torque} == {"ppo-control=torque"} | {
+        f"{a}-dynamic-{d}-control=torque" for a in ("bc", "iql", "td3bc", "cql") for d in ("expert", "medium")}
     offline = [t for t in trials if t["trainer"] == "offline"]
-    assert {t["offline"]["dataset"] for t in offline} == {"feedback-expert", "feedback-medium", "dynamic-expert"}
+    assert {t["offline"]["dataset"] for t in offline} == {
+        "feedback-expert", "feedback-medium", "dynamic-expert", "dynamic-medium"}
     assert run_dir_of(trials[0]) == os.path.join(spec.root, "runs", "LMRobot-R1-v0", "ppo", "seed0")
     grid = load_sweep(_write(tmp_path, """
         name: g
