@@ -246,31 +246,58 @@ class RelativeObservation(gym.ObservationWrapper):
             their spread over a task (~1 m), the decisions an expert takes at 1-2 cm
             (stop, switch segment) are 0.02 standard deviations apart; this channel
             puts them ~0.3 apart.
+        stroke_room: if given [m], also ``fold_room`` and ``edge_room`` =
+            tanh(room / stroke_room): the leaf travel (change of delta along S1,
+            :meth:`RobotModel.delta_change`) left from theta1 to the fold guard and to
+            the edge guard of theta1's side (0 at or past a guard). A stroke that
+            has run into a guard stops with every other input unchanged; this channel
+            says so (R3's mean-action fixed points, ``docs/experiments.md``).
     """
 
-    def __init__(self, env: gym.Env, fine_scale: float | None = None):
+    def __init__(self, env: gym.Env, fine_scale: float | None = None, stroke_room: float | None = None):
         super().__init__(env)
         base = _lm_env(env, "RelativeObservation")
-        if fine_scale is not None and not (isinstance(fine_scale, (int, float)) and math.isfinite(fine_scale)
-                                           and fine_scale > 0):
-            raise ValueError(f"fine_scale must be a length > 0 [m] or None, got {fine_scale!r}")
+        for name, v in (("fine_scale", fine_scale), ("stroke_room", stroke_room)):
+            if v is not None and not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ValueError(f"{name} must be a length > 0 [m] or None, got {v!r}")
         names = obs_fields(base.model.name, base.has_obstacles)
         drop = set(base.sliders) | {s + "_goal" for s in base.sliders}
         kept = tuple(n for n in names if n not in drop)
         self._keep = np.array([names.index(n) for n in kept])
+        self.model = base.model
         self.fine_scale = None if fine_scale is None else float(fine_scale)
+        self.stroke_room = None if stroke_room is None else float(stroke_room)
         self._errors = np.array([names.index(s + "_error") for s in base.sliders])
+        self._i_theta1 = names.index("theta1")
         fine = tuple(s + "_error_fine" for s in base.sliders) if fine_scale is not None else ()
-        self.fields = kept + fine
+        room = ("fold_room", "edge_room") if stroke_room is not None else ()
+        self.fields = kept + fine + room
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(len(self.fields),), dtype=np.float32)
 
     def observation(self, observation: np.ndarray) -> np.ndarray:
         obs = np.asarray(observation, dtype=np.float32)
-        out = obs[..., self._keep]
-        if self.fine_scale is None:
-            return out
-        fine = np.tanh(obs[..., self._errors] / np.float32(self.fine_scale)).astype(np.float32)
-        return np.concatenate([out, fine], axis=-1)
+        parts = [obs[..., self._keep]]
+        if self.fine_scale is not None:
+            parts.append(np.tanh(obs[..., self._errors] / np.float32(self.fine_scale)).astype(np.float32))
+        if self.stroke_room is not None:
+            th1 = np.asarray(obs[..., self._i_theta1], dtype=np.float64)
+            room = np.array([self.rooms(float(t)) for t in th1.reshape(-1)]).reshape(th1.shape + (2,))
+            parts.append(np.tanh(room / self.stroke_room).astype(np.float32))
+        return parts[0] if len(parts) == 1 else np.concatenate(parts, axis=-1)
+
+    def rooms(self, th1: float) -> tuple[float, float]:
+        """(to the fold guard, to the edge guard) [m]: the leaf travel left from theta1
+        to the guards of its side's contact interval, 0 at or past a guard."""
+        m = self.model
+        ahead, behind = m.contact_theta1_intervals()
+        if th1 < 0.5 * math.pi:
+            edge, fold = ahead
+            past_fold, past_edge = th1 >= fold, th1 <= edge
+        else:
+            fold, edge = behind
+            past_fold, past_edge = th1 <= fold, th1 >= edge
+        return (0.0 if past_fold else abs(m.delta_change(th1, fold)),
+                0.0 if past_edge else abs(m.delta_change(th1, edge)))
 
 
 def _is_action_layer(layer: Any) -> bool:

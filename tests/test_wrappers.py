@@ -114,6 +114,40 @@ def test_relative_observation_fine_error_channel():
         RelativeObservation(ContactCommand(gym.make("LMRobot-R3-v0")), fine_scale=0.0)
 
 
+@pytest.mark.parametrize("env_id,u", [("LMRobot-R1-v0", 1.0), ("LMRobot-R1-v0", -1.0), ("LMRobot-R3-v0", 1.0)])
+def test_relative_observation_stroke_room_reaches_zero_at_the_physics_guard(env_id, u):
+    """stroke_room adds tanh(room / scale) to the fold and the edge guard: a stroke driven
+    into a guard ends with that channel at ~0 when the controller reports the guard, the
+    other channel open; the values are the model's leaf travel, and a batch maps row by row."""
+    env = RelativeObservation(ContactCommand(gym.make(env_id)), stroke_room=0.1)
+    assert env.fields[-2:] == ("fold_room", "edge_room")
+    env.reset(seed=3)
+    k = len(env.env.modes)
+    a = -np.ones(k + 1, dtype=np.float32)
+    a[1], a[k] = 1.0, u                               # LOCOMOTION, full contact command
+    seen, obs, raw = np.zeros(2, dtype=bool), [], []
+    for _ in range(150):
+        o, *_, info = env.step(a)
+        seen |= (info["fold_guard"], info["edge_guard"])
+        obs.append(o)
+        raw.append(env.env._obs)
+    assert seen.sum() == 1                            # one guard stopped the stroke
+    hit = int(np.argmax(seen))
+    assert obs[-1][-2 + hit] < np.tanh(0.02 / 0.1) and obs[-1][-1 - hit] > 0.9
+    assert obs[0][-2 + hit] > obs[-1][-2 + hit]
+    m = env.model
+    for t in (0.5, 1.0, 2.0, 2.6):
+        fold, edge = env.rooms(t)
+        lo, hi = m.contact_theta1_intervals()[0 if t < np.pi / 2 else 1]
+        ends = (hi, lo) if t < np.pi / 2 else (lo, hi)
+        assert (fold, edge) == (abs(m.delta_change(t, ends[0])), abs(m.delta_change(t, ends[1])))
+        assert env.rooms(np.pi - t) == pytest.approx((fold, edge))     # symmetric about the fold
+    assert env.rooms(0.1)[1] == 0.0 and env.rooms(0.5 * np.pi)[0] == 0.0
+    np.testing.assert_array_equal(env.observation(np.stack(raw[::30])), np.stack(obs[::30]))
+    with pytest.raises(ValueError, match="stroke_room"):
+        RelativeObservation(ContactCommand(gym.make(env_id)), stroke_room=-1.0)
+
+
 def test_wrappers_reject_bad_input():
     with pytest.raises(ValueError, match="contact_speed"):
         ContactCommand(gym.make("LMRobot-R1-v0"), contact_speed=0.0)
