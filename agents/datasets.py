@@ -31,7 +31,7 @@ import gymnasium as gym
 import numpy as np
 
 from lm_envs.extras import require
-from lm_envs.observation import robot_name
+from lm_envs.observation import has_obstacles, robot_name
 
 QUALITIES = ("expert", "medium", "random")
 # first task seed of each quality: task sets 10, 11, 12 (evaluation uses task sets 0-9)
@@ -44,7 +44,7 @@ OBSTACLE_EPISODE_STEPS = {"R1": 1500, "R2": 1500, "R3": 2000}   # the obstacle i
 def dataset_family(env_id: str) -> str:
     """The dataset family of an env id: its robot, with ``-Obstacles`` for the obstacle ids."""
     env = env_id.split(":")[-1]
-    return robot_name(env) + ("-Obstacles" if "Obstacles" in env else "")
+    return robot_name(env) + ("-Obstacles" if has_obstacles(env) else "")
 
 
 def dataset_id(env_id: str, name: str) -> str:
@@ -172,7 +172,7 @@ def collection_limit(env_id: str) -> int:
     1500 / 1500 / 2000."""
     from agents.config import episode_limit
 
-    if "Obstacles" in env_id:
+    if has_obstacles(env_id):
         return OBSTACLE_EPISODE_STEPS[robot_name(env_id)]
     return episode_limit(env_id)
 

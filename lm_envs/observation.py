@@ -94,6 +94,18 @@ def _registered_robot(env_id: str) -> str | None:
     return robot if robot in ROBOT_NAMES else None
 
 
+def has_obstacles(env_id: str, **env_kwargs: Any) -> bool:
+    """Whether ``gym.make(env_id, **env_kwargs)`` places circles: its ``obstacles``
+    keyword (the registered default, e.g. ``"random"`` of the ``-Obstacles-v0`` ids,
+    or ``env_kwargs``') is not None."""
+    from gymnasium.envs.registration import registry
+
+    spec = registry.get(env_id.split(":")[-1])
+    if spec is None:
+        raise ValueError(f"unknown env id {env_id!r}; import lm_envs to register the LMRobot-* ids")
+    return {**spec.kwargs, **env_kwargs}.get("obstacles") is not None
+
+
 def decode_observation(env_id_or_robot: Any, obs: Any) -> dict[str, Any]:
     """Named fields of a flat or goal-format observation (single or batched).
 

@@ -402,6 +402,45 @@ def test_demo_runs_the_shipped_agent():
         assert f"| {name} | 100 % |" in res.stdout, res.stdout
 
 
+def test_every_shipped_agent_loads_by_name_and_solves_tasks_in_its_control():
+    """One agent per robot and family: its name is its env id (+ "-torque"), it acts in
+    the control it was trained in, and it is a real agent (a random policy solves none
+    of these tasks)."""
+    from agents.evaluation import run_episodes
+    from agents.policies import load_policy, make_agent_env
+    from agents.pretrained import names
+
+    assert {"LMRobot-R1-v0", "LMRobot-R2-v0", "LMRobot-R3-v0", "LMRobot-R1-v0-torque"} <= set(names())
+    for name in names():
+        agent = load_policy(name)
+        control = (agent.meta.get("env_kwargs") or {}).get("control", "mode")
+        assert name == agent.env_id + ("" if control == "mode" else f"-{control}"), name
+        assert len(agent.meta["commit"]) == 40 and agent.meta.get("source")
+        if agent.env_id == "LMRobot-R3-v0":
+            continue                                   # its tasks: test_demo_runs_the_shipped_agent
+        eps = run_episodes(lambda: make_agent_env(agent.env_id, agent), agent, name, 4)
+        assert sum(e.success for e in eps) >= 2, (name, [e.success for e in eps])
+
+
+def test_export_keeps_what_decides_the_actions(tmp_path):
+    """Re-exporting a saved agent keeps every recorded field, among them an offline
+    agent's obs_clip null (the default clip of 10 would change its actions)."""
+    import json
+
+    from agents.policies import load_policy
+
+    src = os.path.join(ROOT, "agents", "pretrained", "LMRobot-R1-v0-torque")
+    out = tmp_path / "copy"
+    res = subprocess.run([sys.executable, os.path.join(ROOT, "scripts", "export_policy.py"), src, str(out)],
+                         capture_output=True, text=True, timeout=300, env=dict(os.environ, PYTHONPATH=ROOT))
+    assert res.returncode == 0, res.stderr[-2000:]
+    a, b = (json.load(open(os.path.join(d, "agent.json"))) for d in (src, out))
+    assert b["obs_clip"] is None and {k: v for k, v in a.items() if k != "policy"} == {
+        k: v for k, v in b.items() if k != "policy"}
+    obs = np.random.default_rng(0).normal(0, 50, (64, 12)).astype(np.float32)   # far outside the data
+    np.testing.assert_array_equal(load_policy(src).predict(obs)[0], load_policy(str(out)).predict(obs)[0])
+
+
 def test_evaluate_pools_clone_seeds_from_a_glob(demos, tmp_path):
     """evaluate.py bc:<glob>: each matching saved clone is one training seed of one
     row, labelled by its algo; a bad spec fails before any episode runs."""

@@ -37,6 +37,23 @@ def test_obstacle_free_env_is_unchanged():
     assert env.unwrapped.get_state().get("obstacles") is None
 
 
+def test_has_obstacles_reads_the_registered_and_the_given_kwargs():
+    from gymnasium.envs.registration import register, registry
+
+    from lm_envs.observation import has_obstacles
+
+    assert not has_obstacles("LMRobot-R1-v0") and has_obstacles("lm_envs:LMRobot-R2-Obstacles-v0")
+    assert has_obstacles("LMRobot-R1-v0", obstacles="random") and not has_obstacles("LMRobot-R3-Obstacles-v0",
+                                                                                      obstacles=None)
+    register(id="TestCircles-v0", entry_point="lm_envs.robots:R2Env", kwargs={"obstacles": "random"})
+    try:                                          # another name, the same env: not the id's spelling decides
+        assert has_obstacles("TestCircles-v0")
+    finally:
+        del registry["TestCircles-v0"]
+    with pytest.raises(ValueError, match="unknown env id"):
+        has_obstacles("LMRobot-R9-v0")
+
+
 @pytest.mark.parametrize("robot", ROBOTS)
 def test_registered_obstacle_ids_sample_seeded_solvable_layouts(robot):
     env = gym.make(f"LMRobot-{robot}-Obstacles-v0")

@@ -5,10 +5,12 @@
 
 Runs the dynamic oracle (time-optimal torque strokes, torque control: the fastest
 policy of the project), the stroke oracle (the paper's kinematic plan, mode control)
-and the shipped agent (PPO trained from scratch; how it was made and how it scores:
-agents/pretrained/README.md) on the same seeded tasks (task set 0). Prints success,
-time-to-goal and its ratio to the dynamic oracle's on the tasks both solve, and
-writes a side-by-side GIF of task 0 with each panel labelled. Nothing is trained.
+and the shipped agent (how each was made and how it scores:
+agents/pretrained/README.md) on the same seeded tasks (task set 0); on an obstacle
+id the geometric oracle (the only one that plans around the circles) is the
+reference instead. Prints success, collision-free episodes, time-to-goal and its
+ratio to the reference's on the tasks both solve, and writes a side-by-side GIF of
+task 0 with each panel labelled. Nothing is trained.
 """
 from __future__ import annotations
 
@@ -23,6 +25,7 @@ from agents.evaluation import run_episodes, summarise
 from agents.policies import load_policy, make_agent_env
 from agents.report import label_frames, side_by_side_gif
 from baselines import make_oracle, oracle_env_kwargs
+from lm_envs.observation import has_obstacles
 
 
 def _ratio(eps, ref) -> float:
@@ -30,6 +33,15 @@ def _ratio(eps, ref) -> float:
     ref_t = {e.seed: e.time for e in ref if e.success}
     both = [(e.time, ref_t[e.seed]) for e in eps if e.success and e.seed in ref_t]
     return float(np.mean([a for a, _ in both]) / np.mean([b for _, b in both])) if both else float("nan")
+
+
+def _references(env_id: str) -> dict:
+    """The oracles the agent is shown against, the reference first: the dynamic and the
+    stroke oracle; on an obstacle id the geometric oracle."""
+    if has_obstacles(env_id):
+        return {"geometric oracle (mode)": (make_oracle(env_id, "geometric"), None, {})}
+    return {"dynamic oracle (torque)": (make_oracle(env_id, "dynamic"), None, oracle_env_kwargs("dynamic")),
+            "stroke oracle (mode)": (make_oracle(env_id, "stroke"), None, {})}
 
 
 def main() -> None:
@@ -46,12 +58,13 @@ def main() -> None:
     except ValueError as err:
         ap.error(f"{err}; pass --agent")
     limit = episode_limit(args.env)
+    steps = agent.meta.get("timesteps")
     print(f"{args.env}: {args.tasks} seeded tasks (task set 0), episode limit {limit} steps; agent {agent.path} "
-          f"({agent.algo}, {agent.meta.get('timesteps', 0):,} training steps)", flush=True)
+          f"({agent.algo}{f', {steps:,} training steps' if steps else ''})", flush=True)
     render = "rgb_array" if args.gif else None
-    runs = {"dynamic oracle (torque)": (make_oracle(args.env, "dynamic"), None, oracle_env_kwargs("dynamic")),
-            "stroke oracle (mode)": (make_oracle(args.env, "stroke"), None, {}),
-            f"shipped agent ({agent.algo}, mode)": (agent, agent, {})}
+    runs = _references(args.env)
+    control = (agent.meta.get("env_kwargs") or {}).get("control", "mode")
+    runs[f"shipped agent ({agent.algo}, {control})"] = (agent, agent, {})
     frames, episodes = {}, {}
     for name, (policy, who, kwargs) in runs.items():
         fr: list = []
@@ -60,13 +73,15 @@ def main() -> None:
                                       policy, name, args.tasks, frames=fr if args.gif else None, progress=True)
         frames[name] = fr
         print(f"  {name}: done", flush=True)
-    ref = episodes["dynamic oracle (torque)"]
-    print("\n| policy | success | time-to-goal [s] | time / dynamic oracle | mode switches | slip events |")
-    print("|---|---|---|---|---|---|")
+    reference = next(iter(runs))
+    ref = episodes[reference]
+    print(f"\n| policy | success | collision-free | time-to-goal [s] | time / {reference} | mode switches | "
+          "slip events |")
+    print("|---|---|---|---|---|---|---|")
     for name, eps in episodes.items():
         s = summarise(eps)
-        print(f"| {name} | {100 * s['success']:.0f} % | {s['time_to_goal']:.1f} | {_ratio(eps, ref):.2f} | "
-              f"{s['switches']:.1f} | {s['slip_events']:.2f} |")
+        print(f"| {name} | {100 * s['success']:.0f} % | {100 * s['collision_free']:.0f} % | "
+              f"{s['time_to_goal']:.1f} | {_ratio(eps, ref):.2f} | {s['switches']:.1f} | {s['slip_events']:.2f} |")
     if args.gif:
         clips = [label_frames(frames[name], name) for name in runs]
         side_by_side_gif(clips, args.gif, stride=3, duration=0.3)

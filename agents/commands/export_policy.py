@@ -19,6 +19,9 @@ import os
 from agents.policies import AGENT_FILE, load_policy, save_policy
 
 
+OWN_FIELDS = ("format", "format_version", "algo", "env", "env_wrapper", "max_episode_steps", "env_kwargs", "policy")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("source", help="a training run directory or a saved agent")
@@ -26,7 +29,9 @@ def main() -> None:
     ap.add_argument("--trusted", action="store_true", help="read SB3 pickles (model.zip, policy.zip) of the source")
     args = ap.parse_args()
     run = load_policy(args.source, trusted=args.trusted)
-    keep = {k: v for k, v in run.meta.items() if k in ("timesteps", "source", "commit", "lm_envs_version")}
+    # every recorded field but those save_policy writes itself: provenance, and what decides
+    # the actions (obs_clip: an offline agent's null must not become the default clip)
+    keep = {k: v for k, v in run.meta.items() if k not in OWN_FIELDS}
     if "timesteps" not in keep and os.path.isfile(os.path.join(args.source, "progress.csv")):
         keep["timesteps"] = _last_steps(os.path.join(args.source, "progress.csv"))
     keep.setdefault("source", args.source)
