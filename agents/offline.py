@@ -44,6 +44,12 @@ class OfflineConfig:
         batch_size: transitions per gradient step.
         hidden: the actor's (and critics') hidden layer sizes.
         interface: learn in the PPO agent interface of the dataset's env id.
+        obs_clip: the saved agent clips its normalised observations to
+            [-obs_clip, obs_clip] (``agent.json``'s ``obs_clip``); None acts exactly
+            as d3rlpy's own ``predict`` (its scaler does not clip). In torque control
+            a slip takes the velocities far outside the expert's data, and there a
+            clip of 10 (SB3 VecNormalize's) raised BC and IQL by 6-18 points
+            (``docs/experiments.md``).
     """
 
     algo: str
@@ -53,8 +59,13 @@ class OfflineConfig:
     batch_size: int = 256
     hidden: tuple[int, ...] = (256, 256)
     interface: bool = True
+    obs_clip: float | None = None
 
     def __post_init__(self) -> None:
+        c = self.obs_clip
+        if c is not None and (isinstance(c, bool) or not isinstance(c, (int, float)) or not math.isfinite(c)
+                              or c <= 0):
+            raise ValueError(f"OfflineConfig.obs_clip must be None (no clip) or a number > 0, got {c!r}")
         if self.algo not in OFFLINE_ALGOS:
             raise ValueError(f"OfflineConfig.algo={self.algo!r} is not valid; choose one of {list(OFFLINE_ALGOS)}")
         for name in ("steps", "batch_size"):
@@ -176,7 +187,8 @@ def train_offline(cfg: OfflineConfig, out_dir: str, log: Any = print) -> dict[st
     err = export_check(algo, actor, rms, t["observations"][: min(2000, len(t["observations"]))])
     meta = save_policy(out_dir, actor, rms, cfg.algo, env_id, wrapper, episode_limit(env_id),
                        env_kwargs=info.get("env_kwargs") or {}, dataset=cfg.dataset_id, offline=asdict(cfg),
-                       transitions=int(len(t["actions"])), obs_clip=None)
+                       transitions=int(len(t["actions"])),
+                       obs_clip=None if cfg.obs_clip is None else float(cfg.obs_clip))
     return {"algo": cfg.algo, "dataset": cfg.dataset_id, "steps": cfg.steps, "wall_time_s": wall,
             "transitions": int(len(t["actions"])), "export_max_error": err, "agent": meta}
 

@@ -45,6 +45,9 @@ algorithms:
   - {name: iql-dynamic-medium, trainer: offline, offline: {algo: iql, dataset: dynamic-medium, steps: 5000}, seeds: [0, 1, 2]}
   - {name: td3bc-dynamic-medium, trainer: offline, offline: {algo: td3_bc, dataset: dynamic-medium, steps: 5000}, seeds: [0, 1, 2]}
   - {name: cql-dynamic-medium, trainer: offline, offline: {algo: cql, dataset: dynamic-medium, steps: 5000}, seeds: [0, 1, 2]}
+  # the same BC and IQL agents with their normalised observations clipped at 10 (OfflineConfig.obs_clip)
+  - {name: bc-dynamic-expert-clip, trainer: offline, offline: {algo: bc, dataset: dynamic-expert, steps: 5000, obs_clip: 10}, seeds: [0, 1, 2]}
+  - {name: iql-dynamic-expert-clip, trainer: offline, offline: {algo: iql, dataset: dynamic-expert, steps: 5000, obs_clip: 10}, seeds: [0, 1, 2]}
 seeds: [0, 1, 2, 3, 4]
 train: {eval_freq: 50000, eval_episodes: 20, checkpoint_freq: 100000}
 evaluation: {oracles: [stroke, feedback, dynamic], random: true, tasks: 100, sampled: true}

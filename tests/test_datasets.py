@@ -135,3 +135,15 @@ def test_offline_agents_train_on_a_dataset_save_as_data_and_evaluate(minari_dir,
     assert len(eps) == 2 and all(np.isfinite(e.distance) for e in eps)
     with pytest.raises(ValueError, match="algo"):
         OfflineConfig(algo="dqn", dataset_id=spec.dataset_id)
+    for bad in (0, -1.0, float("nan"), True, "10"):
+        with pytest.raises(ValueError, match="obs_clip"):
+            OfflineConfig(algo=algo, dataset_id=spec.dataset_id, obs_clip=bad)
+    if algo == "bc":                                # obs_clip goes into the saved agent, and clips there
+        clipped = offline_run_dir(str(tmp_path / "clipped"), cfg)
+        train_offline(OfflineConfig(**{**cfg.__dict__, "obs_clip": 0.5}), clipped, log=None)
+        c = load_policy(clipped)
+        assert c.clip == 0.5 and c.meta["obs_clip"] == 0.5
+        std = np.sqrt(np.asarray(c.obs_rms.var))
+        one, two = ((np.asarray(c.obs_rms.mean) + k * std)[None].astype(np.float32) for k in (1.0, 2.0))
+        assert np.array_equal(c.predict(one)[0], c.predict(two)[0])              # both clipped to +0.5 std
+        assert not np.array_equal(agent.predict(one)[0], agent.predict(two)[0])  # unclipped: they differ

@@ -66,19 +66,23 @@ def test_bad_sweep_files_are_refused_before_anything_runs(tmp_path, body, match)
 
 def test_trials_are_the_product_in_the_train_ppo_layout(tmp_path):
     from agents.sweep import load_sweep, run_dir_of, trial_configs
+    from agents.sweep.spec import offline_config
 
     spec = load_sweep(os.path.join(ROOT, "sweeps", "benchmark.yml"), out=str(tmp_path))
     trials = trial_configs(spec)
     # 3 robots x (ppo, ppo_bc) x 5 seeds in mode control, 3 robots x ppo x 5 seeds in torque control,
     # R3 x ppo_unseen x its own 10 seeds; 3 robots x (sac, td3, 4 offline algorithms x 2 feedback datasets)
     # x 3 seeds in mode control, 3 robots x 4 offline algorithms x 2 dynamic-oracle datasets x 3 seeds in
-    # torque control
-    assert len(trials) == 55 + 3 * 10 * 3 + 3 * 8 * 3 and len(spec.seeds) >= 5
+    # torque control, and 2 of them with clipped observations
+    assert len(trials) == 55 + 3 * 10 * 3 + 3 * 10 * 3 and len(spec.seeds) >= 5
     unseen = [t for t in trials if t["algo"] == "ppo_unseen"]
     assert {t["env_id"] for t in unseen} == {"LMRobot-R3-v0"} and [t["seed"] for t in unseen] == list(range(100, 110))
     torque = [t for t in trials if t["env_kwargs"].get("control") == "torque"]
-    assert len(torque) == 15 + 72 and {t["tag"] for t in torque} == {"ppo-control=torque"} | {
-        f"{a}-dynamic-{d}-control=torque" for a in ("bc", "iql", "td3bc", "cql") for d in ("expert", "medium")}
+    assert len(torque) == 15 + 90 and {t["tag"] for t in torque} == {"ppo-control=torque"} | {
+        f"{a}-dynamic-{d}-control=torque" for a in ("bc", "iql", "td3bc", "cql") for d in ("expert", "medium")} | {
+        f"{a}-dynamic-expert-clip-control=torque" for a in ("bc", "iql")}
+    clipped = [offline_config(t) for t in torque if "clip" in t["tag"]]
+    assert {c.obs_clip for c in clipped} == {10} and {c.algo for c in clipped} == {"bc", "iql"}
     offline = [t for t in trials if t["trainer"] == "offline"]
     assert {t["offline"]["dataset"] for t in offline} == {
         "feedback-expert", "feedback-medium", "dynamic-expert", "dynamic-medium"}

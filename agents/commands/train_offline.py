@@ -23,12 +23,14 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=20_000, help="gradient steps")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--batch-size", type=int, default=256)
+    ap.add_argument("--obs-clip", type=float, default=None,
+                    help="the saved agent clips its normalised observations at +-this (default: no clip, as d3rlpy)")
     ap.add_argument("--raw", action="store_true", help="learn on the raw env interface, not PPO's agent interface")
     ap.add_argument("--out", default="runs/offline", help="root of the saved agents")
     args = ap.parse_args()
     try:
         cfg = OfflineConfig(algo=args.algo, dataset_id=args.dataset, steps=args.steps, seed=args.seed,
-                            batch_size=args.batch_size, interface=not args.raw)
+                            batch_size=args.batch_size, interface=not args.raw, obs_clip=args.obs_clip)
     except ValueError as err:
         ap.error(str(err))
     out = offline_run_dir(args.out, cfg)

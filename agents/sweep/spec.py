@@ -20,7 +20,7 @@ EVAL_KEYS = {"oracles", "random", "tasks", "task_set", "sampled", "max_steps"}
 RESOURCE_KEYS = {"cpu", "gpu"}
 OPTUNA_KEYS = {"num_samples", "space", "metric", "mode"}
 BC_KEYS = {"demos", "dagger", "dagger_episodes", "epochs", "refit_epochs", "expert"}
-OFFLINE_KEYS = {"algo", "dataset", "steps", "batch_size", "hidden"}    # the offline trainer (agents.offline, d3rlpy)
+OFFLINE_KEYS = {"algo", "dataset", "steps", "batch_size", "hidden", "obs_clip"}    # the offline trainer (agents.offline, d3rlpy)
 DONE_FILE = "trial.json"
 
 
