@@ -25,33 +25,60 @@ NOISE_TYPES = ("normal",)      # rl-zoo's noise_type values this project reads (
 
 
 CONTROLS = ("mode", "torque")
+OBS_FORMATS = ("flat", "goal")
 
 
-def hyperparams_key(env_id: str, control: str = "mode") -> str:
-    """The conf-file key of an env id: the id in mode control (rl-zoo's key),
-    ``"<control>/<id>"`` otherwise."""
+def hyperparams_key(env_id: str, control: str = "mode", obs_format: str = "flat") -> str:
+    """The conf-file key of an env id: the id in mode control with flat observations
+    (rl-zoo's key); ``"<control>/"`` before it in another control, ``"goal/"`` for the
+    goal format (e.g. ``"goal/LMRobot-R1-v0"``, SAC + HER)."""
     if control not in CONTROLS:
         raise ValueError(f"control={control!r} is not valid; choose one of {list(CONTROLS)}")
-    key = env_id.split(":")[-1]
-    return key if control == "mode" else f"{control}/{key}"
+    if obs_format not in OBS_FORMATS:
+        raise ValueError(f"obs_format={obs_format!r} is not valid; choose one of {list(OBS_FORMATS)}")
+    prefix = ("" if control == "mode" else f"{control}/") + ("goal/" if obs_format == "goal" else "")
+    return prefix + env_id.split(":")[-1]
 
 
-def load_hyperparams(env_id: str, path: str = DEFAULT_HYPERPARAMS, control: str = "mode") -> dict[str, Any]:
-    """The zoo entry for env_id (and control, see :func:`hyperparams_key`): {'n_envs',
-    'n_timesteps', 'policy', 'normalize', 'env_wrapper', 'callback', 'kwargs': keyword
-    arguments of the file's algorithm (stable_baselines3.PPO, SAC or TD3)}."""
+def replay_buffer_classes() -> dict[str, type]:
+    """The replay buffers a conf file's ``replay_buffer_class`` may name (as rl-zoo
+    writes it): SB3's HerReplayBuffer."""
+    from stable_baselines3 import HerReplayBuffer
+    return {"HerReplayBuffer": HerReplayBuffer}
+
+
+def _replay_buffer(kwargs: dict, where: str) -> None:
+    """Resolve ``replay_buffer_class`` of an algorithm's kwargs by name (allow-list)."""
+    name = kwargs.get("replay_buffer_class")
+    if name is None:
+        return
+    allowed = replay_buffer_classes()
+    if name not in allowed:
+        raise ValueError(f"{where}: replay_buffer_class {name!r} is not valid; choose one of {sorted(allowed)}")
+    kwargs["replay_buffer_class"] = allowed[name]
+    rb = kwargs.get("replay_buffer_kwargs", {})
+    if not isinstance(rb, dict):
+        raise ValueError(f"{where}: replay_buffer_kwargs must be a mapping, got {rb!r}")
+
+
+def load_hyperparams(env_id: str, path: str = DEFAULT_HYPERPARAMS, control: str = "mode",
+                     obs_format: str = "flat") -> dict[str, Any]:
+    """The zoo entry for env_id (and control and obs_format, see :func:`hyperparams_key`):
+    {'n_envs', 'n_timesteps', 'policy', 'normalize', 'env_wrapper', 'callback', 'kwargs':
+    keyword arguments of the file's algorithm (stable_baselines3.PPO, SAC or TD3)}."""
     from lm_envs.extras import require
 
     yaml = require("yaml", "train", "reading hyperparameter files")
     with open(path) as fh:
         table = yaml.safe_load(fh)
-    key = hyperparams_key(env_id, control)
+    key = hyperparams_key(env_id, control, obs_format)
     if key not in table:
         raise ValueError(f"no hyperparameters for {key!r} in {path}; have {sorted(table)}")
     entry = dict(table[key])
     ppo = {k: v for k, v in entry.items() if k not in ZOO_ONLY_KEYS}
     if isinstance(ppo.get("policy_kwargs"), str):
         ppo["policy_kwargs"] = parse_policy_kwargs(ppo["policy_kwargs"], f"{path} [{key}] policy_kwargs")
+    _replay_buffer(ppo, f"{path} [{key}]")
     noise = None
     if entry.get("noise_type") is not None:
         std = entry.get("noise_std", 0.1)

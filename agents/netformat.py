@@ -71,6 +71,43 @@ def _actor_config(actor: Any) -> dict[str, Any]:
     return out
 
 
+def flat_actor(actor: Any) -> tuple[Any, tuple[str, ...]]:
+    """A SAC / TD3 actor on a Dict observation (``MultiInputPolicy``: a
+    ``CombinedExtractor`` of flattened entries, no learned extractor) as the same
+    actor on the entries concatenated in the extractor's key order
+    (:class:`agents.wrappers.FlattenGoal`); returns it and the key order."""
+    from stable_baselines3.common.torch_layers import CombinedExtractor
+
+    ext = actor.features_extractor
+    if not isinstance(ext, CombinedExtractor) or not all(isinstance(m, torch.nn.Flatten) for m in ext.extractors.values()):
+        raise ValueError("flat_actor takes an actor whose CombinedExtractor only flattens each entry (MultiInputPolicy "
+                         "on flat Box entries)")
+    keys = tuple(ext.extractors)
+    n = sum(int(np.prod(actor.observation_space[k].shape)) for k in keys)
+    obs = gym.spaces.Box(-np.inf, np.inf, shape=(n,), dtype=np.float32)
+    p = actor._get_constructor_parameters()
+    extra = {"clip_mean": p["clip_mean"]} if isinstance(actor, SACActor) else {}
+    flat = type(actor)(obs, p["action_space"], list(p["net_arch"]), FlattenExtractor(obs), n,
+                       activation_fn=p["activation_fn"], normalize_images=False, **extra)
+    flat.load_state_dict(actor.state_dict(), strict=True)
+    flat.set_training_mode(False)
+    return flat, keys
+
+
+def flat_rms(obs_rms: dict, space: gym.spaces.Dict, keys: tuple[str, ...]) -> RunningMeanStd:
+    """VecNormalize's per-key statistics as one RunningMeanStd of the concatenation
+    (``keys`` order); an entry VecNormalize does not normalise keeps mean 0, var 1."""
+    parts = []
+    for k in keys:
+        n = int(np.prod(space[k].shape))
+        r = obs_rms.get(k)
+        parts.append((np.zeros(n), np.ones(n) - 1e-8) if r is None else (np.ravel(r.mean), np.ravel(r.var)))
+    out = RunningMeanStd(shape=(sum(len(m) for m, _ in parts),))
+    out.mean, out.var = np.concatenate([m for m, _ in parts]), np.concatenate([v for _, v in parts])
+    out.count = float(max([r.count for r in obs_rms.values()] or [1.0]))
+    return out
+
+
 def save_weights(policy: Any, path: str) -> None:
     """The policy's state dict as a safetensors file."""
     save_file({k: v.detach().cpu().contiguous() for k, v in policy.state_dict().items()}, path)

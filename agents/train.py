@@ -32,6 +32,7 @@ import time
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 
 from lm_envs.extras import require
@@ -50,6 +51,7 @@ from agents.guidance import GuidanceConfig, GuidedPPO, OracleLabeller  # noqa: E
 from agents.vec import make_train_env  # noqa: E402
 from agents.config import (ALGORITHMS, callbacks_from, default_conf_file, episode_limit,  # noqa: E402
                            load_hyperparams, wrapper_fn)
+from agents.netformat import flat_actor, flat_rms  # noqa: E402
 from agents.policies import load_obs_rms, read_agent_json, write_agent_json  # noqa: E402
 
 # the run options that hyperparams.json records and resume restores
@@ -142,6 +144,10 @@ class TrainConfig:
         return self.env_kwargs.get("control", "mode")
 
     @property
+    def obs_format(self) -> str:
+        return self.env_kwargs.get("obs_format", "flat")
+
+    @property
     def run_dir(self) -> str:
         return os.path.join(self.out, self.env_id.split(":")[-1], self.tag, f"seed{self.seed}")
 
@@ -180,9 +186,11 @@ class TrainConfig:
             raise ValueError(f"bc_warmstart={self.bc_warmstart!r} is not a saved agent directory")
         if "max_episode_steps" in self.env_kwargs:
             raise ValueError("give the episode limit as TrainConfig.max_episode_steps, not in env_kwargs")
-        import gymnasium as gym
         gym.make(self.env_id, **self.env_kwargs).close()      # unknown or bad env kwargs raise here
-        load_hyperparams(self.env_id, self.conf_file, self.control)
+        if self.obs_format == "goal" and self.algo == "ppo":
+            raise ValueError("obs_format='goal' trains SAC or TD3 (with HER: the goal/<id> entries of "
+                             "agents/hyperparams/sac.yml, td3.yml); PPO trains on flat observations")
+        load_hyperparams(self.env_id, self.conf_file, self.control, self.obs_format)
 
 
 def parse_overrides(items: list[str]) -> dict[str, Any]:
@@ -274,10 +282,21 @@ def _write_safe_agent(run_dir: str, model: Any, env: Any, cfg: TrainConfig, hp: 
     from agents.policies import write_policy_files
 
     net = model.policy if cfg.algo == "ppo" else model.actor        # what acts: the actor of SAC / TD3
-    rms = env.obs_rms if isinstance(env, VecNormalize) else _identity_rms(net.observation_space.shape)
-    config = write_policy_files(run_dir, net, rms)
-    write_agent_json(run_dir, cfg.algo, cfg.env_id, hp["env_wrapper"], limit, env_kwargs=cfg.env_kwargs,
+    rms = env.obs_rms if isinstance(env, VecNormalize) else None
+    if isinstance(net.observation_space, gym.spaces.Dict):         # HER: the same actor on FlattenGoal's vector
+        space = net.observation_space
+        net, keys = flat_actor(net)
+        rms = flat_rms(rms or {}, space, keys)
+    config = write_policy_files(run_dir, net, rms if rms is not None else _identity_rms(net.observation_space.shape))
+    write_agent_json(run_dir, cfg.algo, cfg.env_id, saved_wrapper(hp, cfg), limit, env_kwargs=cfg.env_kwargs,
                      policy=config, timesteps=int(model.num_timesteps))
+
+
+def saved_wrapper(hp: dict, cfg: TrainConfig) -> list:
+    """The env_wrapper a run's saved agent acts through: the conf file's, and for the
+    goal format FlattenGoal last (the saved actor reads the flattened Dict)."""
+    goal = cfg.env_kwargs.get("obs_format", "flat") == "goal"
+    return list(hp["env_wrapper"]) + (["agents.wrappers.FlattenGoal"] if goal else [])
 
 
 def _identity_rms(shape: tuple) -> Any:
@@ -325,7 +344,8 @@ def _make_envs(cfg: TrainConfig, hp: dict, limit: int) -> tuple[Any, Any]:
     env_kwargs = {**cfg.env_kwargs, "max_episode_steps": limit}
     wrap = wrapper_fn(hp["env_wrapper"]) if hp["env_wrapper"] else None
     n_envs = cfg.n_envs or hp["n_envs"]
-    if cfg.env_backend == "native":      # (VecNormalize's sync needs both wrapped alike)
+    # the native batch holds flat observations: the goal format (HER) steps DummyVecEnv
+    if cfg.env_backend == "native" and cfg.obs_format == "flat":   # (VecNormalize's sync needs both wrapped alike)
         env, eval_env = (make_train_env(cfg.env_id, n, seed, hp, env_kwargs=cfg.env_kwargs, max_episode_steps=limit,
                                         normalize=False, threads=threads)
                          for n, seed, threads in ((n_envs, cfg.seed, cfg.env_threads), (1, 10_000 + cfg.seed, 1)))
@@ -432,14 +452,14 @@ def train(cfg: TrainConfig, callbacks: list[BaseCallback] | None = None) -> Trai
     if cfg.resume:
         cfg = _restore_options(cfg)
     torch.set_num_threads(1)   # PPO with small MLPs: one thread per process is fastest
-    hp = load_hyperparams(cfg.env_id, cfg.conf_file, cfg.control)
+    hp = load_hyperparams(cfg.env_id, cfg.conf_file, cfg.control, cfg.obs_format)
     hp["kwargs"].update(cfg.overrides)
     n_envs = cfg.n_envs or hp["n_envs"]
     timesteps = cfg.timesteps or hp["n_timesteps"]
     limit = cfg.max_episode_steps or episode_limit(cfg.env_id)
     run_dir = cfg.run_dir
     os.makedirs(run_dir, exist_ok=True)
-    write_agent_json(run_dir, cfg.algo, cfg.env_id, hp["env_wrapper"], limit, env_kwargs=cfg.env_kwargs)
+    write_agent_json(run_dir, cfg.algo, cfg.env_id, saved_wrapper(hp, cfg), limit, env_kwargs=cfg.env_kwargs)
     if not cfg.resume:
         with open(os.path.join(run_dir, "hyperparams.json"), "w") as fh:
             json.dump({cfg.algo: hp["kwargs"], "algo": cfg.algo, "n_envs": n_envs, "conf_file": cfg.conf_file,

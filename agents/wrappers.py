@@ -54,25 +54,32 @@ import numpy as np
 from gymnasium import spaces
 
 from lm_envs.actions import clearance_rate, encode_mode_action
-from lm_envs.observation import obs_fields
+from lm_envs.observation import obs_fields, state_fields
 from lm_envs.robot import Mode
 
 
 
-def _lm_env(env: gym.Env, who: str, reads_flat_obs: bool = False):
-    """The LMRobot env under ``env`` (mode control, flat observation); with
-    ``reads_flat_obs`` also check that no observation wrapper sits in between."""
+def _lm_env(env: gym.Env, who: str, reads_flat_obs: bool = False, goal_ok: bool = False):
+    """The LMRobot env under ``env`` (mode control, flat observation, or with ``goal_ok``
+    also the goal format); with ``reads_flat_obs`` also check that no observation
+    wrapper sits in between."""
     base = env.unwrapped
     model = getattr(base, "model", None)
     if model is None or not hasattr(base, "modes"):
         raise ValueError(f"{who} wraps an LMRobot env, got {type(base).__name__}")
-    if getattr(base, "control", None) != "mode" or getattr(base, "obs_format", None) != "flat":
-        raise ValueError(f"{who} needs control='mode' and obs_format='flat', got control="
+    formats = ("flat", "goal") if goal_ok else ("flat",)
+    if getattr(base, "control", None) != "mode" or getattr(base, "obs_format", None) not in formats:
+        raise ValueError(f"{who} needs control='mode' and obs_format in {list(formats)}, got control="
                          f"{getattr(base, 'control', None)!r}, obs_format={getattr(base, 'obs_format', None)!r}")
-    if reads_flat_obs and env.observation_space.shape != base.observation_space.shape:
-        raise ValueError(f"{who} reads the env's flat observation: list it before (inside) "
+    if reads_flat_obs and env.observation_space != base.observation_space:
+        raise ValueError(f"{who} reads the env's own observation: list it before (inside) "
                          "any observation wrapper such as RelativeObservation")
     return base
+
+
+def _state_part(obs: Any) -> np.ndarray:
+    """The state fields of a flat observation, or of a goal-format one's ``observation``."""
+    return np.asarray(obs["observation"] if isinstance(obs, dict) else obs, dtype=np.float64)
 
 
 class ContactCommand(gym.Wrapper):
@@ -90,7 +97,7 @@ class ContactCommand(gym.Wrapper):
 
     def __init__(self, env: gym.Env, contact_speed: float = 0.5, hysteresis: float = 0.5):
         super().__init__(env)
-        base = _lm_env(env, "ContactCommand", reads_flat_obs=True)
+        base = _lm_env(env, "ContactCommand", reads_flat_obs=True, goal_ok=True)
         if not (isinstance(contact_speed, (int, float)) and math.isfinite(contact_speed) and contact_speed > 0):
             raise ValueError(f"contact_speed must be a finite speed > 0 [m/s], got {contact_speed!r}")
         if not (isinstance(hysteresis, (int, float)) and 0.0 <= hysteresis < 2.0):
@@ -99,7 +106,8 @@ class ContactCommand(gym.Wrapper):
         self.modes = tuple(base.modes)
         self.contact_speed = float(contact_speed)
         self.hysteresis = float(hysteresis)
-        names = obs_fields(self.model.name, base.has_obstacles)
+        fields = state_fields if base.obs_format == "goal" else obs_fields   # the goal format: its observation part
+        names = fields(self.model.name, base.has_obstacles)
         self._i_theta1 = names.index("theta1")
         self._i_theta2 = names.index("theta2")
         self.action_space = spaces.Box(-1.0, 1.0, shape=(len(self.modes) + 1,), dtype=np.float32)
@@ -125,13 +133,13 @@ class ContactCommand(gym.Wrapper):
         return int(np.argmax([obs[i] for i in self._i_mode]))
 
     def env_action(self, obs: Any, action: Any) -> np.ndarray:
-        """The env action for agent ``action`` taken at flat observation ``obs``."""
+        """The env action for agent ``action`` taken at the env's observation ``obs``."""
         a = np.asarray(action, dtype=np.float64).reshape(-1)
         k = len(self.modes)
         if a.shape != (k + 1,) or not np.all(np.isfinite(a)):
             raise ValueError(f"action must be {k + 1} finite numbers (mode scores {[m.name for m in self.modes]}, "
                              f"then u), got {action!r}")
-        o = np.asarray(obs, dtype=np.float64)
+        o = _state_part(obs)
         cur = self._current_mode(o)
         best = int(np.argmax(a[:k]))
         if best != cur and a[best] < a[cur] + self.hysteresis:
@@ -159,7 +167,7 @@ class ContactCommand(gym.Wrapper):
         if mode == Mode.FREE:
             out[k] = e[k]
         else:
-            th1 = float(np.asarray(obs, dtype=np.float64)[self._i_theta1])
+            th1 = float(_state_part(obs)[self._i_theta1])
             out[k] = np.clip(e[k] * self._u_max * self.model.leaf_rate(th1) / self.contact_speed, -1.0, 1.0)
         return out
 
@@ -300,6 +308,28 @@ class RelativeObservation(gym.ObservationWrapper):
                 0.0 if past_edge else abs(m.delta_change(th1, edge)))
 
 
+class FlattenGoal(gym.ObservationWrapper):
+    """A goal-format observation as one flat vector: its entries concatenated in the
+    order of the Dict space's keys (``achieved_goal``, ``desired_goal``,
+    ``observation``), the order in which SB3's ``CombinedExtractor`` feeds a
+    ``MultiInputPolicy``. A saved agent of an HER run (SAC / TD3 on
+    ``obs_format="goal"``) lists it last: its actor is stored as the equivalent MLP on
+    this vector, so it loads and evaluates like every flat agent."""
+
+    def __init__(self, env: gym.Env):
+        super().__init__(env)
+        space = env.observation_space
+        if not isinstance(space, spaces.Dict) or not all(isinstance(s, spaces.Box) and len(s.shape) == 1
+                                                         for s in space.spaces.values()):
+            raise ValueError(f"FlattenGoal needs a Dict of flat Box observations (obs_format='goal'), got {space}")
+        self.keys = tuple(space.spaces)
+        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(sum(s.shape[0] for s in space.spaces.values()),),
+                                            dtype=np.float32)
+
+    def observation(self, observation: Any) -> np.ndarray:
+        return np.concatenate([np.asarray(observation[k], dtype=np.float32) for k in self.keys], axis=-1)
+
+
 def _is_action_layer(layer: Any) -> bool:
     """A wrapper that maps the agent's action at its inner observation (``env_action``,
     ``agent_action(obs, inner_action)``): ContactCommand, MirrorSymmetry."""
@@ -379,7 +409,8 @@ class AgentInterface:
 def wrapper_classes() -> dict[str, type]:
     """The env wrappers an env_wrapper list (conf file, agent.json) may name: this
     project's agent interface, nothing else (a name is never imported)."""
-    return {f"agents.wrappers.{c.__name__}": c for c in (ContactCommand, MirrorSymmetry, RelativeObservation)}
+    return {f"agents.wrappers.{c.__name__}": c for c in (ContactCommand, MirrorSymmetry, RelativeObservation,
+                                                         FlattenGoal)}
 
 
 def wrapper_fn(spec: list) -> Any:

@@ -12,6 +12,10 @@ envs:
   - {id: LMRobot-R1-v0, kwargs: {control: torque}}
   - {id: LMRobot-R2-v0, kwargs: {control: torque}}
   - {id: LMRobot-R3-v0, kwargs: {control: torque}}
+  # the goal format (observation, achieved_goal, desired_goal): HER's algorithms only
+  - {id: LMRobot-R1-v0, kwargs: {obs_format: goal}}
+  - {id: LMRobot-R2-v0, kwargs: {obs_format: goal}}
+  - {id: LMRobot-R3-v0, kwargs: {obs_format: goal}}
 algorithms:
   # PPO from scratch in the agent interface of ppo.yml (the README's rows)
   - {name: ppo, trainer: ppo, controls: [mode],
@@ -27,6 +31,9 @@ algorithms:
   # SB3 off-policy in mode control (agents/hyperparams/sac.yml, td3.yml)
   - {name: sac, trainer: sac, controls: [mode], timesteps: 300000, seeds: [0, 1, 2]}
   - {name: td3, trainer: td3, controls: [mode], timesteps: 300000, seeds: [0, 1, 2]}
+  # the same with hindsight relabelling on the goal format (the goal/<id> entries of sac.yml, td3.yml)
+  - {name: sac_her, trainer: sac, controls: [mode], obs_formats: [goal], timesteps: 300000, seeds: [0, 1, 2]}
+  - {name: td3_her, trainer: td3, controls: [mode], obs_formats: [goal], timesteps: 300000, seeds: [0, 1, 2]}
   # offline RL with d3rlpy on the teachers' datasets (build them first: lm-envs collect --all);
   # each acts in its dataset's control: feedback (mode), dynamic (torque)
   - {name: bc-feedback-expert, trainer: offline, offline: {algo: bc, dataset: feedback-expert, steps: 5000}, seeds: [0, 1, 2]}

@@ -612,6 +612,56 @@ def test_off_policy_runs_save_their_actor_as_data_and_evaluate(tmp_path, algo):
         TrainConfig(algo=algo, guidance={"oracle": "feedback"}).check()
 
 
+@pytest.mark.parametrize("algo", ["sac", pytest.param("td3", marks=pytest.mark.slow)])
+def test_her_runs_on_the_goal_format_save_a_flat_agent_that_acts_as_the_model(tmp_path, algo):
+    """SAC / TD3 + HER (the goal/<id> conf entries) train on obs_format="goal"; the saved
+    agent acts through ContactCommand and FlattenGoal with the actor stored as a flat MLP,
+    and its action on a flattened Dict observation is the model's on the Dict."""
+    from stable_baselines3 import HerReplayBuffer
+
+    from agents.policies import load_policy, make_agent_env
+    from agents.train import TrainConfig, train
+
+    cfg = TrainConfig(env_id="LMRobot-R1-v0", algo=algo, env_kwargs={"obs_format": "goal"}, timesteps=400, n_envs=2,
+                      out=str(tmp_path), eval_freq=100_000, max_episode_steps=50, progress_bar=False,
+                      overrides={"learning_starts": 100, "gradient_steps": 1, "buffer_size": 2000})
+    res = train(cfg)
+    assert isinstance(res.model.replay_buffer, HerReplayBuffer)
+    agent = load_policy(res.run_dir)
+    assert agent.env_wrapper[-1] == "agents.wrappers.FlattenGoal" and agent.meta["env_kwargs"]["obs_format"] == "goal"
+    venv = res.model.get_env()
+    venv.training = False                               # the saved statistics, not updated by this reset
+    venv.reset()
+    raw = {k: v[0] for k, v in venv.get_original_obs().items()}
+    dict_obs = venv.normalize_obs({k: v[None] for k, v in raw.items()})
+    want = res.model.predict(dict_obs, deterministic=True)[0][0]
+    env = make_agent_env("LMRobot-R1-v0", agent)
+    np.testing.assert_allclose(agent.predict(env.observation(raw))[0], want, atol=1e-5)
+    obs, _ = env.reset(seed=0)
+    assert env.observation_space.contains(obs) and obs.shape == agent.policy.observation_space.shape
+    with pytest.raises(ValueError, match="SAC or TD3"):
+        TrainConfig(env_id="LMRobot-R1-v0", env_kwargs={"obs_format": "goal"}).check()
+
+
+def test_contact_command_acts_alike_on_the_flat_and_the_goal_format():
+    """ContactCommand reads theta1 and the mode from a goal observation's state part: the
+    same actions give the same states in both formats; FlattenGoal refuses a flat env."""
+    from agents.wrappers import ContactCommand, FlattenGoal
+
+    flat, goal = (ContactCommand(gym.make("LMRobot-R3-v0", obs_format=f)) for f in ("flat", "goal"))
+    a, _ = flat.reset(seed=4)
+    b, _ = goal.reset(seed=4)
+    rng = np.random.default_rng(0)
+    n = len(b["observation"])
+    for _ in range(60):
+        act = rng.uniform(-1, 1, flat.action_space.shape).astype(np.float32)
+        a, *_ = flat.step(act)
+        b, *_ = goal.step(act)
+        np.testing.assert_array_equal(a[:n], b["observation"])
+    with pytest.raises(ValueError, match="Dict"):
+        FlattenGoal(flat)
+
+
 def test_cached_episodes_equal_a_new_run_and_rerun_when_the_key_changes(tmp_path):
     """The evaluation cache gives back exactly the episodes it stored, runs again for
     another key (another policy file time, another task count) and is off without a folder."""

@@ -55,6 +55,12 @@ def _write(tmp_path, text, name="s.yml"):
      "feedback-expert, epochs: 3}}]\nseeds: [0]\n", "unknown key"),
     ("name: x\nenvs: [LMRobot-R1-v0]\nalgorithms: [{name: a, trainer: sac, offline: {algo: bc}}]\nseeds: [0]\n",
      "offline trainer only"),
+    ("name: x\nenvs: [{id: LMRobot-R1-v0, kwargs: {obs_format: image}}]\nalgorithms: [sac]\nseeds: [0]\n",
+     "obs_format='image'"),
+    ("name: x\nenvs: [LMRobot-R1-v0]\nalgorithms: [{name: a, trainer: ppo, obs_formats: [goal]}]\nseeds: [0]\n",
+     "sac and td3 trainers"),
+    ("name: x\nenvs: [LMRobot-R1-v0]\nalgorithms: [{name: a, trainer: offline, obs_formats: [goal], offline: {algo: "
+     "bc, dataset: feedback-expert}}]\nseeds: [0]\n", "sac and td3 trainers"),
 ])
 def test_bad_sweep_files_are_refused_before_anything_runs(tmp_path, body, match):
     from agents.sweep import load_sweep
@@ -73,8 +79,11 @@ def test_trials_are_the_product_in_the_train_ppo_layout(tmp_path):
     # 3 robots x (ppo, ppo_bc) x 5 seeds in mode control, 3 robots x ppo x 5 seeds in torque control,
     # R3 x ppo_unseen x its own 10 seeds; 3 robots x (sac, td3, 4 offline algorithms x 2 feedback datasets)
     # x 3 seeds in mode control, 3 robots x 4 offline algorithms x 2 dynamic-oracle datasets x 3 seeds in
-    # torque control, and 2 of them with clipped observations
-    assert len(trials) == 55 + 3 * 10 * 3 + 3 * 10 * 3 and len(spec.seeds) >= 5
+    # torque control, and 2 of them with clipped observations; 3 robots x (sac_her, td3_her) x 3 seeds on the
+    # goal format, which no other algorithm trains on
+    assert len(trials) == 55 + 3 * 10 * 3 + 3 * 10 * 3 + 3 * 2 * 3 and len(spec.seeds) >= 5
+    goal = [t for t in trials if t["env_kwargs"].get("obs_format") == "goal"]
+    assert {t["algo"] for t in goal} == {"sac_her", "td3_her"} and len(goal) == 18
     unseen = [t for t in trials if t["algo"] == "ppo_unseen"]
     assert {t["env_id"] for t in unseen} == {"LMRobot-R3-v0"} and [t["seed"] for t in unseen] == list(range(100, 110))
     torque = [t for t in trials if t["env_kwargs"].get("control") == "torque"]

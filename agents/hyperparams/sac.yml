@@ -36,3 +36,26 @@ LMRobot-R3-v0:
     - agents.wrappers.MirrorSymmetry
     - agents.wrappers.RelativeObservation: {fine_scale: 0.05}
   n_timesteps: !!float 1e6
+
+# The goal format with hindsight relabelling (env kwarg obs_format="goal"; key
+# "goal/<env id>"): the observation is the Dict of observation, achieved_goal and
+# desired_goal, HER relabels stored transitions with goals reached later in their
+# episode and the env's compute_reward (-distance). ContactCommand only: mirroring
+# and relative errors would change the goals HER relabels; no goal curriculum: HER's
+# relabelled goals take its place. The saved agent reads the
+# Dict flattened (agents.wrappers.FlattenGoal, appended by agents.train).
+goal/LMRobot-R1-v0: &goal
+  <<: *defaults
+  env_wrapper:
+    - agents.wrappers.ContactCommand: {contact_speed: 0.5, hysteresis: 0.5}
+  callback: []
+  policy: 'MultiInputPolicy'
+  replay_buffer_class: HerReplayBuffer
+  replay_buffer_kwargs: {n_sampled_goal: 4, goal_selection_strategy: future}
+
+goal/LMRobot-R2-v0:
+  <<: *goal
+
+goal/LMRobot-R3-v0:
+  <<: *goal
+  n_timesteps: !!float 1e6

@@ -12,6 +12,7 @@ A sweep file (YAML)::
       - {name: ppo_bc, trainer: ppo_bc, timesteps: 200000, hyperparams: {learning_rate: 1.0e-4},
          bc: {demos: 200, dagger: 4}, warmstart_std: 0.3}        # cloning trainers: mode control only
       - {name: sac, trainer: sac, timesteps: 300000}             # agents/hyperparams/sac.yml
+      - {name: sac_her, trainer: sac, obs_formats: [goal]}       # HER on envs with kwargs {obs_format: goal}
       - {name: iql-expert, trainer: offline,                     # d3rlpy (agents.offline) on the env's
          offline: {algo: iql, dataset: feedback-expert, steps: 20000}}   # dataset lm_envs/<robot>/<dataset>-v0,
                                                                  # in the dataset's control

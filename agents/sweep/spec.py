@@ -14,7 +14,7 @@ TRAINERS = ("ppo", "ppo_bc", "bc", "sac", "td3", "offline")
 OFF_POLICY = ("sac", "td3")     # trainers of agents.train's off-policy algorithms (conf file agents/hyperparams/<trainer>.yml)
 TOP_KEYS = {"name", "out", "envs", "algorithms", "seeds", "train", "search", "evaluation", "resources"}
 ALGO_KEYS = {"name", "trainer", "timesteps", "hyperparams", "bc", "warmstart_std", "critic_warmup", "no_curriculum",
-             "controls", "guidance", "seeds", "envs", "offline"}
+             "controls", "guidance", "seeds", "envs", "offline", "obs_formats"}
 CLONING = ("ppo_bc", "bc")      # trainers that clone the (mode-control) feedback oracle
 EVAL_KEYS = {"oracles", "random", "tasks", "task_set", "sampled", "max_steps"}
 RESOURCE_KEYS = {"cpu", "gpu"}
@@ -139,10 +139,13 @@ def _read_envs(raw_envs: list, path: str) -> list[dict]:
         if not isinstance(e.get("kwargs") or {}, dict):
             raise ValueError(f"{path}: envs entry {e['id']}: kwargs must be a mapping, got {e['kwargs']!r}")
         kwargs = dict(e.get("kwargs") or {})
-        from agents.config import CONTROLS
+        from agents.config import CONTROLS, OBS_FORMATS
         if kwargs.get("control", "mode") not in CONTROLS:
             raise ValueError(f"{path}: envs entry {e['id']}: control={kwargs['control']!r} is not valid; choose one "
                              f"of {list(CONTROLS)}")
+        if kwargs.get("obs_format", "flat") not in OBS_FORMATS:
+            raise ValueError(f"{path}: envs entry {e['id']}: obs_format={kwargs['obs_format']!r} is not valid; "
+                             f"choose one of {list(OBS_FORMATS)}")
         envs.append({"id": str(e["id"]), "kwargs": kwargs})
     return envs
 
@@ -172,6 +175,11 @@ def _read_algorithms(raw_algos: list, envs: list[dict], path: str) -> list[dict]
         bad = [c for c in a["controls"] if c not in CONTROLS]
         if bad:
             raise ValueError(f"{path}: {a['name']}: controls {bad} are not valid; choose from {list(CONTROLS)}")
+        a["obs_formats"] = list(a.get("obs_formats") or ["flat"])
+        if not set(a["obs_formats"]) <= {"flat", "goal"} or ("goal" in a["obs_formats"]
+                                                             and a["trainer"] not in ("sac", "td3")):
+            raise ValueError(f"{path}: {a['name']}: obs_formats {a['obs_formats']} are not valid: 'flat', and 'goal' "
+                             f"for the sac and td3 trainers (HER)")
         if not isinstance(a.get("hyperparams") or {}, dict):
             raise ValueError(f"{path}: {a['name']}: hyperparams must be a mapping of the algorithm's arguments")
         if a.get("guidance") is not None:
@@ -293,7 +301,8 @@ def trial_configs(spec: SweepSpec) -> list[dict]:
     out = []
     for env, algo, point, seed in itertools.product(spec.envs, spec.algorithms, _grid_points(spec),
                                                     sorted({s for a in spec.algorithms for s in (a.get("seeds") or spec.seeds)})):
-        if env["kwargs"].get("control", "mode") not in algo["controls"]:
+        if env["kwargs"].get("control", "mode") not in algo["controls"] or \
+                env["kwargs"].get("obs_format", "flat") not in algo["obs_formats"]:
             continue
         if seed not in (algo.get("seeds") or spec.seeds) or (algo.get("envs") and env["id"] not in algo["envs"]):
             continue
