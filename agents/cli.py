@@ -51,9 +51,12 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     name, rest = args[0], args[1:]
     if name == "agents":
+        from agents.policies import read_agent_json
         from agents.pretrained import names, path
         for n in names():
-            print(f"{n}\t{path(n)}")
+            meta = read_agent_json(path(n))
+            control = (meta.get("env_kwargs") or {}).get("control", "mode")
+            print(f"{n}\t{meta['algo']}, {control} control\t{path(n)}")
         return 0
     if name not in COMMANDS:
         print(f"lm-envs: unknown command {name!r}\n\n{_usage()}", file=sys.stderr)
