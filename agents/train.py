@@ -295,8 +295,7 @@ def _write_safe_agent(run_dir: str, model: Any, env: Any, cfg: TrainConfig, hp: 
 def saved_wrapper(hp: dict, cfg: TrainConfig) -> list:
     """The env_wrapper a run's saved agent acts through: the conf file's, and for the
     goal format FlattenGoal last (the saved actor reads the flattened Dict)."""
-    goal = cfg.env_kwargs.get("obs_format", "flat") == "goal"
-    return list(hp["env_wrapper"]) + (["agents.wrappers.FlattenGoal"] if goal else [])
+    return list(hp["env_wrapper"]) + (["agents.wrappers.FlattenGoal"] if cfg.obs_format == "goal" else [])
 
 
 def _identity_rms(shape: tuple) -> Any:
