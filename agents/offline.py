@@ -48,7 +48,7 @@ class OfflineConfig:
             [-obs_clip, obs_clip] (``agent.json``'s ``obs_clip``); None acts exactly
             as d3rlpy's own ``predict`` (its scaler does not clip). In torque control
             a slip takes the velocities far outside the expert's data, and there a
-            clip of 10 (SB3 VecNormalize's) raised BC and IQL by 6-18 points
+            clip of 10 (SB3 VecNormalize's) raised BC and IQL by 5-18 points
             (``docs/experiments.md``).
     """
 
