@@ -42,11 +42,15 @@ LMRobot-R2-v0:
 LMRobot-R3-v0: &r3
   <<: *defaults
   # R3's expert decides at 1-2 cm of error (stop, switch LOCOMOTION <-> MANIPULATION);
-  # the fine error channel tanh(error / 5 cm) resolves that scale (agents/wrappers.py)
+  # the fine error channel tanh(error / 5 cm) resolves that scale, and the stroke-room
+  # channels tanh(room / 10 cm) of the leaf travel left to the fold and edge guards
+  # tell a stroke's end apart (agents/wrappers.py): without them the mean action of
+  # 3 of 10 unseen seeds stopped at a stroke's end (78-88 %); with them 91-100 %
+  # (docs/decisions/018, docs/experiments.md)
   env_wrapper:
     - agents.wrappers.ContactCommand: {contact_speed: 0.5, hysteresis: 0.5}
     - agents.wrappers.MirrorSymmetry
-    - agents.wrappers.RelativeObservation: {fine_scale: 0.05}
+    - agents.wrappers.RelativeObservation: {fine_scale: 0.05, stroke_room: 0.1}
   # an entropy bonus keeps the first stage's exploration alive: without it about one
   # seed in three found no success on the 0.5 m goals for ~1M steps (its action std
   # shrinking meanwhile) and ended at 33-38 % (docs/experiments.md)
@@ -63,7 +67,12 @@ LMRobot-R2-Obstacles-v0:
 
 LMRobot-R3-Obstacles-v0:
   <<: *r3
-  ent_coef: 0.0   # the recipe of the README's obstacle rows
+  # the recipe of the README's obstacle rows (no entropy bonus, no stroke room)
+  env_wrapper:
+    - agents.wrappers.ContactCommand: {contact_speed: 0.5, hysteresis: 0.5}
+    - agents.wrappers.MirrorSymmetry
+    - agents.wrappers.RelativeObservation: {fine_scale: 0.05}
+  ent_coef: 0.0
 
 # Torque control (env kwarg control="torque": the raw, non-decoupled problem; key
 # "<control>/<env id>", read by agents.config.load_hyperparams(env_id, control=...),
