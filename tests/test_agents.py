@@ -402,6 +402,20 @@ def test_demo_runs_the_shipped_agent():
         assert f"| {name} | 100 % |" in res.stdout, res.stdout
 
 
+def test_demo_names_a_copied_agent_an_agent(tmp_path):
+    """The demo's label says "shipped agent" only for a directory of agents/pretrained:
+    a copy of one elsewhere (a user's own run) is labelled "agent"."""
+    import shutil
+
+    from agents.commands.demo import _agent_kind
+
+    shipped = os.path.join(ROOT, "agents", "pretrained", "LMRobot-R1-v0")
+    copy = shutil.copytree(shipped, tmp_path / "LMRobot-R1-v0")
+    assert _agent_kind(shipped) == "shipped agent"
+    assert _agent_kind(str(copy)) == "agent"
+    assert _agent_kind(os.path.join(ROOT, "agents", "pretrained", "..", "pretrained", "LMRobot-R1-v0")) == "shipped agent"
+
+
 def test_every_shipped_agent_loads_by_name_and_solves_tasks_in_its_control():
     """One agent per robot and family: its name is its env id (+ "-torque"), it acts in
     the control it was trained in, and it is a real agent (a random policy solves none

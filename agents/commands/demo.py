@@ -15,11 +15,13 @@ task 0 with each panel labelled. Nothing is trained.
 from __future__ import annotations
 
 import argparse
+import os
 import time
 
 import numpy as np
 
 import lm_envs  # noqa: F401
+from agents import pretrained
 from agents.config import episode_limit
 from agents.evaluation import run_episodes, summarise
 from agents.policies import load_policy, make_agent_env
@@ -33,6 +35,12 @@ def _ratio(eps, ref) -> float:
     ref_t = {e.seed: e.time for e in ref if e.success}
     both = [(e.time, ref_t[e.seed]) for e in eps if e.success and e.seed in ref_t]
     return float(np.mean([a for a, _ in both]) / np.mean([b for _, b in both])) if both else float("nan")
+
+
+def _agent_kind(path: str) -> str:
+    """"shipped agent" for a directory of agents/pretrained, "agent" for any other."""
+    shipped = os.path.realpath(pretrained.HERE)
+    return "shipped agent" if os.path.dirname(os.path.realpath(path)) == shipped else "agent"
 
 
 def _references(env_id: str) -> dict:
@@ -64,7 +72,7 @@ def main() -> None:
     render = "rgb_array" if args.gif else None
     runs = _references(args.env)
     control = (agent.meta.get("env_kwargs") or {}).get("control", "mode")
-    runs[f"shipped agent ({agent.algo}, {control})"] = (agent, agent, {})
+    runs[f"{_agent_kind(agent.path)} ({agent.algo}, {control})"] = (agent, agent, {})
     frames, episodes = {}, {}
     for name, (policy, who, kwargs) in runs.items():
         fr: list = []
