@@ -25,7 +25,8 @@ algorithms:
   # PPO from a DAgger clone of the feedback oracle
   - {name: ppo_bc, trainer: ppo_bc, warmstart_std: 0.3, bc: {demos: 200, dagger: 4, dagger_episodes: 50},
      timesteps: {LMRobot-R1-v0: 200000, LMRobot-R2-v0: 200000, LMRobot-R3-v0: 300000}}
-  # the R3 recipe on ten training seeds never used before (the README's R3 row)
+  # the R3 recipe (ppo.yml: the stroke-room channels since 6b93423) on ten training seeds
+  # never used before (the README's R3 row)
   - {name: ppo_unseen, trainer: ppo, controls: [mode], envs: [LMRobot-R3-v0], timesteps: 2000000,
      seeds: [100, 101, 102, 103, 104, 105, 106, 107, 108, 109]}
   # SB3 off-policy in mode control (agents/hyperparams/sac.yml, td3.yml)
