@@ -18,9 +18,10 @@ LMRobot-R1-v0: &defaults
   buffer_size: 300000
   batch_size: 256
   learning_starts: 5000
-  # 8 envs: one gradient step per 2 transitions
+  # 8 envs: one gradient step per 4 transitions (R1, seed 0: 100 % of 20 evaluation
+  # tasks at 75k steps, ~280 steps/s; one per 2 transitions: ~160 steps/s)
   train_freq: 1
-  gradient_steps: 4
+  gradient_steps: 2
   gamma: 0.995
   tau: 0.005
   # exploration: Gaussian action noise of std 0.1 (rl-zoo's keys)
