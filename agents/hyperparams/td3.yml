@@ -22,7 +22,10 @@ LMRobot-R1-v0: &defaults
   # tasks at 75k steps, ~280 steps/s; one per 2 transitions: ~160 steps/s)
   train_freq: 1
   gradient_steps: 2
-  gamma: 0.995
+  # 0.98, not PPO's 0.995: at 0.995 a step's effect on Q was below the critic's error and
+  # every R1 run fell back after reaching 100 % (seed 1: 85 % of 20 evaluation tasks at
+  # 50k steps, 0 % at 100k); at 0.98, 100 % at every evaluation from 80k to 140k steps
+  gamma: 0.98
   tau: 0.005
   # exploration: Gaussian action noise of std 0.1 (rl-zoo's keys)
   noise_type: 'normal'
