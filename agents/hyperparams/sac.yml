@@ -18,12 +18,17 @@ LMRobot-R1-v0: &defaults
   buffer_size: 300000
   batch_size: 256
   learning_starts: 5000
-  # 8 envs: one gradient step per 2 transitions (rl-zoo's SAC defaults for MuJoCo use 1 per 1)
+  # 8 envs: one gradient step per 4 transitions (rl-zoo's SAC defaults for MuJoCo use 1 per 1;
+  # 1 per 2 cost twice the time and did not learn more at 0.995)
   train_freq: 1
-  gradient_steps: 4
-  gamma: 0.995
+  gradient_steps: 2
+  # 0.98 as in td3.yml: at PPO's 0.995 SAC too fell back after reaching the 2 m goals
+  gamma: 0.98
   tau: 0.005
-  ent_coef: 'auto'
+  # the entropy weight starts at 0.01 and adapts; SB3's 'auto' starts at 1, which outweighs
+  # the normalised reward for tens of thousands of steps (R1: 0 % of 20 evaluation tasks
+  # at 50k steps; from 0.01 at gamma 0.98: 100 % at 40k, 60k and 80k)
+  ent_coef: 'auto_0.01'
   policy_kwargs: "dict(net_arch=[256, 256])"
 
 LMRobot-R2-v0:
