@@ -31,7 +31,7 @@ algorithms:
      seeds: [100, 101, 102, 103, 104, 105, 106, 107, 108, 109]}
   # SB3 off-policy in mode control (agents/hyperparams/sac.yml, td3.yml)
   - {name: sac, trainer: sac, controls: [mode], seeds: [0, 1, 2],
-     timesteps: {LMRobot-R1-v0: 200000, LMRobot-R2-v0: 200000, LMRobot-R3-v0: 300000}}
+     timesteps: {LMRobot-R1-v0: 150000, LMRobot-R2-v0: 150000, LMRobot-R3-v0: 300000}}
   - {name: td3, trainer: td3, controls: [mode], seeds: [0, 1, 2],
      timesteps: {LMRobot-R1-v0: 200000, LMRobot-R2-v0: 200000, LMRobot-R3-v0: 300000}}
   # the same with hindsight relabelling on the goal format (the goal/<id> entries of sac.yml, td3.yml)
