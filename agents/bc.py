@@ -208,20 +208,38 @@ def save_bc(result: BCResult, directory: str, env_id: str, env_wrapper: list | N
                        **extra)
 
 
+def clone_setup(env_id: str, expert: str = "feedback", conf_file: str | None = None) -> tuple[dict, dict]:
+    """(env kwargs, PPO hyperparameter entry) of a clone of ``expert``: the env in the
+    expert's control (``baselines.oracle_env_kwargs``: the dynamic oracle acts in torque
+    control) and the conf file's entry for that control, whose network and agent
+    interface (``env_wrapper``) the clone gets."""
+    from agents.config import DEFAULT_HYPERPARAMS, load_hyperparams
+    from baselines import oracle_env_kwargs
+
+    env_kwargs = oracle_env_kwargs(expert)
+    return env_kwargs, load_hyperparams(env_id, conf_file or DEFAULT_HYPERPARAMS,
+                                        control=env_kwargs.get("control", "mode"))
+
+
 def clone_oracle(env_id: str, observations: np.ndarray, actions: np.ndarray, expert: str = "feedback",
                  dagger_iterations: int = 4, dagger_episodes: int = 50, epochs: int = 150, refit_epochs: int = 50,
-                 seed: int = 0, conf_file: str | None = None, log: Callable[[str], None] | None = print
-                 ) -> DaggerResult:
+                 seed: int = 0, conf_file: str | None = None, log: Callable[[str], None] | None = print,
+                 replan: bool = False) -> DaggerResult:
     """The project's cloning recipe: BC on oracle demonstrations, then DAgger with the
-    same oracle as labeller, in PPO's network and agent interface (the conf file's
-    entry), so that PPO can start from the clone (``TrainConfig.bc_warmstart``)."""
-    from agents.config import DEFAULT_HYPERPARAMS, episode_limit, load_hyperparams
+    same oracle as labeller (``replan``: its fresh plan from each visited state), in
+    PPO's network and agent interface (the conf file's entry for the expert's control,
+    :func:`clone_setup`), so that PPO can start from the clone
+    (``TrainConfig.bc_warmstart``). ``dagger_iterations=0`` is plain BC: the recipe of
+    the dynamic oracle, whose labels off its own trajectory cost success
+    (docs/experiments.md)."""
+    from agents.config import episode_limit
     from agents.wrappers import AgentInterface
     from baselines import make_oracle
 
-    hp = load_hyperparams(env_id, conf_file or DEFAULT_HYPERPARAMS)
+    env_kwargs, hp = clone_setup(env_id, expert, conf_file)
     limit = episode_limit(env_id)
-    return dagger(lambda: gym.make(env_id, max_episode_steps=limit), make_oracle(env_id, expert), observations,
-                  actions, iterations=dagger_iterations, episodes=dagger_episodes, epochs=epochs,
+    iface = AgentInterface(env_id, hp["env_wrapper"], env_kwargs) if hp["env_wrapper"] else None
+    return dagger(lambda: gym.make(env_id, max_episode_steps=limit, **env_kwargs), make_oracle(env_id, expert),
+                  observations, actions, iterations=dagger_iterations, episodes=dagger_episodes, epochs=epochs,
                   refit_epochs=refit_epochs, policy_kwargs=hp["kwargs"].get("policy_kwargs"), seed=seed,
-                  interface=AgentInterface(env_id, hp["env_wrapper"]), log=log)
+                  interface=iface, log=log, replan=replan)

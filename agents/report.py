@@ -110,16 +110,26 @@ def write_plots(groups: Groups, out: str, run_dirs: dict[str, list[str]] | None 
         ax.set_xlabel(f"time-to-goal / {oracle_name}"), ax.legend()
         paths.append(_save(fig, out, "time_relative_to_oracle.png"))
     for g, dirs in (run_dirs or {}).items():
+        curves = [(os.path.basename(d), c) for d in dirs if (c := _eval_curve(d)) is not None]
+        if not curves:                       # no evaluations during training (clones, offline agents)
+            continue
         fig, ax = plt.subplots(figsize=(6, 4))
-        for d in dirs:
-            f = os.path.join(d, "eval", "evaluations.npz")
-            if os.path.exists(f):
-                data = np.load(f)
-                if "successes" in data and len(data["successes"]):
-                    ax.plot(data["timesteps"], data["successes"].mean(axis=1), label=os.path.basename(d))
+        for name, (steps, success) in curves:
+            ax.plot(steps, success, label=name)
         ax.set_xlabel("timesteps"), ax.set_ylabel("eval success rate"), ax.legend()
         paths.append(_save(fig, out, f"learning_curves_{g.replace(':', '_').replace('/', '_')}.png"))
     return paths
+
+
+def _eval_curve(run_dir: str) -> tuple[np.ndarray, np.ndarray] | None:
+    """(timesteps, mean success) of a training run's periodic evaluations, if it has any."""
+    f = os.path.join(run_dir, "eval", "evaluations.npz")
+    if not os.path.exists(f):
+        return None
+    with np.load(f) as data:
+        if "successes" not in data or not len(data["successes"]):
+            return None
+        return np.asarray(data["timesteps"]), np.asarray(data["successes"]).mean(axis=1)
 
 
 def _save(fig, out: str, name: str) -> str:

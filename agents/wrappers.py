@@ -59,17 +59,19 @@ from lm_envs.robot import Mode
 
 
 
-def _lm_env(env: gym.Env, who: str, reads_flat_obs: bool = False, goal_ok: bool = False):
-    """The LMRobot env under ``env`` (mode control, flat observation, or with ``goal_ok``
-    also the goal format); with ``reads_flat_obs`` also check that no observation
-    wrapper sits in between."""
+def _lm_env(env: gym.Env, who: str, reads_flat_obs: bool = False, goal_ok: bool = False,
+            controls: tuple[str, ...] = ("mode",)):
+    """The LMRobot env under ``env`` (one of ``controls``, flat observation, or with
+    ``goal_ok`` also the goal format); with ``reads_flat_obs`` also check that no
+    observation wrapper sits in between."""
     base = env.unwrapped
     model = getattr(base, "model", None)
     if model is None or not hasattr(base, "modes"):
         raise ValueError(f"{who} wraps an LMRobot env, got {type(base).__name__}")
     formats = ("flat", "goal") if goal_ok else ("flat",)
-    if getattr(base, "control", None) != "mode" or getattr(base, "obs_format", None) not in formats:
-        raise ValueError(f"{who} needs control='mode' and obs_format in {list(formats)}, got control="
+    if getattr(base, "control", None) not in controls or getattr(base, "obs_format", None) not in formats:
+        want = f"control={controls[0]!r}" if len(controls) == 1 else f"control in {list(controls)}"
+        raise ValueError(f"{who} needs {want} and obs_format in {list(formats)}, got control="
                          f"{getattr(base, 'control', None)!r}, obs_format={getattr(base, 'obs_format', None)!r}")
     if reads_flat_obs and env.observation_space != base.observation_space:
         raise ValueError(f"{who} reads the env's own observation: list it before (inside) "
@@ -180,19 +182,24 @@ class MirrorSymmetry(gym.Wrapper):
     observation. The reflection is exact for the model and the controller (the leaf
     rate 2 l sin(theta1) + r, the fold band and the edge guards are all symmetric
     about theta1 = pi/2; test ``test_mirror_is_a_symmetry_of_the_physics``).
-    Mode scores pass through; the command(s) change sign.
+    Mode scores pass through; the command(s) change sign. In torque control the
+    joint torques change sign (theta1 -> pi - theta1, theta2 -> -theta2) and R3's
+    brake scores pass through.
     """
 
     def __init__(self, env: gym.Env):
         super().__init__(env)
-        base = _lm_env(env, "MirrorSymmetry", reads_flat_obs=True)
+        base = _lm_env(env, "MirrorSymmetry", reads_flat_obs=True, controls=("mode", "torque"))
         names = obs_fields(base.model.name, base.has_obstacles)
-        k = len(base.modes)
         n_act = int(np.prod(env.action_space.shape))
-        if n_act not in (k + 1, k + 2):
-            raise ValueError(f"MirrorSymmetry expects a contact-mode action (mode scores, then commands), "
-                             f"got action shape {env.action_space.shape}")
-        self._cmd = np.arange(k, n_act)                      # the command entries: they change sign
+        if base.control == "torque":
+            self._cmd = np.arange(2)                         # tau1, tau2: they change sign
+        else:
+            k = len(base.modes)
+            if n_act not in (k + 1, k + 2):
+                raise ValueError(f"MirrorSymmetry expects a contact-mode action (mode scores, then commands), "
+                                 f"got action shape {env.action_space.shape}")
+            self._cmd = np.arange(k, n_act)                  # the command entries: they change sign
         sliders = base.sliders
         neg = [s for s in sliders] + [s + "_dot" for s in sliders] + ["theta2", "theta1_dot", "theta2_dot"]
         neg += [s + "_goal" for s in sliders] + [s + "_error" for s in sliders]
@@ -214,6 +221,8 @@ class MirrorSymmetry(gym.Wrapper):
             return o.copy()
         out = o * self._sign
         out[self._i_theta1] = np.float32(math.pi) - o[self._i_theta1]
+        if out[self._i_theta1] > math.pi:                    # keep theta1 in (-pi, pi] (an arm turned over
+            out[self._i_theta1] -= np.float32(2.0 * math.pi)  # by torques; in contact it stays in (0, pi))
         if out[self._i_theta2] <= -math.pi:                  # keep theta2 in (-pi, pi]
             out[self._i_theta2] = np.float32(math.pi)
         return out
@@ -264,7 +273,7 @@ class RelativeObservation(gym.ObservationWrapper):
 
     def __init__(self, env: gym.Env, fine_scale: float | None = None, stroke_room: float | None = None):
         super().__init__(env)
-        base = _lm_env(env, "RelativeObservation")
+        base = _lm_env(env, "RelativeObservation", controls=("mode", "torque"))
         for name, v in (("fine_scale", fine_scale), ("stroke_room", stroke_room)):
             if v is not None and not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise ValueError(f"{name} must be a length > 0 [m] or None, got {v!r}")
@@ -354,12 +363,13 @@ class AgentInterface:
     space. Each wrapper must be an action layer (``env_action``/``agent_action`` of
     its inner observation: :class:`ContactCommand`, :class:`MirrorSymmetry`), an
     observation layer (any ``gym.ObservationWrapper``, :class:`MirrorSymmetry`), or both.
+    ``env_kwargs`` are the ``gym.make`` keyword arguments of the agent's env (e.g.
+    ``{"control": "torque"}``; an empty ``env_wrapper`` is the raw env's own view).
     """
 
-    def __init__(self, env_id: str, env_wrapper: list | None):
-
+    def __init__(self, env_id: str, env_wrapper: list | None, env_kwargs: dict | None = None):
         self.spec = list(env_wrapper or [])
-        raw = gym.make(env_id)
+        raw = gym.make(env_id, **(env_kwargs or {}))
         env = wrapper_fn(self.spec)(raw) if self.spec else raw
         self.observation_space, self.action_space = env.observation_space, env.action_space
         layers = []

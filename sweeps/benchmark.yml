@@ -29,6 +29,9 @@ algorithms:
   # never used before (the README's R3 row)
   - {name: ppo_unseen, trainer: ppo, controls: [mode], envs: [LMRobot-R3-v0], timesteps: 2000000,
      seeds: [100, 101, 102, 103, 104, 105, 106, 107, 108, 109]}
+  # BC of the dynamic oracle in torque control (200 of its episodes, no DAgger: its labels
+  # off its own trajectory cost success; docs/experiments.md)
+  - {name: bc-dynamic, trainer: bc, bc: {expert: dynamic, demos: 200, dagger: 0}, seeds: [0, 1, 2]}
   # SB3 off-policy in mode control (agents/hyperparams/sac.yml, td3.yml)
   - {name: sac, trainer: sac, controls: [mode], seeds: [0, 1, 2],
      timesteps: {LMRobot-R1-v0: 150000, LMRobot-R2-v0: 150000, LMRobot-R3-v0: 300000}}

@@ -12,6 +12,7 @@ import tempfile
 import textwrap
 import time
 
+import numpy as np
 import pytest
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -32,7 +33,17 @@ def _write(tmp_path, text, name="s.yml"):
     ("name: x\nenvs: [LMRobot-R1-v0]\nalgorithms: [{name: a, trainer: td3, guidance: {oracle: feedback}}]\n"
      "seeds: [0]\n", "ppo trainer only"),
     ("name: x\nenvs: [LMRobot-R1-v0]\nalgorithms: [{name: a, trainer: ppo_bc, controls: [torque]}]\nseeds: [0]\n",
-     "mode-control oracle"),
+     "clones the feedback oracle, which acts in mode control"),
+    ("name: x\nenvs: [LMRobot-R1-v0]\nalgorithms: [{name: a, trainer: bc, controls: [mode], bc: {expert: dynamic}}]\n"
+     "seeds: [0]\n", "clones the dynamic oracle, which acts in torque control"),
+    ("name: x\nenvs: [LMRobot-R1-v0]\nalgorithms: [{name: a, trainer: bc, bc: {expert: teleop}}]\nseeds: [0]\n",
+     "bc.expert='teleop'"),
+    ("name: x\nenvs: [LMRobot-R1-v0]\nalgorithms: [{name: a, trainer: bc, bc: {demos: 0}}]\nseeds: [0]\n",
+     "bc.demos must be an int >= 1"),
+    ("name: x\nenvs: [LMRobot-R1-v0]\nalgorithms: [{name: a, trainer: bc, bc: {replan: 1}}]\nseeds: [0]\n",
+     "bc.replan must be true or false"),
+    ("name: x\nenvs: [LMRobot-R1-v0]\nalgorithms: [{name: a, trainer: sac, bc: {demos: 5}}]\nseeds: [0]\n",
+     "bc settings are for the cloning trainers"),
     ("name: x\nenvs: [LMRobot-R1-v0, LMRobot-R2-v0]\nalgorithms: [ppo]\nseeds: [0]\n"
      "search: {optuna: {space: {learning_rate: [loguniform, 1.0e-5, 1.0e-3]}}}\n", "exactly one env"),
     ("name: x\nenvs: [LMRobot-R1-v0]\nalgorithms: [{name: a, trainer: ppo, hyperparams: {lerning_rate: 1}}]\nseeds: [0]\n",
@@ -80,14 +91,14 @@ def test_trials_are_the_product_in_the_train_ppo_layout(tmp_path):
     # R3 x ppo_unseen x its own 10 seeds; 3 robots x (sac, td3, 4 offline algorithms x 2 feedback datasets)
     # x 3 seeds in mode control, 3 robots x 4 offline algorithms x 2 dynamic-oracle datasets x 3 seeds in
     # torque control, and 2 of them with clipped observations; 3 robots x (sac_her, td3_her) x 3 seeds on the
-    # goal format, which no other algorithm trains on
-    assert len(trials) == 55 + 3 * 10 * 3 + 3 * 10 * 3 + 3 * 2 * 3 and len(spec.seeds) >= 5
+    # goal format, which no other algorithm trains on; 3 robots x bc-dynamic x 3 seeds in torque control
+    assert len(trials) == 55 + 3 * 10 * 3 + 3 * 10 * 3 + 3 * 2 * 3 + 3 * 3 and len(spec.seeds) >= 5
     goal = [t for t in trials if t["env_kwargs"].get("obs_format") == "goal"]
     assert {t["algo"] for t in goal} == {"sac_her", "td3_her"} and len(goal) == 18
     unseen = [t for t in trials if t["algo"] == "ppo_unseen"]
     assert {t["env_id"] for t in unseen} == {"LMRobot-R3-v0"} and [t["seed"] for t in unseen] == list(range(100, 110))
     torque = [t for t in trials if t["env_kwargs"].get("control") == "torque"]
-    assert len(torque) == 15 + 90 and {t["tag"] for t in torque} == {"ppo-control=torque"} | {
+    assert len(torque) == 15 + 90 + 9 and {t["tag"] for t in torque} == {"ppo-control=torque", "bc-dynamic-control=torque"} | {
         f"{a}-dynamic-{d}-control=torque" for a in ("bc", "iql", "td3bc", "cql") for d in ("expert", "medium")} | {
         f"{a}-dynamic-expert-clip-control=torque" for a in ("bc", "iql")}
     clipped = [offline_config(t) for t in torque if "clip" in t["tag"]]
@@ -157,6 +168,11 @@ def test_sweep_runs_and_resumes(tmp_path, monkeypatch):
         bc_agent = load_policy(str(root / "runs" / "LMRobot-R1-v0" / "bc-expert" / "seed0"))
         assert bc_agent.algo == "bc" and bc_agent.meta["dataset"] == "lm_envs/R1/feedback-expert-v0"
     assert (root / "report" / "LMRobot-R1-v0" / "episodes.csv").exists() and (root / "summary.csv").exists()
+    import csv
+    with open(root / "runs.csv", newline="") as fh:                   # one row per finished trial
+        runs = {(r["tag"], r["seed"]): r for r in csv.DictReader(fh)}
+    assert {("ppo", "0"), ("sac", "0")} <= set(runs) and ("broken", "0") not in runs
+    assert runs[("ppo", "0")]["timesteps"] == "1024" and float(runs[("ppo", "0")]["steps_per_s"]) > 0
     mtime = (run / "model.zip").stat().st_mtime
     again = subprocess.run([sys.executable, SCRIPT, sweep, "--out", str(out), "--resume"], capture_output=True,
                            text=True, timeout=900, env=env)
@@ -237,3 +253,30 @@ def test_progress_reports_to_tune_are_throttled(tmp_path, monkeypatch):
     for _ in range(3):
         often.on_rollout_end()
     assert len(sent) == 5
+
+
+def test_a_bc_trial_clones_the_dynamic_oracle_in_torque_control(tmp_path):
+    """A ``bc`` trial with ``bc.expert: dynamic`` runs only in the torque variants; its
+    clone is a saved agent that records the torque control and acts in the torque
+    env's action space (the sweep's evaluation rebuilds that env from agent.json)."""
+    from agents.policies import load_policy, make_agent_env
+    from agents.sweep import load_sweep, trial_configs
+    from agents.sweep.runner import _train_clone
+
+    spec = load_sweep(_write(tmp_path, """
+        name: c
+        envs: [LMRobot-R1-v0, {id: LMRobot-R1-v0, kwargs: {control: torque}}]
+        algorithms: [{name: bc-dyn, trainer: bc, bc: {expert: dynamic, demos: 2, dagger: 0, epochs: 2}}]
+        seeds: [0]
+    """), out=str(tmp_path))
+    (trial,) = trial_configs(spec)
+    assert trial["env_kwargs"] == {"control": "torque"} and trial["tag"] == "bc-dyn-control=torque"
+    out = str(tmp_path / "clone")
+    metrics = _train_clone(trial, out)
+    agent = load_policy(out)
+    assert agent.algo == "bc" and agent.meta["env_kwargs"] == {"control": "torque"} and agent.meta["expert"] == "dynamic"
+    assert metrics["pairs"] > 20 and np.isnan(metrics["rollout_success"])
+    env = make_agent_env("LMRobot-R1-v0", agent, max_episode_steps=5)
+    obs, _ = env.reset(seed=0)
+    action = agent.predict(obs)[0]
+    assert env.action_space.shape == (2,) and env.action_space.contains(action)

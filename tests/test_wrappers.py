@@ -359,5 +359,34 @@ def test_mirror_symmetry_wrapper(env_id):
     assert seen == {True, False}
     with pytest.raises(ValueError, match="before"):
         MirrorSymmetry(RelativeObservation(ContactCommand(gym.make(env_id))))
-    with pytest.raises(ValueError, match="control='mode'"):
-        MirrorSymmetry(gym.make(env_id, control="torque"))
+    with pytest.raises(ValueError, match="obs_format in \\['flat'\\]"):
+        MirrorSymmetry(gym.make(env_id, obs_format="goal"))
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_mirror_is_a_symmetry_of_the_physics_in_torque_control(env_id):
+    """The same in torque control: a task and its reflection, driven by negated joint
+    torques (R3's brake scores kept), stay reflections in Pymunk, so MirrorSymmetry
+    shows the agent the same observation (to 1e-4 relative: random torques spin the
+    light arm at up to ~20 rad/s, where float32 rounding grows to ~1e-4 absolute; a
+    wrong sign is O(1))."""
+    from agents.wrappers import MirrorSymmetry
+
+    env_a, env_b = gym.make(env_id, control="torque"), gym.make(env_id, control="torque")
+    mirror = MirrorSymmetry(gym.make(env_id, control="torque"))
+    n = env_a.action_space.shape[0]
+    rng = np.random.default_rng(1)
+    task, reflected = _mirror_task(env_a.unwrapped.sliders, rng)
+    obs_a, _ = env_a.reset(options=task)
+    obs_b, _ = env_b.reset(options=reflected)
+    assert mirror.mirrored(obs_a) != mirror.mirrored(obs_b)
+    for _ in range(60):
+        a = rng.uniform(-1, 1, n).astype(np.float32)
+        b = a.copy()
+        b[:2] = -b[:2]
+        obs_a, *_ = env_a.step(a)
+        obs_b, *_ = env_b.step(b)
+        np.testing.assert_allclose(mirror.observation(obs_a), mirror.observation(obs_b), rtol=1e-4, atol=1e-4)
+    action = np.linspace(-0.5, 0.5, n).astype(np.float32)
+    flipped = mirror.env_action(obs_b if mirror.mirrored(obs_b) else obs_a, action)
+    assert np.array_equal(flipped[:2], -action[:2]) and np.array_equal(flipped[2:], action[2:])

@@ -10,7 +10,8 @@ A sweep file (YAML)::
     algorithms:                     # trainers: ppo (scratch), ppo_bc (PPO from a BC clone), bc, sac, td3, offline
       - {name: ppo, trainer: ppo, timesteps: 400000}             # controls: [mode, torque] (default)
       - {name: ppo_bc, trainer: ppo_bc, timesteps: 200000, hyperparams: {learning_rate: 1.0e-4},
-         bc: {demos: 200, dagger: 4}, warmstart_std: 0.3}        # cloning trainers: mode control only
+         bc: {demos: 200, dagger: 4}, warmstart_std: 0.3}        # cloning trainers act in bc.expert's control
+      - {name: bc-dynamic, trainer: bc, bc: {expert: dynamic, demos: 1000, dagger: 0}}   # torque control
       - {name: sac, trainer: sac, timesteps: 300000}             # agents/hyperparams/sac.yml
       - {name: sac_her, trainer: sac, obs_formats: [goal]}       # HER on envs with kwargs {obs_format: goal}
       - {name: iql-expert, trainer: offline,                     # d3rlpy (agents.offline) on the env's
@@ -40,8 +41,8 @@ from __future__ import annotations
 from agents.sweep.report import write_sweep_report
 from agents.sweep.runner import (SweepResult, evaluate_spec, evaluation_jobs, init_local_ray, run_sweep, run_trial,
                                  tune_report_callback)
-from agents.sweep.spec import (ALGO_KEYS, BC_KEYS, CLONING, DONE_FILE, EVAL_KEYS, OFFLINE_KEYS, OPTUNA_KEYS,
+from agents.sweep.spec import (ALGO_KEYS, BC_DEFAULTS, BC_KEYS, CLONING, DONE_FILE, EVAL_KEYS, OFFLINE_KEYS, OPTUNA_KEYS,
                                RESOURCE_KEYS, TOP_KEYS, TRAINERS, SweepSpec, load_sweep, offline_config, run_dir_of,
                                select, train_config, trial_configs)
 
-__all__ = ['ALGO_KEYS', 'BC_KEYS', 'CLONING', 'DONE_FILE', 'EVAL_KEYS', 'OFFLINE_KEYS', 'OPTUNA_KEYS', 'RESOURCE_KEYS', 'SweepResult', 'SweepSpec', 'TOP_KEYS', 'TRAINERS', 'evaluate_spec', 'evaluation_jobs', 'init_local_ray', 'load_sweep', 'offline_config', 'run_dir_of', 'run_sweep', 'run_trial', 'select', 'train_config', 'trial_configs', 'tune_report_callback', 'write_sweep_report']
+__all__ = ['ALGO_KEYS', 'BC_DEFAULTS', 'BC_KEYS', 'CLONING', 'DONE_FILE', 'EVAL_KEYS', 'OFFLINE_KEYS', 'OPTUNA_KEYS', 'RESOURCE_KEYS', 'SweepResult', 'SweepSpec', 'TOP_KEYS', 'TRAINERS', 'evaluate_spec', 'evaluation_jobs', 'init_local_ray', 'load_sweep', 'offline_config', 'run_dir_of', 'run_sweep', 'run_trial', 'select', 'train_config', 'trial_configs', 'tune_report_callback', 'write_sweep_report']

@@ -12,7 +12,8 @@ from agents.sweep.spec import DONE_FILE, SweepSpec, _variant, trial_configs
 
 def write_sweep_report(spec: SweepSpec, groups_by_variant: dict, errors: dict[str, str]) -> str:
     """report.md (per variant: the evaluation table; a summary table; failed trials),
-    summary.csv, and per variant results.md, episodes.csv and plots."""
+    summary.csv, runs.csv (:func:`write_runs_table`), and per variant results.md,
+    episodes.csv and plots."""
     import csv
 
     from agents.report import results_table, write_csv, write_plots
@@ -53,7 +54,52 @@ def write_sweep_report(spec: SweepSpec, groups_by_variant: dict, errors: dict[st
             w = csv.DictWriter(fh, fieldnames=list(summary[0]))
             w.writeheader()
             w.writerows(summary)
+    write_runs_table(root)
     return path
+
+
+RUN_FIELDS = ("env_id", "tag", "seed", "trainer", "timesteps", "wall_time_min", "steps_per_s", "step_of_2m_goals")
+
+
+def write_runs_table(root: str) -> str:
+    """``<root>/runs.csv``: one row per finished trial under ``<root>/runs``: its wall
+    time [min] (the trial's own, from trial.json), env steps per second of training
+    (SB3 trainers), and the env step at which the goal curriculum first reached 2 m
+    goals (from the run's progress.csv; empty without a curriculum)."""
+    import csv
+
+    rows = []
+    for done in sorted(glob.glob(os.path.join(root, "runs", "*", "*", "seed*", DONE_FILE))):
+        with open(done) as fh:
+            record = json.load(fh)
+        trial, metrics = record["trial"], record["metrics"]
+        wall = float(metrics.get("wall_time_s", float("nan")))
+        trained = metrics.get("timesteps_trained")
+        rows.append({"env_id": trial["env_id"], "tag": trial["tag"], "seed": trial["seed"], "trainer": trial["trainer"],
+                     "timesteps": trial.get("timesteps") or "", "wall_time_min": f"{wall / 60:.1f}",
+                     "steps_per_s": f"{trained / wall:.0f}" if trained and wall > 0 else "",
+                     "step_of_2m_goals": _step_of_goals(os.path.dirname(done), 2.0)})
+    path = os.path.join(root, "runs.csv")
+    with open(path, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(RUN_FIELDS))
+        w.writeheader()
+        w.writerows(rows)
+    return path
+
+
+def _step_of_goals(run_dir: str, distance: float) -> str:
+    """The first logged env step at which the run's curriculum allowed goals of ``distance`` [m]."""
+    import csv
+
+    path = os.path.join(run_dir, "progress.csv")
+    if not os.path.isfile(path):
+        return ""
+    with open(path, newline="") as fh:
+        for row in csv.DictReader(fh):
+            goal = row.get("curriculum/goal_max") or ""
+            if goal and float(goal) >= distance:
+                return row.get("time/total_timesteps", "")
+    return ""
 
 
 def _reference(spec: SweepSpec, variant: str, groups: dict) -> str | None:

@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from lm_envs.extras import require
-from agents.sweep.spec import DONE_FILE, SweepSpec, _steps, _variant, run_dir_of, select, train_config, trial_configs  # noqa: F401
+from agents.sweep.spec import BC_DEFAULTS, DONE_FILE, SweepSpec, _steps, _variant, run_dir_of, select, train_config, trial_configs  # noqa: F401
 from agents.sweep.report import write_sweep_report
 
 
@@ -140,18 +140,19 @@ def _train_sb3(trial: dict, run_dir: str) -> dict:
 
 
 def _train_clone(trial: dict, out_dir: str) -> dict:
-    from agents.bc import clone_oracle, save_bc
-    from agents.config import episode_limit, load_hyperparams
+    """A cloning trial (or a ppo_bc trial's clone): demonstrations of the ``bc.expert``
+    oracle in its own control, BC, ``bc.dagger`` DAgger rounds; saved as an agent."""
+    from agents.bc import clone_oracle, clone_setup, save_bc
+    from agents.config import episode_limit
     from agents.demos import oracle_pairs
 
-    bc = {"demos": 200, "dagger": 4, "dagger_episodes": 50, "epochs": 150, "refit_epochs": 50, "expert": "feedback",
-          **trial["bc"]}
+    bc = {**BC_DEFAULTS, **trial["bc"]}
     obs, act = oracle_pairs(trial["env_id"], bc["expert"], bc["demos"])
     res = clone_oracle(trial["env_id"], obs, act, bc["expert"], bc["dagger"], bc["dagger_episodes"], bc["epochs"],
-                       bc["refit_epochs"], trial["seed"], log=None)
-    hp = load_hyperparams(trial["env_id"])
+                       bc["refit_epochs"], trial["seed"], log=None, replan=bool(bc["replan"]))
+    env_kwargs, hp = clone_setup(trial["env_id"], bc["expert"])
     save_bc(res.result, out_dir, trial["env_id"], hp["env_wrapper"], episode_limit(trial["env_id"]),
-            expert=bc["expert"], pairs=len(res.observations))
+            expert=bc["expert"], pairs=len(res.observations), env_kwargs=env_kwargs)
     return {"pairs": len(res.observations), "rollout_success": res.history[-1]["rollout_success"]
             if res.history else float("nan")}
 

@@ -15,11 +15,15 @@ OFF_POLICY = ("sac", "td3")     # trainers of agents.train's off-policy algorith
 TOP_KEYS = {"name", "out", "envs", "algorithms", "seeds", "train", "search", "evaluation", "resources"}
 ALGO_KEYS = {"name", "trainer", "timesteps", "hyperparams", "bc", "warmstart_std", "critic_warmup", "no_curriculum",
              "controls", "guidance", "seeds", "envs", "offline", "obs_formats"}
-CLONING = ("ppo_bc", "bc")      # trainers that clone the (mode-control) feedback oracle
+CLONING = ("ppo_bc", "bc")      # trainers that clone an oracle (bc.expert), in the expert's control
 EVAL_KEYS = {"oracles", "random", "tasks", "task_set", "sampled", "max_steps"}
 RESOURCE_KEYS = {"cpu", "gpu"}
 OPTUNA_KEYS = {"num_samples", "space", "metric", "mode"}
-BC_KEYS = {"demos", "dagger", "dagger_episodes", "epochs", "refit_epochs", "expert"}
+BC_KEYS = {"demos", "dagger", "dagger_episodes", "epochs", "refit_epochs", "expert", "replan"}
+# the cloning recipe's defaults (agents.bc.clone_oracle): 200 demonstrations of the
+# feedback oracle, 150 epochs of BC, 4 DAgger rounds of 50 episodes, 50 epochs per refit
+BC_DEFAULTS = {"demos": 200, "dagger": 4, "dagger_episodes": 50, "epochs": 150, "refit_epochs": 50,
+               "expert": "feedback", "replan": False}
 OFFLINE_KEYS = {"algo", "dataset", "steps", "batch_size", "hidden", "obs_clip"}    # the offline trainer (agents.offline, d3rlpy)
 DONE_FILE = "trial.json"
 
@@ -159,7 +163,7 @@ def _read_algorithms(raw_algos: list, envs: list[dict], path: str) -> list[dict]
         a.setdefault("trainer", a.get("name"))
         if a["trainer"] not in TRAINERS:
             raise ValueError(f"{path}: trainer {a['trainer']!r} is not valid; choose one of {list(TRAINERS)}")
-        _unknown(set(a.get("bc") or {}), BC_KEYS, f"{path}: bc of {a['name']}")
+        _check_bc(a, path)
         steps = a.get("timesteps")
         if isinstance(steps, dict):
             unknown_ids = sorted(set(steps) - {e["id"] for e in envs})
@@ -188,9 +192,9 @@ def _read_algorithms(raw_algos: list, envs: list[dict], path: str) -> list[dict]
                 raise ValueError(f"{path}: {a['name']}: guidance is a mapping of GuidanceConfig fields, for the ppo "
                                  f"trainer only")
             GuidanceConfig.from_dict(a["guidance"])
-        if a["trainer"] in CLONING and a["controls"] != ["mode"]:
-            raise ValueError(f"{path}: {a['name']}: the {a['trainer']} trainer clones the mode-control oracle; "
-                             f"its controls can only be ['mode']")
+        if a["trainer"] in CLONING and a["controls"] != own:
+            raise ValueError(f"{path}: {a['name']}: the {a['trainer']} trainer clones the {_expert(a, path)} oracle, "
+                             f"which acts in {own[0]} control; its controls can only be {own}")
         if a["trainer"] == "offline" and a["controls"] != own:
             raise ValueError(f"{path}: {a['name']}: dataset {a['offline']['dataset']!r} acts in {own[0]} control; "
                              f"its controls can only be {own}")
@@ -199,14 +203,43 @@ def _read_algorithms(raw_algos: list, envs: list[dict], path: str) -> list[dict]
 
 
 def _default_controls(a: dict, path: str) -> list[str]:
-    """The clones act in mode control, an offline trainer in its dataset's control."""
+    """A clone acts in its expert's control, an offline trainer in its dataset's control."""
     if a["trainer"] in CLONING:
-        return ["mode"]
+        from baselines import ORACLE_CONTROL
+        return [ORACLE_CONTROL[_expert(a, path)]]
+    if a.get("bc"):
+        raise ValueError(f"{path}: {a['name']}: bc settings are for the cloning trainers {list(CLONING)} only")
     if a["trainer"] == "offline":
         return [_read_offline(a, path)]
     if a.get("offline") is not None:
         raise ValueError(f"{path}: {a['name']}: offline settings are for the offline trainer only")
     return ["mode", "torque"]
+
+
+def _check_bc(a: dict, path: str) -> None:
+    """A cloning trainer's ``bc`` mapping: known keys, counts (demos, epochs >= 1;
+    dagger rounds >= 0) and a boolean replan."""
+    bc = a.get("bc") or {}
+    if not isinstance(bc, dict):
+        raise ValueError(f"{path}: {a['name']}: bc must be a mapping with keys {sorted(BC_KEYS)}, got {bc!r}")
+    _unknown(set(bc), BC_KEYS, f"{path}: bc of {a['name']}")
+    for key in ("demos", "dagger", "dagger_episodes", "epochs", "refit_epochs"):
+        v = bc.get(key, BC_DEFAULTS[key])
+        low = 0 if key == "dagger" else 1
+        if isinstance(v, bool) or not isinstance(v, int) or v < low:
+            raise ValueError(f"{path}: {a['name']}: bc.{key} must be an int >= {low}, got {v!r}")
+    if not isinstance(bc.get("replan", False), bool):
+        raise ValueError(f"{path}: {a['name']}: bc.replan must be true or false, got {bc['replan']!r}")
+
+
+def _expert(a: dict, path: str) -> str:
+    """A cloning trainer's expert oracle (``bc.expert``), checked."""
+    from baselines import ORACLE_METHODS
+
+    expert = (a.get("bc") or {}).get("expert", BC_DEFAULTS["expert"])
+    if expert not in ORACLE_METHODS:
+        raise ValueError(f"{path}: {a['name']}: bc.expert={expert!r} is not valid; choose one of {list(ORACLE_METHODS)}")
+    return expert
 
 
 def _read_offline(a: dict, path: str) -> str:
