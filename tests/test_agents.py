@@ -3,6 +3,7 @@ Minari demonstrations, behaviour cloning."""
 import csv
 import json
 import os
+import shutil
 import subprocess
 import sys
 
@@ -443,7 +444,10 @@ def test_export_keeps_what_decides_the_actions(tmp_path):
 
     from agents.policies import load_policy
 
-    src = os.path.join(ROOT, "agents", "pretrained", "LMRobot-R1-v0-torque")
+    src = str(tmp_path / "offline")               # an agent saved as the offline trainer saves one: obs_clip null
+    shutil.copytree(os.path.join(ROOT, "agents", "pretrained", "LMRobot-R1-v0-torque"), src)
+    meta = json.load(open(os.path.join(src, "agent.json")))
+    json.dump({**meta, "obs_clip": None}, open(os.path.join(src, "agent.json"), "w"))
     out = tmp_path / "copy"
     res = subprocess.run([sys.executable, os.path.join(ROOT, "scripts", "export_policy.py"), src, str(out)],
                          capture_output=True, text=True, timeout=300, env=dict(os.environ, PYTHONPATH=ROOT))
