@@ -16,6 +16,11 @@ envs:
   - {id: LMRobot-R1-v0, kwargs: {obs_format: goal}}
   - {id: LMRobot-R2-v0, kwargs: {obs_format: goal}}
   - {id: LMRobot-R3-v0, kwargs: {obs_format: goal}}
+  # the obstacle ids: only the geometric oracle's clone trains here, evaluated next to
+  # the geometric oracle (the reference) and the stroke oracle, which ignores the circles
+  - {id: LMRobot-R1-Obstacles-v0, algorithms: [bc-geometric], oracles: [geometric, stroke]}
+  - {id: LMRobot-R2-Obstacles-v0, algorithms: [bc-geometric], oracles: [geometric, stroke]}
+  - {id: LMRobot-R3-Obstacles-v0, algorithms: [bc-geometric], oracles: [geometric, stroke]}
 algorithms:
   # PPO from scratch in the agent interface of ppo.yml (the README's rows)
   - {name: ppo, trainer: ppo, controls: [mode],
@@ -32,6 +37,9 @@ algorithms:
   # BC of the dynamic oracle in torque control (200 of its episodes, no DAgger: its labels
   # off its own trajectory cost success; docs/experiments.md)
   - {name: bc-dynamic, trainer: bc, bc: {expert: dynamic, demos: 200, dagger: 0}, seeds: [0, 1, 2]}
+  # BC of the geometric oracle on the obstacle ids (200 of its episodes, ppo.yml's obstacle interface)
+  - {name: bc-geometric, trainer: bc, bc: {expert: geometric, demos: 200, dagger: 0}, seeds: [0, 1, 2],
+     envs: [LMRobot-R1-Obstacles-v0, LMRobot-R2-Obstacles-v0, LMRobot-R3-Obstacles-v0]}
   # SB3 off-policy in mode control (agents/hyperparams/sac.yml, td3.yml)
   - {name: sac, trainer: sac, controls: [mode], seeds: [0, 1, 2],
      timesteps: {LMRobot-R1-v0: 150000, LMRobot-R2-v0: 150000, LMRobot-R3-v0: 300000}}

@@ -44,6 +44,10 @@ def _write(tmp_path, text, name="s.yml"):
      "bc.replan must be true or false"),
     ("name: x\nenvs: [LMRobot-R1-v0]\nalgorithms: [{name: a, trainer: sac, bc: {demos: 5}}]\nseeds: [0]\n",
      "bc settings are for the cloning trainers"),
+    ("name: x\nenvs: [{id: LMRobot-R1-v0, algorithms: [ppo2]}]\nalgorithms: [ppo]\nseeds: [0]\n",
+     "algorithms \\['ppo2'\\] are not among the sweep's algorithms"),
+    ("name: x\nenvs: [{id: LMRobot-R1-v0, oracles: [planner]}]\nalgorithms: [ppo]\nseeds: [0]\n",
+     "oracles must be a non-empty list of oracle methods"),
     ("name: x\nenvs: [LMRobot-R1-v0, LMRobot-R2-v0]\nalgorithms: [ppo]\nseeds: [0]\n"
      "search: {optuna: {space: {learning_rate: [loguniform, 1.0e-5, 1.0e-3]}}}\n", "exactly one env"),
     ("name: x\nenvs: [LMRobot-R1-v0]\nalgorithms: [{name: a, trainer: ppo, hyperparams: {lerning_rate: 1}}]\nseeds: [0]\n",
@@ -91,8 +95,12 @@ def test_trials_are_the_product_in_the_train_ppo_layout(tmp_path):
     # R3 x ppo_unseen x its own 10 seeds; 3 robots x (sac, td3, 4 offline algorithms x 2 feedback datasets)
     # x 3 seeds in mode control, 3 robots x 4 offline algorithms x 2 dynamic-oracle datasets x 3 seeds in
     # torque control, and 2 of them with clipped observations; 3 robots x (sac_her, td3_her) x 3 seeds on the
-    # goal format, which no other algorithm trains on; 3 robots x bc-dynamic x 3 seeds in torque control
-    assert len(trials) == 55 + 3 * 10 * 3 + 3 * 10 * 3 + 3 * 2 * 3 + 3 * 3 and len(spec.seeds) >= 5
+    # goal format, which no other algorithm trains on; 3 robots x bc-dynamic x 3 seeds in torque control;
+    # 3 obstacle ids x bc-geometric x 3 seeds, the only algorithm of those variants
+    assert len(trials) == 55 + 3 * 10 * 3 + 3 * 10 * 3 + 3 * 2 * 3 + 3 * 3 + 3 * 3 and len(spec.seeds) >= 5
+    obstacles = [t for t in trials if "Obstacles" in t["env_id"]]
+    assert {t["algo"] for t in obstacles} == {"bc-geometric"} and len(obstacles) == 9
+    assert "bc-geometric" not in {t["algo"] for t in trials if "Obstacles" not in t["env_id"]}
     goal = [t for t in trials if t["env_kwargs"].get("obs_format") == "goal"]
     assert {t["algo"] for t in goal} == {"sac_her", "td3_her"} and len(goal) == 18
     unseen = [t for t in trials if t["algo"] == "ppo_unseen"]
@@ -280,3 +288,27 @@ def test_a_bc_trial_clones_the_dynamic_oracle_in_torque_control(tmp_path):
     obs, _ = env.reset(seed=0)
     action = agent.predict(obs)[0]
     assert env.action_space.shape == (2,) and env.action_space.contains(action)
+
+
+def test_a_variant_is_evaluated_with_its_own_oracles(tmp_path):
+    """An envs entry's ``oracles`` replace the evaluation's for that variant only (the
+    first in its control is the report's reference); its ``algorithms`` alone train on it."""
+    from agents.sweep import load_sweep, trial_configs
+    from agents.sweep.report import _reference
+    from agents.sweep.runner import evaluation_jobs
+
+    spec = load_sweep(_write(tmp_path, """
+        name: v
+        envs: [LMRobot-R1-v0, {id: LMRobot-R1-Obstacles-v0, algorithms: [b], oracles: [geometric, stroke]}]
+        algorithms: [{name: a, trainer: ppo, timesteps: 100}, {name: b, trainer: ppo, timesteps: 100}]
+        seeds: [0]
+        evaluation: {oracles: [stroke, feedback], random: true}
+    """), out=str(tmp_path))
+    assert sorted((t["algo"], t["env_id"]) for t in trial_configs(spec)) == [
+        ("a", "LMRobot-R1-v0"), ("b", "LMRobot-R1-Obstacles-v0"), ("b", "LMRobot-R1-v0")]
+    jobs = {(j[1]["id"], j[2]) for j in evaluation_jobs(spec)}
+    assert jobs == {("LMRobot-R1-v0", "oracle:stroke"), ("LMRobot-R1-v0", "oracle:feedback"), ("LMRobot-R1-v0", "random"),
+                    ("LMRobot-R1-Obstacles-v0", "oracle:geometric"), ("LMRobot-R1-Obstacles-v0", "oracle:stroke"),
+                    ("LMRobot-R1-Obstacles-v0", "random")}
+    groups = {"oracle:geometric": [], "oracle:stroke": [], "random": []}
+    assert _reference(spec, "LMRobot-R1-Obstacles-v0", groups) == "oracle:geometric"

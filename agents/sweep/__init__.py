@@ -7,6 +7,8 @@ A sweep file (YAML)::
     envs:                           # env ids with gym.make kwargs (a task variant per entry)
       - {id: LMRobot-R1-v0}
       - {id: LMRobot-R1-v0, kwargs: {control: torque}}
+      - {id: LMRobot-R1-Obstacles-v0, algorithms: [bc-geo],      # only these algorithms train on it;
+         oracles: [geometric, stroke]}                           # its oracles (the first is the reference)
     algorithms:                     # trainers: ppo (scratch), ppo_bc (PPO from a BC clone), bc, sac, td3, offline
       - {name: ppo, trainer: ppo, timesteps: 400000}             # controls: [mode, torque] (default)
       - {name: ppo_bc, trainer: ppo_bc, timesteps: 200000, hyperparams: {learning_rate: 1.0e-4},

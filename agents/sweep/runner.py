@@ -14,7 +14,8 @@ from typing import Any
 import numpy as np
 
 from lm_envs.extras import require
-from agents.sweep.spec import BC_DEFAULTS, DONE_FILE, SweepSpec, _steps, _variant, run_dir_of, select, train_config, trial_configs  # noqa: F401
+from agents.sweep.spec import (BC_DEFAULTS, DONE_FILE, SweepSpec, _steps, _variant, run_dir_of, select,  # noqa: F401
+                               train_config, trial_configs, variant_oracles)
 from agents.sweep.report import write_sweep_report
 
 
@@ -203,9 +204,11 @@ def evaluation_jobs(spec: SweepSpec) -> list[tuple[list[str], dict, str]]:
     jobs = []
     ev = spec.evaluation
     for env_id in dict.fromkeys(e["id"] for e in spec.envs):
-        variants = [_variant(e) for e in spec.envs if e["id"] == env_id]
+        entries = [e for e in spec.envs if e["id"] == env_id]
         base = {"id": env_id, "kwargs": {}}
-        jobs += [(variants, base, f"oracle:{m}") for m in ev["oracles"]]
+        for m in dict.fromkeys(m for e in entries for m in variant_oracles(spec, e)):
+            jobs.append(([_variant(e) for e in entries if m in variant_oracles(spec, e)], base, f"oracle:{m}"))
+        variants = [_variant(e) for e in entries]
         if ev["random"]:
             jobs.append((variants, base, "random"))
     for trial in trial_configs(spec):

@@ -69,6 +69,11 @@ def load_sweep(path: str, out: str | None = None) -> SweepSpec:
         raise ValueError(f"{path}: name {raw['name']!r} must be a plain folder name")
     envs = _read_envs(raw["envs"], path)
     algos = _read_algorithms(raw["algorithms"], envs, path)
+    for e in envs:
+        unknown = sorted(set(e["algorithms"] or []) - {a["name"] for a in algos})
+        if unknown:
+            raise ValueError(f"{path}: envs entry {e['id']}: algorithms {unknown} are not among the sweep's "
+                             f"algorithms {[a['name'] for a in algos]}")
     pairs = [(a["name"], c) for a in algos for c in a["controls"]]
     if len(set(pairs)) != len(pairs):
         raise ValueError(f"{path}: two algorithms share a name and a control; names must be unique per control")
@@ -133,12 +138,27 @@ def _check_evaluation(ev: dict, path: str) -> None:
             raise ValueError(f"{path}: evaluation {k} must be an int >= {lo}, got {v!r}")
 
 
+ENV_KEYS = {"id", "kwargs", "algorithms", "oracles"}
+
+
 def _read_envs(raw_envs: list, path: str) -> list[dict]:
-    """The envs entries: ids, and kwargs with a valid control."""
+    """The envs entries: ids, kwargs with a valid control, and optionally the
+    algorithms (by name) that alone train on the variant and the oracles its evaluation
+    runs instead of ``evaluation.oracles`` (e.g. the geometric oracle on obstacle ids;
+    the first oracle in the variant's control is its report's reference)."""
+    from baselines import ORACLE_METHODS
+
     envs = []
     for e in raw_envs:
         e = {"id": e} if isinstance(e, str) else dict(e)
-        _unknown(set(e), {"id", "kwargs"}, f"{path}: envs entry {e}")
+        _unknown(set(e), ENV_KEYS, f"{path}: envs entry {e}")
+        for key, valid in (("algorithms", None), ("oracles", ORACLE_METHODS)):
+            v = e.get(key)
+            if v is not None and not (isinstance(v, list) and v and all(isinstance(x, str) for x in v)
+                                      and (valid is None or set(v) <= set(valid))):
+                raise ValueError(f"{path}: envs entry {e.get('id')}: {key} must be a non-empty list of "
+                                 f"{'oracle methods from ' + str(list(valid)) if valid else 'algorithm names'}, "
+                                 f"got {v!r}")
         _check_env_id(e.get("id"), path)
         if not isinstance(e.get("kwargs") or {}, dict):
             raise ValueError(f"{path}: envs entry {e['id']}: kwargs must be a mapping, got {e['kwargs']!r}")
@@ -150,7 +170,8 @@ def _read_envs(raw_envs: list, path: str) -> list[dict]:
         if kwargs.get("obs_format", "flat") not in OBS_FORMATS:
             raise ValueError(f"{path}: envs entry {e['id']}: obs_format={kwargs['obs_format']!r} is not valid; "
                              f"choose one of {list(OBS_FORMATS)}")
-        envs.append({"id": str(e["id"]), "kwargs": kwargs})
+        envs.append({"id": str(e["id"]), "kwargs": kwargs, "algorithms": e.get("algorithms"),
+                     "oracles": e.get("oracles")})
     return envs
 
 
@@ -324,6 +345,12 @@ def _tag(algo: dict, point: dict, env: dict) -> str:
     return algo["name"] + _suffix(point) + _suffix(env["kwargs"])
 
 
+def variant_oracles(spec: "SweepSpec", env: dict) -> list[str]:
+    """The oracle methods a variant is evaluated with: its own ``oracles``, else the
+    evaluation's."""
+    return list(env.get("oracles") or spec.evaluation["oracles"])
+
+
 def _variant(env: dict) -> str:
     """A folder name for an env id with its kwargs (a task variant)."""
     return env["id"] + _suffix(env["kwargs"])
@@ -338,6 +365,8 @@ def trial_configs(spec: SweepSpec) -> list[dict]:
                 env["kwargs"].get("obs_format", "flat") not in algo["obs_formats"]:
             continue
         if seed not in (algo.get("seeds") or spec.seeds) or (algo.get("envs") and env["id"] not in algo["envs"]):
+            continue
+        if env.get("algorithms") and algo["name"] not in env["algorithms"]:
             continue
         out.append({"root": spec.root, "variant": _variant(env), "env_id": env["id"], "env_kwargs": env["kwargs"],
                     "algo": algo["name"], "trainer": algo["trainer"], "tag": _tag(algo, point, env), "seed": seed,
