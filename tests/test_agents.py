@@ -420,12 +420,13 @@ def test_demo_names_a_copied_agent_an_agent(tmp_path):
 def test_every_shipped_agent_loads_by_name_and_solves_tasks_in_its_control():
     """One agent per robot and family: its name is its env id (+ "-torque"), it acts in
     the control it was trained in, and it is a real agent (a random policy solves none
-    of these tasks)."""
+    of these tasks; the weakest, the obstacle clones, solve 40-46 % of the default tasks)."""
     from agents.evaluation import run_episodes
     from agents.policies import load_policy, make_agent_env
     from agents.pretrained import names
 
-    assert {"LMRobot-R1-v0", "LMRobot-R2-v0", "LMRobot-R3-v0", "LMRobot-R1-v0-torque"} <= set(names())
+    assert {"LMRobot-R1-v0", "LMRobot-R2-v0", "LMRobot-R3-v0", "LMRobot-R1-v0-torque",
+            "LMRobot-R1-Obstacles-v0"} <= set(names())
     for name in names():
         agent = load_policy(name)
         control = (agent.meta.get("env_kwargs") or {}).get("control", "mode")
@@ -433,8 +434,8 @@ def test_every_shipped_agent_loads_by_name_and_solves_tasks_in_its_control():
         assert len(agent.meta["commit"]) == 40 and agent.meta.get("source")
         if agent.env_id == "LMRobot-R3-v0":
             continue                                   # its tasks: test_demo_runs_the_shipped_agent
-        eps = run_episodes(lambda: make_agent_env(agent.env_id, agent), agent, name, 4)
-        assert sum(e.success for e in eps) >= 2, (name, [e.success for e in eps])
+        eps = run_episodes(lambda: make_agent_env(agent.env_id, agent), agent, name, 10)
+        assert sum(e.success for e in eps) >= 3, (name, [e.success for e in eps])
 
 
 def test_export_keeps_what_decides_the_actions(tmp_path):
