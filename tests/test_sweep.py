@@ -96,11 +96,13 @@ def test_trials_are_the_product_in_the_train_ppo_layout(tmp_path):
     # x 3 seeds in mode control, 3 robots x 4 offline algorithms x 2 dynamic-oracle datasets x 3 seeds in
     # torque control, and 2 of them with clipped observations; 3 robots x (sac_her, td3_her) x 3 seeds on the
     # goal format, which no other algorithm trains on; 3 robots x bc-dynamic x 3 seeds in torque control;
-    # 3 obstacle ids x bc-geometric x 3 seeds, the only algorithm of those variants
-    assert len(trials) == 55 + 3 * 10 * 3 + 3 * 10 * 3 + 3 * 2 * 3 + 3 * 3 + 3 * 3 and len(spec.seeds) >= 5
+    # 3 obstacle ids x bc-geometric x 3 seeds and 2 x bc-geometric-800 x 3, the only algorithms of those variants
+    assert len(trials) == 55 + 3 * 10 * 3 + 3 * 10 * 3 + 3 * 2 * 3 + 3 * 3 + 3 * 3 + 2 * 3 and len(spec.seeds) >= 5
     obstacles = [t for t in trials if "Obstacles" in t["env_id"]]
-    assert {t["algo"] for t in obstacles} == {"bc-geometric"} and len(obstacles) == 9
-    assert "bc-geometric" not in {t["algo"] for t in trials if "Obstacles" not in t["env_id"]}
+    assert {t["algo"] for t in obstacles} == {"bc-geometric", "bc-geometric-800"} and len(obstacles) == 15
+    assert {t["env_id"] for t in obstacles if t["algo"] == "bc-geometric-800"} == {
+        "LMRobot-R1-Obstacles-v0", "LMRobot-R2-Obstacles-v0"}
+    assert not {"bc-geometric", "bc-geometric-800"} & {t["algo"] for t in trials if "Obstacles" not in t["env_id"]}
     goal = [t for t in trials if t["env_kwargs"].get("obs_format") == "goal"]
     assert {t["algo"] for t in goal} == {"sac_her", "td3_her"} and len(goal) == 18
     unseen = [t for t in trials if t["algo"] == "ppo_unseen"]
