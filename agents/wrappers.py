@@ -53,7 +53,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from lm_envs.actions import clearance_rate, encode_mode_action
+from lm_envs.actions import clearance_rate, encode_mode_action, joint_command_indices
 from lm_envs.observation import obs_fields, state_fields
 from lm_envs.robot import Mode
 
@@ -193,7 +193,7 @@ class MirrorSymmetry(gym.Wrapper):
         names = obs_fields(base.model.name, base.has_obstacles)
         n_act = int(np.prod(env.action_space.shape))
         if base.control == "torque":
-            self._cmd = np.arange(2)                         # tau1, tau2: they change sign
+            self._cmd = joint_command_indices(base.model, "torque")   # tau1, tau2: they change sign
         else:
             k = len(base.modes)
             if n_act not in (k + 1, k + 2):

@@ -21,6 +21,14 @@ def action_size(model: RobotModel, control: str = "mode") -> int:
     return len(model.modes) + 2
 
 
+def joint_command_indices(model: RobotModel, control: str = "mode") -> np.ndarray:
+    """Indices of the joint commands in the action (see :func:`action_size`): (u1, u2)
+    after the mode scores in mode control, (tau1, tau2) before R3's brake scores in
+    torque control. The rest are scores."""
+    start = 0 if control == "torque" else len(model.modes)
+    return np.arange(start, start + 2)
+
+
 def encode_mode_action(model: RobotModel, mode: Mode | int | str, u: Sequence[float] = (0.0, 0.0),
                        out: np.ndarray | None = None) -> np.ndarray:
     """(mode, u [rad/s]) -> action: chosen mode scores +1, the others -1; u / u_max
