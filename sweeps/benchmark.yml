@@ -18,7 +18,7 @@ envs:
   - {id: LMRobot-R3-v0, kwargs: {obs_format: goal}}
   # the obstacle ids: only the geometric oracle's clone trains here, evaluated next to
   # the geometric oracle (the reference) and the stroke oracle, which ignores the circles
-  - {id: LMRobot-R1-Obstacles-v0, algorithms: [bc-geometric, bc-geometric-800], oracles: [geometric, stroke]}
+  - {id: LMRobot-R1-Obstacles-v0, algorithms: [bc-geometric, bc-geometric-800, ppo-room], oracles: [geometric, stroke]}
   - {id: LMRobot-R2-Obstacles-v0, algorithms: [bc-geometric, bc-geometric-800], oracles: [geometric, stroke]}
   - {id: LMRobot-R3-Obstacles-v0, algorithms: [bc-geometric], oracles: [geometric, stroke]}
 algorithms:
@@ -43,6 +43,10 @@ algorithms:
   # the same from 800 episodes (R1, seed 0: 63 % against 38 % from 200)
   - {name: bc-geometric-800, trainer: bc, bc: {expert: geometric, demos: 800, dagger: 0}, seeds: [0, 1, 2],
      envs: [LMRobot-R1-Obstacles-v0, LMRobot-R2-Obstacles-v0]}
+  # PPO on R1-Obstacles with the stroke-room channels (agents/hyperparams/ppo_obstacles.yml),
+  # 1.5M steps: one seed solved 77 % against 47 % without the channels
+  - {name: ppo-room, trainer: ppo, controls: [mode], conf_file: ppo_obstacles.yml, timesteps: 1500000,
+     seeds: [0, 1, 2], envs: [LMRobot-R1-Obstacles-v0]}
   # SB3 off-policy in mode control (agents/hyperparams/sac.yml, td3.yml)
   - {name: sac, trainer: sac, controls: [mode], seeds: [0, 1, 2],
      timesteps: {LMRobot-R1-v0: 150000, LMRobot-R2-v0: 150000, LMRobot-R3-v0: 300000}}

@@ -76,6 +76,10 @@ def _write(tmp_path, text, name="s.yml"):
      "sac and td3 trainers"),
     ("name: x\nenvs: [LMRobot-R1-v0]\nalgorithms: [{name: a, trainer: offline, obs_formats: [goal], offline: {algo: "
      "bc, dataset: feedback-expert}}]\nseeds: [0]\n", "sac and td3 trainers"),
+    ("name: x\nenvs: [LMRobot-R1-v0]\nalgorithms: [{name: a, trainer: ppo, conf_file: ppo_obstacle.yml}]\nseeds: [0]\n",
+     "neither a file nor one of agents/hyperparams/ .*'ppo_obstacles.yml'"),
+    ("name: x\nenvs: [LMRobot-R1-v0]\nalgorithms: [{name: a, trainer: bc, conf_file: ppo.yml}]\nseeds: [0]\n",
+     "for the ppo, ppo_bc, sac and td3 trainers"),
 ])
 def test_bad_sweep_files_are_refused_before_anything_runs(tmp_path, body, match):
     from agents.sweep import load_sweep
@@ -86,7 +90,7 @@ def test_bad_sweep_files_are_refused_before_anything_runs(tmp_path, body, match)
 
 
 def test_trials_are_the_product_in_the_train_ppo_layout(tmp_path):
-    from agents.sweep import load_sweep, run_dir_of, trial_configs
+    from agents.sweep import load_sweep, run_dir_of, train_config, trial_configs
     from agents.sweep.spec import offline_config
 
     spec = load_sweep(os.path.join(ROOT, "sweeps", "benchmark.yml"), out=str(tmp_path))
@@ -96,10 +100,16 @@ def test_trials_are_the_product_in_the_train_ppo_layout(tmp_path):
     # x 3 seeds in mode control, 3 robots x 4 offline algorithms x 2 dynamic-oracle datasets x 3 seeds in
     # torque control, and 2 of them with clipped observations; 3 robots x (sac_her, td3_her) x 3 seeds on the
     # goal format, which no other algorithm trains on; 3 robots x bc-dynamic x 3 seeds in torque control;
-    # 3 obstacle ids x bc-geometric x 3 seeds and 2 x bc-geometric-800 x 3, the only algorithms of those variants
-    assert len(trials) == 55 + 3 * 10 * 3 + 3 * 10 * 3 + 3 * 2 * 3 + 3 * 3 + 3 * 3 + 2 * 3 and len(spec.seeds) >= 5
+    # 3 obstacle ids x bc-geometric x 3 seeds, 2 x bc-geometric-800 x 3 and R1's ppo-room x 3, the only
+    # algorithms of those variants
+    assert len(trials) == 55 + 3 * 10 * 3 + 3 * 10 * 3 + 3 * 2 * 3 + 3 * 3 + 3 * 3 + 2 * 3 + 3 and len(spec.seeds) >= 5
     obstacles = [t for t in trials if "Obstacles" in t["env_id"]]
-    assert {t["algo"] for t in obstacles} == {"bc-geometric", "bc-geometric-800"} and len(obstacles) == 15
+    assert {t["algo"] for t in obstacles} == {"bc-geometric", "bc-geometric-800", "ppo-room"} and len(obstacles) == 18
+    room = [train_config(t) for t in obstacles if t["algo"] == "ppo-room"]      # its own conf file, read by train
+    assert {c.conf_file for c in room} == {os.path.join(ROOT, "agents", "hyperparams", "ppo_obstacles.yml")}
+    from agents.config import load_hyperparams
+    assert load_hyperparams("LMRobot-R1-Obstacles-v0", room[0].conf_file)["env_wrapper"][-1] == {
+        "agents.wrappers.RelativeObservation": {"stroke_room": 0.1}}
     assert {t["env_id"] for t in obstacles if t["algo"] == "bc-geometric-800"} == {
         "LMRobot-R1-Obstacles-v0", "LMRobot-R2-Obstacles-v0"}
     assert not {"bc-geometric", "bc-geometric-800"} & {t["algo"] for t in trials if "Obstacles" not in t["env_id"]}

@@ -14,7 +14,7 @@ TRAINERS = ("ppo", "ppo_bc", "bc", "sac", "td3", "offline")
 OFF_POLICY = ("sac", "td3")     # trainers of agents.train's off-policy algorithms (conf file agents/hyperparams/<trainer>.yml)
 TOP_KEYS = {"name", "out", "envs", "algorithms", "seeds", "train", "search", "evaluation", "resources"}
 ALGO_KEYS = {"name", "trainer", "timesteps", "hyperparams", "bc", "warmstart_std", "critic_warmup", "no_curriculum",
-             "controls", "guidance", "seeds", "envs", "offline", "obs_formats"}
+             "controls", "guidance", "seeds", "envs", "offline", "obs_formats", "conf_file"}
 CLONING = ("ppo_bc", "bc")      # trainers that clone an oracle (bc.expert), in the expert's control
 EVAL_KEYS = {"oracles", "random", "tasks", "task_set", "sampled", "max_steps"}
 RESOURCE_KEYS = {"cpu", "gpu"}
@@ -207,6 +207,8 @@ def _read_algorithms(raw_algos: list, envs: list[dict], path: str) -> list[dict]
                              f"for the sac and td3 trainers (HER)")
         if not isinstance(a.get("hyperparams") or {}, dict):
             raise ValueError(f"{path}: {a['name']}: hyperparams must be a mapping of the algorithm's arguments")
+        if a.get("conf_file") is not None:
+            a["conf_file"] = _conf_file(a, path)
         if a.get("guidance") is not None:
             from agents.guidance import GuidanceConfig
             if a["trainer"] != "ppo" or not isinstance(a["guidance"], dict):
@@ -221,6 +223,22 @@ def _read_algorithms(raw_algos: list, envs: list[dict], path: str) -> list[dict]
                              f"its controls can only be {own}")
         algos.append(a)
     return algos
+
+
+def _conf_file(a: dict, path: str) -> str:
+    """An algorithm's own rl-zoo hyperparameter file: a path, or the name of a shipped
+    file in agents/hyperparams/ (absolute, so that every Ray worker reads the same)."""
+    from agents.config import HYPERPARAMS_DIR
+
+    name = a["conf_file"]
+    if a["trainer"] not in ("ppo", "ppo_bc", *OFF_POLICY) or not isinstance(name, str):
+        raise ValueError(f"{path}: {a['name']}: conf_file is the path (or agents/hyperparams/ name) of an rl-zoo "
+                         f"file, for the ppo, ppo_bc, sac and td3 trainers")
+    for candidate in (name, os.path.join(HYPERPARAMS_DIR, name)):
+        if os.path.isfile(candidate):
+            return os.path.abspath(candidate)
+    raise ValueError(f"{path}: {a['name']}: conf_file {name!r} is neither a file nor one of agents/hyperparams/ "
+                     f"{sorted(os.listdir(HYPERPARAMS_DIR))}")
 
 
 def _default_controls(a: dict, path: str) -> list[str]:
@@ -375,7 +393,7 @@ def trial_configs(spec: SweepSpec) -> list[dict]:
                     "critic_warmup": algo.get("critic_warmup"), "no_curriculum": bool(algo.get("no_curriculum",
                                                                                               algo["trainer"] == "ppo_bc")),
                     "guidance": algo.get("guidance"), "offline": dict(algo.get("offline") or {}),
-                    "train": dict(spec.train)})
+                    "conf_file": algo.get("conf_file"), "train": dict(spec.train)})
     return out
 
 
@@ -419,6 +437,7 @@ def train_config(trial: dict, resume: bool = False, timesteps: int | None = None
                           guidance=trial.get("guidance"), env_kwargs=dict(trial["env_kwargs"]), seed=trial["seed"],
                           timesteps=timesteps or trial["timesteps"], out=os.path.join(trial["root"], "runs"),
                           tag=trial["tag"], overrides={} if resume else dict(trial["overrides"]), resume=resume,
+                          conf_file=trial.get("conf_file"),
                           no_curriculum=trial["no_curriculum"], warmstart_std=trial["warmstart_std"],
                           progress_bar=False, **extra)
     except TypeError as err:
