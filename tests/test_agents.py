@@ -65,7 +65,7 @@ def test_bootstrap_matches_rliable():
     assert lo < point < hi
 
 
-def test_smoke_training_loads_and_evaluates(tmp_path):
+def test_smoke_training_loads_and_evaluates(tmp_path, monkeypatch):
     from stable_baselines3 import PPO
     from stable_baselines3.common.evaluation import evaluate_policy
 
@@ -95,11 +95,10 @@ def test_smoke_training_loads_and_evaluates(tmp_path):
     assert model.action_space == env.action_space and model.observation_space == env.observation_space
     mean, _ = evaluate_policy(model, env, n_eval_episodes=2)
     assert np.isfinite(mean)
-    res = subprocess.run([sys.executable, os.path.join(ROOT, "scripts", "evaluate.py"), "--env", "LMRobot-R1-v0",
-                          "--tasks", "2", "--max-steps", "60", "--out", str(tmp_path / "eval"),
-                          "--policies", "oracle:stroke", f"ppo:{run}"], capture_output=True, text=True,
-                         timeout=600, env=dict(os.environ, PYTHONPATH=ROOT))
-    assert res.returncode == 0, res.stderr[-2000:]
+    from agents.commands.evaluate import main as evaluate_main        # evaluate.py's command, in this process
+    monkeypatch.setattr(sys, "argv", ["evaluate.py", "--env", "LMRobot-R1-v0", "--tasks", "2", "--max-steps", "60",
+                                      "--out", str(tmp_path / "eval"), "--policies", "oracle:stroke", f"ppo:{run}"])
+    evaluate_main()
     table = (tmp_path / "eval" / "results.md").read_text()
     assert "| ppo | 1 |" in table and "oracle-normalised IQM [95 % CI]" in table and "goal direction −" in table
     # --resume continues the run: more steps, and the learning curve is extended, not restarted
@@ -353,9 +352,11 @@ def test_warm_start_keeps_the_cloned_actor_during_critic_warmup(demos, tmp_path)
     # a clone of another interface (here: the raw env) is refused with the reason
     raw_dir = str(tmp_path / "raw")
     save_bc(res, raw_dir, "LMRobot-R1-v0", [])
-    bad_cmd = [c if c != bc_dir else raw_dir for c in cmd[:-2]] + ["--tag", "bad"]
-    bad = subprocess.run(bad_cmd, capture_output=True, text=True, timeout=600, env=dict(os.environ, PYTHONPATH=ROOT))
-    assert bad.returncode != 0 and "env_wrapper" in bad.stderr
+    from agents.train import TrainConfig, train                       # the same run, in this process
+    with pytest.raises(ValueError, match="env_wrapper"):
+        train(TrainConfig(env_id="LMRobot-R1-v0", timesteps=4096, n_envs=2, out=str(tmp_path), eval_freq=100000,
+                          max_episode_steps=100, bc_warmstart=raw_dir, critic_warmup=100000, no_curriculum=True,
+                          tag="bad", progress_bar=False))
     run = tmp_path / "LMRobot-R1-v0" / "ppo_bc" / "seed0"
     assert "curriculum/goal_max" not in (run / "progress.csv").read_text().splitlines()[0]
     ppo = PPO.load(run / "model.zip", device="cpu").policy.state_dict()
@@ -379,9 +380,8 @@ def test_warm_start_keeps_the_cloned_actor_during_critic_warmup(demos, tmp_path)
 
 
 def test_demo_runs_the_shipped_agent():
-    """`make demo`'s command: the shipped R3 agent loads as what it is (PPO, with its
-    provenance), acts through its recorded interface, and the comparison with the
-    dynamic and stroke oracles is printed."""
+    """`make demo`'s agent: the shipped R3 agent loads as what it is (PPO, with its
+    provenance) and acts through its recorded interface."""
     from agents.evaluation import run_episodes
     from agents.policies import load_policy, make_agent_env
 
@@ -396,11 +396,8 @@ def test_demo_runs_the_shipped_agent():
     # it is a real R3 agent: it solves 99 of the 100 default tasks, all of tasks 0-4
     eps = run_episodes(lambda: make_agent_env("LMRobot-R3-v0", agent, max_episode_steps=800), agent, "shipped", 5)
     assert sum(e.success for e in eps) >= 4
-    res = subprocess.run([sys.executable, os.path.join(ROOT, "scripts", "demo.py"), "--tasks", "1", "--gif", ""],
-                         capture_output=True, text=True, timeout=600, env=dict(os.environ, PYTHONPATH=ROOT))
-    assert res.returncode == 0, res.stderr[-2000:]
-    for name in ("dynamic oracle (torque)", "stroke oracle (mode)", "shipped agent (ppo, mode)"):
-        assert f"| {name} | 100 % |" in res.stdout, res.stdout
+    # the demo's table (the dynamic and stroke oracles next to this agent): the installed
+    # wheel's `lm-envs demo` (tests/test_packaging.py)
 
 
 def test_demo_names_a_copied_agent_an_agent(tmp_path):
@@ -460,7 +457,18 @@ def test_export_keeps_what_decides_the_actions(tmp_path):
     np.testing.assert_array_equal(load_policy(src).predict(obs)[0], load_policy(str(out)).predict(obs)[0])
 
 
-def test_evaluate_pools_clone_seeds_from_a_glob(demos, tmp_path):
+def _cli_error(monkeypatch, capsys, main, argv: list[str]) -> str:
+    """A command line's refusal, run in this process: it exits with an error before any
+    work; returns what it wrote to stderr."""
+    monkeypatch.setattr(sys, "argv", argv)
+    capsys.readouterr()
+    with pytest.raises(SystemExit) as exit_:
+        main()
+    assert exit_.value.code not in (0, None)
+    return capsys.readouterr().err
+
+
+def test_evaluate_pools_clone_seeds_from_a_glob(demos, tmp_path, monkeypatch, capsys):
     """evaluate.py bc:<glob>: each matching saved clone is one training seed of one
     row, labelled by its algo; a bad spec fails before any episode runs."""
     from agents.bc import behaviour_clone, save_bc
@@ -484,12 +492,13 @@ def test_evaluate_pools_clone_seeds_from_a_glob(demos, tmp_path):
     assert f"| bc:{tmp_path}/clones | 2 |" in (out / "results.md").read_text()
     names = {line.split(",")[0] for line in (out / "episodes.csv").read_text().splitlines()[1:]}
     assert names == {f"bc:{tmp_path}/clones/s0", f"bc:{tmp_path}/clones/s1"}
+    from agents.commands.evaluate import main
     for spec, message in ((f"ppo:{tmp_path}/clones/s0", "holds a bc agent"), ("oracle:plan", "unknown oracle"),
-                          ("agent:/nonexistent/*", "matches")):
-        bad = subprocess.run([sys.executable, script, "--env", "LMRobot-R1-v0", "--tasks", "1",
-                              "--out", str(tmp_path / "bad"), "--policies", "oracle:stroke", spec],
-                             capture_output=True, text=True, timeout=600, env=dict(os.environ, PYTHONPATH=ROOT))
-        assert bad.returncode != 0 and message in bad.stderr and "oracle:stroke: 1 tasks" not in bad.stderr
+                          ("agent:/nonexistent/*", "matches")):      # the same command, in this process
+        err = _cli_error(monkeypatch, capsys, main, ["evaluate.py", "--env", "LMRobot-R1-v0", "--tasks", "1",
+                                                     "--out", str(tmp_path / "bad"), "--policies", "oracle:stroke", spec])
+        assert message in err and "oracle:stroke: 1 tasks" not in err
+    assert not (tmp_path / "bad").exists()
 
 
 def test_trace_episode_prints_the_agent_next_to_the_oracle_label():

@@ -45,10 +45,23 @@ CHECK = textwrap.dedent("""
 """)
 
 
+def _has_build_backend() -> bool:
+    """setuptools >= 68 (pyproject.toml's build requirement) and wheel importable here."""
+    try:
+        import setuptools
+        import wheel  # noqa: F401
+    except ImportError:
+        return False
+    return int(setuptools.__version__.split(".")[0]) >= 68
+
+
 @pytest.mark.early
 def test_installed_wheel_runs_the_quick_start_and_the_shipped_agent(tmp_path):
-    build = subprocess.run([sys.executable, "-m", "pip", "wheel", ROOT, "--no-deps", "-q", "-w", str(tmp_path / "dist")],
-                           capture_output=True, text=True, timeout=600)
+    # the build backend of this interpreter when it has the one pyproject.toml asks for
+    # (an isolated build installs it first: ~5 s)
+    isolation = ["--no-build-isolation"] if _has_build_backend() else []
+    build = subprocess.run([sys.executable, "-m", "pip", "wheel", ROOT, "--no-deps", "-q", "-w", str(tmp_path / "dist"),
+                            *isolation], capture_output=True, text=True, timeout=600)
     assert build.returncode == 0, build.stderr[-3000:]
     wheel, = glob.glob(str(tmp_path / "dist" / "lm_envs-*.whl"))
     # a target directory first on the path, not a venv: a venv made from inside a venv
@@ -71,7 +84,9 @@ def test_installed_wheel_runs_the_quick_start_and_the_shipped_agent(tmp_path):
     assert listed["LMRobot-R1-v0-torque"][0] == "bc, torque control"
     demo = subprocess.run([cli, "demo", "--tasks", "1", "--gif", str(tmp_path / "demo.gif")], capture_output=True,
                           text=True, timeout=600, cwd=str(tmp_path), env=env)
-    assert demo.returncode == 0 and "| dynamic oracle (torque) | 100 % |" in demo.stdout, demo.stderr[-3000:]
+    assert demo.returncode == 0, demo.stderr[-3000:]
+    for name in ("dynamic oracle (torque)", "stroke oracle (mode)", "shipped agent (ppo, mode)"):
+        assert f"| {name} | 100 % |" in demo.stdout, demo.stdout
     assert (tmp_path / "demo.gif").stat().st_size > 10_000
 
 

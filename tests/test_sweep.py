@@ -144,7 +144,7 @@ def _free_port() -> int:
 
 
 @pytest.mark.early
-def test_sweep_runs_and_resumes(tmp_path, monkeypatch):
+def test_sweep_runs_and_resumes(tmp_path, monkeypatch, capsys):
     """The tiny sweep trains its trials under Ray (one fails and is reported; a PPO, a
     SAC and, where d3rlpy is installed, an offline BC trial on a recorded dataset
     finish), evaluates them next to the oracle as Ray tasks and writes the report; the
@@ -198,9 +198,11 @@ def test_sweep_runs_and_resumes(tmp_path, monkeypatch):
                            text=True, timeout=900, env=env)
     assert again.returncode == 0, again.stderr[-3000:]
     assert "0 trained now" in again.stdout and (run / "model.zip").stat().st_mtime == mtime
-    refused = subprocess.run([sys.executable, SCRIPT, sweep, "--out", str(out)], capture_output=True, text=True,
-                             timeout=300, env=env)
-    assert refused.returncode != 0 and "--resume" in refused.stderr
+    from agents.commands.sweep import main                  # again without --resume: refused, in this process
+    monkeypatch.setattr(sys, "argv", ["sweep.py", sweep, "--out", str(out)])
+    with pytest.raises(SystemExit) as refused:
+        main()
+    assert refused.value.code == 2 and "--resume" in capsys.readouterr().err
 
 
 @pytest.mark.slow
