@@ -44,8 +44,8 @@ algorithms:
   - {name: bc-geometric-800, trainer: bc, bc: {expert: geometric, demos: 800, dagger: 0}, seeds: [0, 1, 2],
      envs: [LMRobot-R1-Obstacles-v0, LMRobot-R2-Obstacles-v0]}
   # PPO on R1-Obstacles with the stroke-room channels (agents/hyperparams/ppo_obstacles.yml),
-  # 1.5M steps: one seed solved 77 % against 47 % without the channels
-  - {name: ppo-room, trainer: ppo, controls: [mode], conf_file: ppo_obstacles.yml, timesteps: 1500000,
+  # 3M steps (~45 min a seed): one seed of 1.5M solved 77 % against 47 % without the channels
+  - {name: ppo-room, trainer: ppo, controls: [mode], conf_file: ppo_obstacles.yml, timesteps: 3000000,
      seeds: [0, 1, 2], envs: [LMRobot-R1-Obstacles-v0]}
   # SB3 off-policy in mode control (agents/hyperparams/sac.yml, td3.yml)
   - {name: sac, trainer: sac, controls: [mode], seeds: [0, 1, 2],
