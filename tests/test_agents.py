@@ -417,7 +417,7 @@ def test_demo_names_a_copied_agent_an_agent(tmp_path):
 def test_every_shipped_agent_loads_by_name_and_solves_tasks_in_its_control():
     """One agent per robot and family: its name is its env id (+ "-torque"), it acts in
     the control it was trained in, and it is a real agent (a random policy solves none
-    of these tasks; the weakest, the obstacle clones, solve 56-60 % of the default tasks)."""
+    of these tasks; the weakest, the obstacle agents, solve 56-69 % of the default tasks)."""
     from agents.evaluation import run_episodes
     from agents.policies import load_policy, make_agent_env
     from agents.pretrained import names
