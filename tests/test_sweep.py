@@ -78,8 +78,8 @@ def _write(tmp_path, text, name="s.yml"):
      "bc, dataset: feedback-expert}}]\nseeds: [0]\n", "sac and td3 trainers"),
     ("name: x\nenvs: [LMRobot-R1-v0]\nalgorithms: [{name: a, trainer: ppo, conf_file: ppo_obstacle.yml}]\nseeds: [0]\n",
      "neither a file nor one of agents/hyperparams/ .*'ppo_obstacles.yml'"),
-    ("name: x\nenvs: [LMRobot-R1-v0]\nalgorithms: [{name: a, trainer: bc, conf_file: ppo.yml}]\nseeds: [0]\n",
-     "for the ppo, ppo_bc, sac and td3 trainers"),
+    ("name: x\nenvs: [LMRobot-R1-v0]\nalgorithms: [{name: a, trainer: ppo_bc, conf_file: ppo.yml}]\nseeds: [0]\n",
+     "for the ppo, sac and td3 trainers"),
 ])
 def test_bad_sweep_files_are_refused_before_anything_runs(tmp_path, body, match):
     from agents.sweep import load_sweep

@@ -16,7 +16,7 @@ A sweep file (YAML)::
       - {name: bc-dynamic, trainer: bc, bc: {expert: dynamic, demos: 1000, dagger: 0}}   # torque control
       - {name: sac, trainer: sac, timesteps: 300000}             # agents/hyperparams/sac.yml
       - {name: sac_her, trainer: sac, obs_formats: [goal]}       # HER on envs with kwargs {obs_format: goal}
-      - {name: ppo-room, trainer: ppo, conf_file: ppo_obstacles.yml}   # its own rl-zoo file (a path, or a
+      - {name: ppo-room, trainer: ppo, conf_file: ppo_obstacles.yml}   # its own rl-zoo file (ppo, sac, td3; a path, or a
                                                                  # name in agents/hyperparams/)
       - {name: iql-expert, trainer: offline,                     # d3rlpy (agents.offline) on the env's
          offline: {algo: iql, dataset: feedback-expert, steps: 20000}}   # dataset lm_envs/<robot>/<dataset>-v0,

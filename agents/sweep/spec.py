@@ -231,9 +231,10 @@ def _conf_file(a: dict, path: str) -> str:
     from agents.config import HYPERPARAMS_DIR
 
     name = a["conf_file"]
-    if a["trainer"] not in ("ppo", "ppo_bc", *OFF_POLICY) or not isinstance(name, str):
+    # not ppo_bc: its clone is made in ppo.yml's interface
+    if a["trainer"] not in ("ppo", *OFF_POLICY) or not isinstance(name, str):
         raise ValueError(f"{path}: {a['name']}: conf_file is the path (or agents/hyperparams/ name) of an rl-zoo "
-                         f"file, for the ppo, ppo_bc, sac and td3 trainers")
+                         f"file, for the ppo, sac and td3 trainers")
     for candidate in (name, os.path.join(HYPERPARAMS_DIR, name)):
         if os.path.isfile(candidate):
             return os.path.abspath(candidate)
