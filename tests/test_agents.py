@@ -711,3 +711,28 @@ def test_cached_episodes_equal_a_new_run_and_rerun_when_the_key_changes(tmp_path
     cached_episodes(None, ["R1", "stroke", 2], run)
     assert calls == [2, 2, 3, 2] and len(os.listdir(tmp_path)) == 2
     assert saved_at(str(tmp_path / "nothing")) == 0.0
+
+
+def test_side_by_side_gif_keeps_every_clip_and_its_colours(tmp_path):
+    """The demo's GIF: clips side by side at the stride, a shorter clip holding its last
+    frame, the scenes' flat colours exact under the one shared palette, looping."""
+    from PIL import Image
+
+    from agents.report import side_by_side_gif
+
+    def clip(n: int, colour: tuple) -> list[np.ndarray]:
+        frames = []
+        for k in range(n):
+            f = np.full((8, 6, 3), 255, dtype=np.uint8)
+            f[:, : 1 + k % 6] = colour                  # a bar that grows: every frame differs
+            frames.append(f)
+        return frames
+
+    path = str(tmp_path / "clips.gif")
+    side_by_side_gif([clip(9, (200, 30, 40)), clip(4, (20, 90, 210)), []], path, stride=2, duration=0.3)
+    gif = Image.open(path)
+    assert gif.n_frames == 5 and gif.size == (12, 8) and gif.info["loop"] == 0 and gif.info["duration"] == 300
+    gif.seek(4)                                         # frame 8: the first clip's, the second's last (3)
+    last = np.asarray(gif.convert("RGB"))
+    assert (last[:, :3] == (200, 30, 40)).all() and (last[:, 3:6] == 255).all()
+    assert (last[:, 6:10] == (20, 90, 210)).all() and (last[:, 10:] == 255).all()
