@@ -152,3 +152,30 @@ class CriticWarmup(BaseCallback):
 
     def _on_step(self) -> bool:
         return True
+
+
+class BestSuccess(BaseCallback):
+    """After each evaluation of an ``EvalCallback`` (its ``callback_after_eval``): call
+    ``save(timesteps, success)`` when the evaluation's success rate is at least the best
+    so far (the later of equals), so that a run keeps the policy of its best
+    evaluation besides its last one (``TrainConfig.keep_best``). The evaluation env has
+    tasks of its own (seeded ``10_000 + seed``), never the evaluation task sets, so the
+    choice is model selection on held-out tasks.
+
+    Args:
+        save: ``save(model, timesteps, success)`` writes the model's current policy.
+        best: the best success rate of an earlier part of the run (resume), else -1.
+    """
+
+    def __init__(self, save: Any, best: float = -1.0):
+        super().__init__()
+        self.save, self.best = save, float(best)
+
+    def _on_step(self) -> bool:
+        successes = getattr(self.parent, "evaluations_successes", None)
+        if successes:
+            success = float(sum(successes[-1]) / len(successes[-1]))
+            if success >= self.best:
+                self.best = success
+                self.save(self.model, int(self.num_timesteps), success)
+        return True

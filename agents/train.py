@@ -26,6 +26,7 @@ import csv
 import inspect
 import json
 import os
+import shutil
 import signal
 import threading
 import time
@@ -46,17 +47,18 @@ from stable_baselines3.common.env_util import make_vec_env  # noqa: E402
 from stable_baselines3.common.logger import CSVOutputFormat, configure  # noqa: E402
 from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize  # noqa: E402
 
-from agents.callbacks import CriticWarmup, GoalCurriculum  # noqa: E402
+from agents.callbacks import BestSuccess, CriticWarmup, GoalCurriculum  # noqa: E402
 from agents.guidance import GuidanceConfig, GuidedPPO, OracleLabeller  # noqa: E402
 from agents.vec import make_train_env  # noqa: E402
 from agents.config import (ALGORITHMS, callbacks_from, default_conf_file, episode_limit,  # noqa: E402
                            load_hyperparams, wrapper_fn)
 from agents.netformat import flat_actor, flat_rms  # noqa: E402
-from agents.policies import load_obs_rms, read_agent_json, write_agent_json  # noqa: E402
+from agents.policies import (AGENT_FILE, OBS_RMS_FILE, POLICY_FILE, load_obs_rms, read_agent_json,  # noqa: E402
+                             write_agent_json)
 
 # the run options that hyperparams.json records and resume restores
 ALGORITHM_CLASSES = {"ppo": PPO, "sac": SAC, "td3": TD3}
-RUN_OPTIONS = ("bc_warmstart", "warmstart_std", "no_curriculum", "critic_warmup", "env_backend", "guidance")
+RUN_OPTIONS = ("bc_warmstart", "warmstart_std", "no_curriculum", "critic_warmup", "env_backend", "guidance", "keep_best")
 _NOT_OVERRIDABLE = {"self", "policy", "env", "device", "seed", "verbose", "_init_setup_model"}
 ENV_BACKENDS = ("native", "dummy")
 
@@ -102,6 +104,11 @@ class TrainConfig:
         guidance: oracle guidance (:class:`agents.guidance.GuidanceConfig`, or its
             fields as a dict): the run trains :class:`agents.guidance.GuidedPPO`, PPO
             plus a loss toward the oracle's labels of the mean action's states.
+        keep_best: the run's saved agent is the policy of its evaluation with the
+            highest success (the later of equals; kept in ``best_success/``), not its
+            last; ``model.zip`` stays the last state, which ``resume`` continues. The
+            evaluation env's tasks are its own, so this is early stopping on held-out
+            tasks (a fine-tuned clone in torque control peaked and then fell).
     """
 
     env_id: str = "LMRobot-R1-v0"
@@ -127,6 +134,7 @@ class TrainConfig:
     env_backend: str = "native"
     env_threads: int = 1
     guidance: GuidanceConfig | None = None
+    keep_best: bool = False
 
     def __post_init__(self) -> None:
         if self.algo not in ALGORITHMS:
@@ -275,7 +283,8 @@ def check_ppo_values(values: dict) -> None:
                                  f"{f' and <= {hi}' if hi is not None else ''}, got {v!r}")
 
 
-def _write_safe_agent(run_dir: str, model: Any, env: Any, cfg: TrainConfig, hp: dict, limit: int) -> None:
+def _write_safe_agent(run_dir: str, model: Any, env: Any, cfg: TrainConfig, hp: dict, limit: int,
+                      **extra: Any) -> None:
     """The run as a saved agent beside its pickles (agents.policies): the policy's
     architecture and steps in agent.json, policy.safetensors, obs_rms.npz; so the run
     loads without unpickling anything."""
@@ -289,7 +298,34 @@ def _write_safe_agent(run_dir: str, model: Any, env: Any, cfg: TrainConfig, hp: 
         rms = flat_rms(rms or {}, space, keys)
     config = write_policy_files(run_dir, net, rms if rms is not None else _identity_rms(net.observation_space.shape))
     write_agent_json(run_dir, cfg.algo, cfg.env_id, saved_wrapper(hp, cfg), limit, env_kwargs=cfg.env_kwargs,
-                     policy=config, timesteps=int(model.num_timesteps))
+                     policy=config, timesteps=int(model.num_timesteps), **extra)
+
+
+BEST_DIR = "best_success"      # keep_best: the saved agent of the run's best evaluation
+
+
+def _best_success(cfg: TrainConfig, hp: dict, limit: int) -> BestSuccess:
+    """keep_best's callback: the policy of each new best evaluation as a saved agent in
+    ``<run>/best_success/`` (its agent.json's ``selected``: steps and success rate)."""
+    best_dir = os.path.join(cfg.run_dir, BEST_DIR)
+    best = -1.0
+    if cfg.resume and os.path.isfile(os.path.join(best_dir, AGENT_FILE)):
+        with open(os.path.join(best_dir, AGENT_FILE)) as fh:
+            best = float(json.load(fh)["selected"]["eval_success"])
+
+    def save(model: Any, timesteps: int, success: float) -> None:
+        _write_safe_agent(best_dir, model, model.get_env(), cfg, hp, limit,
+                          selected={"timesteps": timesteps, "eval_success": success,
+                                    "eval_episodes": cfg.eval_episodes})
+    return BestSuccess(save, best)
+
+
+def _use_best(run_dir: str) -> None:
+    """Make the run's saved agent the one in ``best_success/`` (if an evaluation ran)."""
+    best_dir = os.path.join(run_dir, BEST_DIR)
+    if os.path.isfile(os.path.join(best_dir, AGENT_FILE)):
+        for name in (AGENT_FILE, POLICY_FILE, OBS_RMS_FILE):
+            shutil.copy(os.path.join(best_dir, name), os.path.join(run_dir, name))
 
 
 def saved_wrapper(hp: dict, cfg: TrainConfig) -> list:
@@ -363,11 +399,12 @@ def _make_envs(cfg: TrainConfig, hp: dict, limit: int) -> tuple[Any, Any]:
     return env, eval_env
 
 
-def _callbacks(cfg: TrainConfig, hp: dict, eval_env: Any, n_envs: int, extra: list) -> list:
+def _callbacks(cfg: TrainConfig, hp: dict, eval_env: Any, n_envs: int, limit: int, extra: list) -> list:
     run_dir = cfg.run_dir
     evaluator = EvalCallback(eval_env, n_eval_episodes=cfg.eval_episodes, eval_freq=max(1, cfg.eval_freq // n_envs),
                              log_path=os.path.join(run_dir, "eval"), best_model_save_path=os.path.join(run_dir, "best"),
-                             deterministic=True, verbose=0)
+                             deterministic=True, verbose=0,
+                             callback_after_eval=_best_success(cfg, hp, limit) if cfg.keep_best else None)
     log = os.path.join(run_dir, "eval", "evaluations.npz")
     if cfg.resume and os.path.exists(log):      # continue the learning curve
         old = np.load(log)
@@ -472,7 +509,7 @@ def train(cfg: TrainConfig, callbacks: list[BaseCallback] | None = None) -> Trai
     _STOP.clear()
     previous = ({sig: signal.signal(sig, _interrupt) for sig in (signal.SIGTERM, signal.SIGINT)}
                 if _main_thread() else {})
-    run_callbacks = _callbacks(cfg, hp, eval_env, n_envs, callbacks or [])
+    run_callbacks = _callbacks(cfg, hp, eval_env, n_envs, limit, callbacks or [])
     try:
         model.learn(total_timesteps=timesteps, callback=run_callbacks + [_StopOnSignal()],
                     progress_bar=cfg.progress_bar, reset_num_timesteps=not cfg.resume)
@@ -485,6 +522,8 @@ def train(cfg: TrainConfig, callbacks: list[BaseCallback] | None = None) -> Trai
         if isinstance(env, VecNormalize):
             env.save(os.path.join(run_dir, "vecnormalize.pkl"))
         _write_safe_agent(run_dir, model, env, cfg, hp, limit)
+        if cfg.keep_best:
+            _use_best(run_dir)
         for sig, handler in previous.items():
             signal.signal(sig, handler)
     wall = time.time() - t0

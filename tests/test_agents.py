@@ -147,6 +147,48 @@ def test_interrupted_training_saves_a_usable_model(tmp_path):
     assert 0 < model.num_timesteps < 10_000_000 and (run / "vecnormalize.pkl").exists()
 
 
+def test_best_success_saves_each_new_best_evaluation_and_the_later_of_equals():
+    """keep_best's callback: a save at every evaluation whose success rate is at least
+    the best so far (a resumed run starts from its earlier best), none below it."""
+    from types import SimpleNamespace
+
+    from agents.callbacks import BestSuccess
+
+    saved = []
+    cb = BestSuccess(lambda model, steps, success: saved.append((steps, success)), best=0.5)
+    cb.parent, cb.model = SimpleNamespace(evaluations_successes=[]), None
+    for steps, successes in ((100, [0.0, 0.0]), (200, [1.0, 0.0]), (300, [1.0, 1.0]), (400, [1.0, 0.0]),
+                             (500, [1.0, 1.0])):
+        cb.parent.evaluations_successes.append(successes)
+        cb.num_timesteps = steps
+        assert cb._on_step()
+    assert saved == [(200, 0.5), (300, 1.0), (500, 1.0)] and cb.best == 1.0
+
+
+def test_keep_best_makes_the_best_evaluation_the_saved_agent(tmp_path):
+    """TrainConfig.keep_best: the run directory's agent is best_success/'s (the policy
+    of the last evaluation with the highest success, recorded as ``selected``), while
+    model.zip keeps the last state for --resume."""
+    from stable_baselines3 import PPO
+
+    from agents.policies import load_policy
+    from agents.train import TrainConfig, train
+
+    train(TrainConfig(env_id="LMRobot-R1-v0", timesteps=1536, n_envs=2, out=str(tmp_path), eval_freq=512,
+                      eval_episodes=2, max_episode_steps=40, no_curriculum=True, keep_best=True, progress_bar=False))
+    run = tmp_path / "LMRobot-R1-v0" / "ppo" / "seed0"
+    ev = np.load(run / "eval" / "evaluations.npz")
+    rates = ev["successes"].mean(axis=1)
+    last_best = len(rates) - 1 - int(np.argmax(rates[::-1]))
+    meta = json.loads((run / "best_success" / "agent.json").read_text())
+    assert len(rates) == 3 and meta["selected"] == {"timesteps": int(ev["timesteps"][last_best]),
+                                                   "eval_success": float(rates[last_best]), "eval_episodes": 2}
+    for name in ("agent.json", "policy.safetensors", "obs_rms.npz"):
+        assert (run / name).read_bytes() == (run / "best_success" / name).read_bytes()
+    assert load_policy(str(run)).meta["selected"] == meta["selected"]
+    assert PPO.load(run / "model.zip", device="cpu").num_timesteps == 1536
+
+
 def test_a_signal_whose_interrupt_was_swallowed_still_stops_training(tmp_path):
     """A SIGTERM landing inside a cffi callback (Pymunk's collision callbacks) has its
     KeyboardInterrupt printed and dropped; train() stops at the next env step all the

@@ -80,6 +80,10 @@ def _write(tmp_path, text, name="s.yml"):
      "neither a file nor one of agents/hyperparams/ .*'ppo_obstacles.yml'"),
     ("name: x\nenvs: [LMRobot-R1-v0]\nalgorithms: [{name: a, trainer: ppo_bc, conf_file: ppo.yml}]\nseeds: [0]\n",
      "for the ppo, sac and td3 trainers"),
+    ("name: x\nenvs: [LMRobot-R1-v0]\nalgorithms: [{name: a, trainer: ppo, keep_best: 1}]\nseeds: [0]\n",
+     "keep_best is true or false"),
+    ("name: x\nenvs: [LMRobot-R1-v0]\nalgorithms: [{name: a, trainer: bc, keep_best: true}]\nseeds: [0]\n",
+     "for the ppo, ppo_bc, sac and td3 trainers"),
 ])
 def test_bad_sweep_files_are_refused_before_anything_runs(tmp_path, body, match):
     from agents.sweep import load_sweep
@@ -99,12 +103,14 @@ def test_trials_are_the_product_in_the_train_ppo_layout(tmp_path):
     # R3 x ppo_unseen x its own 10 seeds; 3 robots x (sac, td3, 4 offline algorithms x 2 feedback datasets)
     # x 3 seeds in mode control, 3 robots x 4 offline algorithms x 2 dynamic-oracle datasets x 3 seeds in
     # torque control, and 2 of them with clipped observations; 3 robots x (sac_her, td3_her) x 3 seeds on the
-    # goal format, which no other algorithm trains on; 3 robots x bc-dynamic x 3 seeds in torque control;
-    # 3 obstacle ids x bc-geometric x 3 seeds, 2 x bc-geometric-800 x 3 and R1's ppo-room x 3, the only
-    # algorithms of those variants
-    assert len(trials) == 55 + 3 * 10 * 3 + 3 * 10 * 3 + 3 * 2 * 3 + 3 * 3 + 3 * 3 + 2 * 3 + 3 and len(spec.seeds) >= 5
+    # goal format, which no other algorithm trains on; 3 robots x bc-dynamic x 3 seeds in torque control,
+    # R1 and R2 x ppo-bc-dynamic x 3; 3 obstacle ids x bc-geometric x 3 seeds, 2 x (bc-geometric-800,
+    # ppo-bc-geometric) x 3 and R1's ppo-room x 3, the only algorithms of those variants
+    assert len(trials) == 55 + 3 * 10 * 3 + 3 * 10 * 3 + 3 * 2 * 3 + 3 * 3 + 2 * 3 + 3 * 3 + 2 * 2 * 3 + 3 \
+        and len(spec.seeds) >= 5
     obstacles = [t for t in trials if "Obstacles" in t["env_id"]]
-    assert {t["algo"] for t in obstacles} == {"bc-geometric", "bc-geometric-800", "ppo-room"} and len(obstacles) == 18
+    assert {t["algo"] for t in obstacles} == {"bc-geometric", "bc-geometric-800", "ppo-bc-geometric", "ppo-room"} \
+        and len(obstacles) == 24
     room = [train_config(t) for t in obstacles if t["algo"] == "ppo-room"]      # its own conf file, read by train
     assert {c.conf_file for c in room} == {os.path.join(ROOT, "agents", "hyperparams", "ppo_obstacles.yml")}
     from agents.config import load_hyperparams
@@ -118,7 +124,12 @@ def test_trials_are_the_product_in_the_train_ppo_layout(tmp_path):
     unseen = [t for t in trials if t["algo"] == "ppo_unseen"]
     assert {t["env_id"] for t in unseen} == {"LMRobot-R3-v0"} and [t["seed"] for t in unseen] == list(range(100, 110))
     torque = [t for t in trials if t["env_kwargs"].get("control") == "torque"]
-    assert len(torque) == 15 + 90 + 9 and {t["tag"] for t in torque} == {"ppo-control=torque", "bc-dynamic-control=torque"} | {
+    tuned = [t for t in torque if t["algo"] == "ppo-bc-dynamic"]     # PPO from the dynamic oracle's clone
+    assert {(t["trainer"], t["bc"]["expert"], t["no_curriculum"], t["overrides"]["target_kl"]) for t in tuned} == {
+        ("ppo_bc", "dynamic", True, 0.02)} and {t["env_id"] for t in tuned} == {"LMRobot-R1-v0", "LMRobot-R2-v0"}
+    assert all(train_config(t).keep_best for t in tuned) and not train_config(trials[0]).keep_best
+    assert len(torque) == 15 + 90 + 9 + 6 and {t["tag"] for t in torque} == {
+        "ppo-control=torque", "bc-dynamic-control=torque", "ppo-bc-dynamic-control=torque"} | {
         f"{a}-dynamic-{d}-control=torque" for a in ("bc", "iql", "td3bc", "cql") for d in ("expert", "medium")} | {
         f"{a}-dynamic-expert-clip-control=torque" for a in ("bc", "iql")}
     clipped = [offline_config(t) for t in torque if "clip" in t["tag"]]
@@ -302,6 +313,25 @@ def test_a_bc_trial_clones_the_dynamic_oracle_in_torque_control(tmp_path):
     obs, _ = env.reset(seed=0)
     action = agent.predict(obs)[0]
     assert env.action_space.shape == (2,) and env.action_space.contains(action)
+    with np.load(tmp_path / "c" / "demos" / "LMRobot-R1-v0" / "dynamic-2.npz") as f:   # the demonstrations, kept
+        assert len(f["observations"]) == len(f["actions"]) == metrics["pairs"]
+
+
+def test_a_sweeps_clones_share_one_set_of_demonstrations(tmp_path):
+    """Cloning trials collect an expert's demonstrations once per sweep: the file is
+    written whole, and every later trial (another seed, a rerun) reads it instead of
+    running the oracle again."""
+    from agents.demos import oracle_pairs
+    from agents.sweep.runner import demo_pairs
+
+    obs, act = demo_pairs(str(tmp_path), "LMRobot-R1-v0", "stroke", 1)
+    ref_obs, ref_act = oracle_pairs("LMRobot-R1-v0", "stroke", 1)
+    assert np.array_equal(obs, ref_obs) and np.array_equal(act, ref_act)
+    path = tmp_path / "demos" / "LMRobot-R1-v0" / "stroke-1.npz"
+    assert [p.name for p in path.parent.iterdir()] == [path.name]        # no temporary file left
+    np.savez(path, observations=obs[:3] + 1.0, actions=act[:3])          # what is on disk is what a trial clones
+    again_obs, again_act = demo_pairs(str(tmp_path), "LMRobot-R1-v0", "stroke", 1)
+    assert np.array_equal(again_obs, obs[:3] + 1.0) and np.array_equal(again_act, act[:3])
 
 
 def test_a_variant_is_evaluated_with_its_own_oracles(tmp_path):

@@ -49,6 +49,9 @@ def main() -> None:
     ap.add_argument("--critic-warmup", type=int, default=50_000,
                     help="with --bc-warmstart: env steps during which only the value function learns")
     ap.add_argument("--no-curriculum", action="store_true", help="drop GoalCurriculum from the conf file's callbacks")
+    ap.add_argument("--keep-best", action="store_true",
+                    help="save the policy of the evaluation with the highest success, not the last (early "
+                         "stopping on the evaluation env's own tasks; model.zip stays the last state)")
     ap.add_argument("--max-episode-steps", type=int, default=None, help="default: agents.config.RL_EPISODE_STEPS")
     ap.add_argument("--eval-freq", type=int, default=20_000, help="env steps between evaluations")
     ap.add_argument("--eval-episodes", type=int, default=20)
@@ -74,7 +77,8 @@ def main() -> None:
                           critic_warmup=args.critic_warmup, no_curriculum=args.no_curriculum,
                           max_episode_steps=args.max_episode_steps, eval_freq=args.eval_freq,
                           eval_episodes=args.eval_episodes, checkpoint_freq=args.checkpoint_freq,
-                          env_backend=args.env_backend, env_threads=args.env_threads, guidance=guidance)
+                          env_backend=args.env_backend, env_threads=args.env_threads, guidance=guidance,
+                          keep_best=args.keep_best)
         cfg.check()
     except ValueError as err:
         ap.error(str(err))

@@ -145,10 +145,9 @@ def _train_clone(trial: dict, out_dir: str) -> dict:
     oracle in its own control, BC, ``bc.dagger`` DAgger rounds; saved as an agent."""
     from agents.bc import clone_oracle, clone_setup, save_bc
     from agents.config import episode_limit
-    from agents.demos import oracle_pairs
 
     bc = {**BC_DEFAULTS, **trial["bc"]}
-    obs, act = oracle_pairs(trial["env_id"], bc["expert"], bc["demos"])
+    obs, act = demo_pairs(trial["root"], trial["env_id"], bc["expert"], bc["demos"])
     res = clone_oracle(trial["env_id"], obs, act, bc["expert"], bc["dagger"], bc["dagger_episodes"], bc["epochs"],
                        bc["refit_epochs"], trial["seed"], log=None, replan=bool(bc["replan"]))
     env_kwargs, hp = clone_setup(trial["env_id"], bc["expert"])
@@ -156,6 +155,25 @@ def _train_clone(trial: dict, out_dir: str) -> dict:
             expert=bc["expert"], pairs=len(res.observations), env_kwargs=env_kwargs)
     return {"pairs": len(res.observations), "rollout_success": res.history[-1]["rollout_success"]
             if res.history else float("nan")}
+
+
+def demo_pairs(root: str, env_id: str, expert: str, episodes: int) -> tuple[np.ndarray, np.ndarray]:
+    """A cloning trial's demonstrations (:func:`agents.demos.oracle_pairs`), collected
+    once per sweep into ``<root>/demos/<env id>/<expert>-<episodes>.npz`` and read from
+    there by every other seed and trial of the same expert (so that they clone the same
+    pairs: the geometric oracle's depend a little on the machine's load) and by a rerun."""
+    from agents.demos import oracle_pairs
+
+    path = os.path.join(root, "demos", env_id, f"{expert}-{episodes}.npz")
+    if os.path.isfile(path):
+        with np.load(path, allow_pickle=False) as f:
+            return f["observations"], f["actions"]
+    obs, act = oracle_pairs(env_id, expert, episodes)
+    os.makedirs(os.path.dirname(path), exist_ok=True)
+    tmp = f"{path[:-4]}.{os.getpid()}.tmp.npz"             # written whole, then renamed: trials run at once
+    np.savez(tmp, observations=obs, actions=act)
+    os.replace(tmp, path)
+    return obs, act
 
 
 def _train_offline(trial: dict, run_dir: str) -> dict:
