@@ -18,8 +18,8 @@ envs:
   - {id: LMRobot-R3-v0, kwargs: {obs_format: goal}}
   # the obstacle ids: only the geometric oracle's clone trains here, evaluated next to
   # the geometric oracle (the reference) and the stroke oracle, which ignores the circles
-  - {id: LMRobot-R1-Obstacles-v0, algorithms: [bc-geometric, bc-geometric-800, ppo-room, ppo-bc-geometric], oracles: [geometric, stroke]}
-  - {id: LMRobot-R2-Obstacles-v0, algorithms: [bc-geometric, bc-geometric-800, ppo-bc-geometric], oracles: [geometric, stroke]}
+  - {id: LMRobot-R1-Obstacles-v0, algorithms: [bc-geometric, bc-geometric-800, ppo-room], oracles: [geometric, stroke]}
+  - {id: LMRobot-R2-Obstacles-v0, algorithms: [bc-geometric, bc-geometric-800], oracles: [geometric, stroke]}
   - {id: LMRobot-R3-Obstacles-v0, algorithms: [bc-geometric], oracles: [geometric, stroke]}
 algorithms:
   # PPO from scratch in the agent interface of ppo.yml (the README's rows)
@@ -43,11 +43,6 @@ algorithms:
   # the same from 800 episodes (R1, seed 0: 63 % against 38 % from 200)
   - {name: bc-geometric-800, trainer: bc, bc: {expert: geometric, demos: 800, dagger: 0}, seeds: [0, 1, 2],
      envs: [LMRobot-R1-Obstacles-v0, LMRobot-R2-Obstacles-v0]}
-  # PPO fine-tuning the bc-geometric-800 clone (ppo.yml's obstacle interface; the clone's
-  # action std raised to 0.3 as for ppo_bc, PPO's epochs bounded as for ppo-bc-dynamic)
-  - {name: ppo-bc-geometric, trainer: ppo_bc, warmstart_std: 0.3, bc: {expert: geometric, demos: 800, dagger: 0},
-     hyperparams: {target_kl: 0.02}, timesteps: 500000, seeds: [0, 1, 2],
-     envs: [LMRobot-R1-Obstacles-v0, LMRobot-R2-Obstacles-v0]}
   # PPO on R1-Obstacles with the stroke-room channels (agents/hyperparams/ppo_obstacles.yml),
   # 3M steps (~45 min a seed): one seed of 1.5M solved 77 % against 47 % without the channels
   - {name: ppo-room, trainer: ppo, controls: [mode], conf_file: ppo_obstacles.yml, timesteps: 3000000,
@@ -60,6 +55,11 @@ algorithms:
   # tasks, then 35 % at 300k): the saved agent is the best evaluation's (keep_best)
   - {name: ppo-bc-dynamic, trainer: ppo_bc, warmstart_std: 0.1, bc: {expert: dynamic, demos: 200, dagger: 0},
      hyperparams: {target_kl: 0.02}, keep_best: true, timesteps: 300000, seeds: [0, 1, 2],
+     envs: [LMRobot-R1-v0, LMRobot-R2-v0]}
+  # the same at a sixth of the learning rate (R1 seed 1: 65, 65, 90, 80, 85 % of the
+  # evaluation env's tasks at 50-250k steps, against 65, 75, 65, 65, 10 % at 3e-4)
+  - {name: ppo-bc-dynamic-lr, trainer: ppo_bc, warmstart_std: 0.1, bc: {expert: dynamic, demos: 200, dagger: 0},
+     hyperparams: {target_kl: 0.02, learning_rate: 5.0e-5}, keep_best: true, timesteps: 300000, seeds: [0, 1, 2],
      envs: [LMRobot-R1-v0, LMRobot-R2-v0]}
   # SB3 off-policy in mode control (agents/hyperparams/sac.yml, td3.yml)
   - {name: sac, trainer: sac, controls: [mode], seeds: [0, 1, 2],

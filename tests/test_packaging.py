@@ -80,7 +80,7 @@ def test_installed_wheel_runs_the_quick_start_and_the_shipped_agent(tmp_path):
     listed = {line.split("\t")[0]: line.split("\t")[1:] for line in names.stdout.splitlines()}
     assert {"LMRobot-R1-v0", "LMRobot-R2-v0", "LMRobot-R3-v0", "LMRobot-R1-v0-torque"} <= set(listed), names.stdout
     assert listed["LMRobot-R3-v0"] == ["ppo, mode control", str(site / "agents" / "pretrained" / "LMRobot-R3-v0")]
-    assert listed["LMRobot-R1-v0-torque"][0] == "bc, torque control"
+    assert listed["LMRobot-R1-v0-torque"][0] == "ppo, torque control"
     demo = subprocess.run([cli, "demo", "--tasks", "1", "--gif", str(tmp_path / "demo.gif")], capture_output=True,
                           text=True, timeout=600, cwd=str(tmp_path), env=env)
     assert demo.returncode == 0, demo.stderr[-3000:]
