@@ -12,6 +12,10 @@ envs:
   - {id: LMRobot-R1-v0, kwargs: {control: torque}}
   - {id: LMRobot-R2-v0, kwargs: {control: torque}}
   - {id: LMRobot-R3-v0, kwargs: {control: torque}}
+  # torque control with a tenth of the slip penalty in the reward (success, slips and time
+  # are measured as in the registered env; the reward weights change nothing else)
+  - {id: LMRobot-R1-v0, kwargs: {control: torque, slip_weight: 10.0}, algorithms: [ppo-bc-dynamic]}
+  - {id: LMRobot-R2-v0, kwargs: {control: torque, slip_weight: 10.0}, algorithms: [ppo-bc-dynamic]}
   # the goal format (observation, achieved_goal, desired_goal): HER's algorithms only
   - {id: LMRobot-R1-v0, kwargs: {obs_format: goal}}
   - {id: LMRobot-R2-v0, kwargs: {obs_format: goal}}

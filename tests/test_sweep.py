@@ -104,9 +104,10 @@ def test_trials_are_the_product_in_the_train_ppo_layout(tmp_path):
     # x 3 seeds in mode control, 3 robots x 4 offline algorithms x 2 dynamic-oracle datasets x 3 seeds in
     # torque control, and 2 of them with clipped observations; 3 robots x (sac_her, td3_her) x 3 seeds on the
     # goal format, which no other algorithm trains on; 3 robots x bc-dynamic x 3 seeds in torque control,
-    # R1 and R2 x (ppo-bc-dynamic, ppo-bc-dynamic-lr) x 3; 3 obstacle ids x bc-geometric x 3 seeds,
-    # 2 x bc-geometric-800 x 3 and R1's ppo-room x 3, the only algorithms of those variants
-    assert len(trials) == 55 + 3 * 10 * 3 + 3 * 10 * 3 + 3 * 2 * 3 + 3 * 3 + 2 * 2 * 3 + 3 * 3 + 2 * 3 + 3 \
+    # R1 and R2 x (ppo-bc-dynamic, ppo-bc-dynamic-lr) x 3 and ppo-bc-dynamic x 3 on the variants with a tenth
+    # of the slip penalty, their only algorithm; 3 obstacle ids x bc-geometric x 3 seeds, 2 x bc-geometric-800
+    # x 3 and R1's ppo-room x 3, the only algorithms of those variants
+    assert len(trials) == 55 + 3 * 10 * 3 + 3 * 10 * 3 + 3 * 2 * 3 + 3 * 3 + 2 * 3 * 3 + 3 * 3 + 2 * 3 + 3 \
         and len(spec.seeds) >= 5
     obstacles = [t for t in trials if "Obstacles" in t["env_id"]]
     assert {t["algo"] for t in obstacles} == {"bc-geometric", "bc-geometric-800", "ppo-room"} and len(obstacles) == 18
@@ -126,11 +127,14 @@ def test_trials_are_the_product_in_the_train_ppo_layout(tmp_path):
     tuned = [t for t in torque if t["algo"].startswith("ppo-bc-dynamic")]     # PPO from the dynamic oracle's clone
     assert {(t["trainer"], t["bc"]["expert"], t["no_curriculum"], t["overrides"]["target_kl"]) for t in tuned} == {
         ("ppo_bc", "dynamic", True, 0.02)} and {t["env_id"] for t in tuned} == {"LMRobot-R1-v0", "LMRobot-R2-v0"}
-    assert {t["overrides"].get("learning_rate") for t in tuned} == {None, 5e-5} and len(tuned) == 12
+    assert {t["overrides"].get("learning_rate") for t in tuned} == {None, 5e-5} and len(tuned) == 18
     assert all(train_config(t).keep_best for t in tuned) and not train_config(trials[0]).keep_best
-    assert len(torque) == 15 + 90 + 9 + 12 and {t["tag"] for t in torque} == {
+    light = [t for t in torque if t["env_kwargs"].get("slip_weight") is not None]     # the reward's weight only
+    assert {(t["algo"], t["env_kwargs"]["slip_weight"]) for t in light} == {("ppo-bc-dynamic", 10.0)} \
+        and len(light) == 6 and train_config(light[0]).env_kwargs == {"control": "torque", "slip_weight": 10.0}
+    assert len(torque) == 15 + 90 + 9 + 18 and {t["tag"] for t in torque} == {
         "ppo-control=torque", "bc-dynamic-control=torque", "ppo-bc-dynamic-control=torque",
-        "ppo-bc-dynamic-lr-control=torque"} | {
+        "ppo-bc-dynamic-lr-control=torque", "ppo-bc-dynamic-control=torque-slip_weight=10.0"} | {
         f"{a}-dynamic-{d}-control=torque" for a in ("bc", "iql", "td3bc", "cql") for d in ("expert", "medium")} | {
         f"{a}-dynamic-expert-clip-control=torque" for a in ("bc", "iql")}
     clipped = [offline_config(t) for t in torque if "clip" in t["tag"]]
