@@ -82,6 +82,10 @@ def _write(tmp_path, text, name="s.yml"):
      "for the ppo, sac and td3 trainers"),
     ("name: x\nenvs: [LMRobot-R1-v0]\nalgorithms: [{name: a, trainer: ppo, keep_best: 1}]\nseeds: [0]\n",
      "keep_best is true or false"),
+    ("name: x\nenvs: [LMRobot-R1-v0]\nalgorithms: [{name: a, trainer: ppo, train: [50]}]\nseeds: [0]\n",
+     "train must be a mapping of TrainConfig fields"),
+    ("name: x\nenvs: [LMRobot-R1-v0]\nalgorithms: [{name: a, trainer: ppo, train: {eval_episods: 50}}]\nseeds: [0]\n",
+     "valid: the fields of agents.train.TrainConfig"),
     ("name: x\nenvs: [LMRobot-R1-v0]\nalgorithms: [{name: a, trainer: bc, keep_best: true}]\nseeds: [0]\n",
      "for the ppo, ppo_bc, sac and td3 trainers"),
 ])
@@ -151,6 +155,15 @@ def test_trials_are_the_product_in_the_train_ppo_layout(tmp_path):
         search: {grid: {learning_rate: [0.001, 0.0001], n_epochs: [2, 5]}}
     """), out=str(tmp_path))
     assert len(trial_configs(grid)) == 8
+    own = load_sweep(_write(tmp_path, """
+        name: o
+        envs: [LMRobot-R1-v0]
+        algorithms: [ppo, {name: fine, trainer: ppo, train: {eval_episodes: 50}}]
+        seeds: [0]
+        train: {eval_freq: 25000, eval_episodes: 20}
+    """), out=str(tmp_path))
+    assert {t["algo"]: (train_config(t).eval_freq, train_config(t).eval_episodes) for t in trial_configs(own)} == {
+        "ppo": (25000, 20), "fine": (25000, 50)}          # a part's own train fields over the sweep's
 
 
 def _free_port() -> int:

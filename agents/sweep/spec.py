@@ -14,7 +14,7 @@ TRAINERS = ("ppo", "ppo_bc", "bc", "sac", "td3", "offline")
 OFF_POLICY = ("sac", "td3")     # trainers of agents.train's off-policy algorithms (conf file agents/hyperparams/<trainer>.yml)
 TOP_KEYS = {"name", "out", "envs", "algorithms", "seeds", "train", "search", "evaluation", "resources"}
 ALGO_KEYS = {"name", "trainer", "timesteps", "hyperparams", "bc", "warmstart_std", "critic_warmup", "no_curriculum",
-             "controls", "guidance", "seeds", "envs", "offline", "obs_formats", "conf_file", "keep_best"}
+             "controls", "guidance", "seeds", "envs", "offline", "obs_formats", "conf_file", "keep_best", "train"}
 CLONING = ("ppo_bc", "bc")      # trainers that clone an oracle (bc.expert), in the expert's control
 EVAL_KEYS = {"oracles", "random", "tasks", "task_set", "sampled", "max_steps"}
 RESOURCE_KEYS = {"cpu", "gpu"}
@@ -205,6 +205,9 @@ def _read_algorithms(raw_algos: list, envs: list[dict], path: str) -> list[dict]
                                                              and a["trainer"] not in ("sac", "td3")):
             raise ValueError(f"{path}: {a['name']}: obs_formats {a['obs_formats']} are not valid: 'flat', and 'goal' "
                              f"for the sac and td3 trainers (HER)")
+        if not isinstance(a.get("train") or {}, dict):
+            raise ValueError(f"{path}: {a['name']}: train must be a mapping of TrainConfig fields (over the sweep's "
+                             f"train), got {a['train']!r}")
         if not isinstance(a.get("hyperparams") or {}, dict):
             raise ValueError(f"{path}: {a['name']}: hyperparams must be a mapping of the algorithm's arguments")
         if a.get("conf_file") is not None:
@@ -398,7 +401,7 @@ def trial_configs(spec: SweepSpec) -> list[dict]:
                                                                                               algo["trainer"] == "ppo_bc")),
                     "guidance": algo.get("guidance"), "offline": dict(algo.get("offline") or {}),
                     "conf_file": algo.get("conf_file"), "keep_best": bool(algo.get("keep_best", False)),
-                    "train": dict(spec.train)})
+                    "train": {**spec.train, **(algo.get("train") or {})}})
     return out
 
 
