@@ -80,13 +80,13 @@ def _write(tmp_path, text, name="s.yml"):
      "neither a file nor one of agents/hyperparams/ .*'ppo_obstacles.yml'"),
     ("name: x\nenvs: [LMRobot-R1-v0]\nalgorithms: [{name: a, trainer: ppo_bc, conf_file: ppo.yml}]\nseeds: [0]\n",
      "for the ppo, sac and td3 trainers"),
-    ("name: x\nenvs: [LMRobot-R1-v0]\nalgorithms: [{name: a, trainer: ppo, keep_best: 1}]\nseeds: [0]\n",
-     "keep_best is true or false"),
+    ("name: x\nenvs: [LMRobot-R1-v0]\nalgorithms: [{name: a, trainer: ppo, train: {keep_best: 1}}]\nseeds: [0]\n",
+     "train.keep_best is true or false"),
     ("name: x\nenvs: [LMRobot-R1-v0]\nalgorithms: [{name: a, trainer: ppo, train: [50]}]\nseeds: [0]\n",
      "train must be a mapping of TrainConfig fields"),
     ("name: x\nenvs: [LMRobot-R1-v0]\nalgorithms: [{name: a, trainer: ppo, train: {eval_episods: 50}}]\nseeds: [0]\n",
      "valid: the fields of agents.train.TrainConfig"),
-    ("name: x\nenvs: [LMRobot-R1-v0]\nalgorithms: [{name: a, trainer: bc, keep_best: true}]\nseeds: [0]\n",
+    ("name: x\nenvs: [LMRobot-R1-v0]\nalgorithms: [{name: a, trainer: bc, train: {keep_best: true}}]\nseeds: [0]\n",
      "for the ppo, ppo_bc, sac and td3 trainers"),
 ])
 def test_bad_sweep_files_are_refused_before_anything_runs(tmp_path, body, match):

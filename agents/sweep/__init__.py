@@ -13,8 +13,8 @@ A sweep file (YAML)::
       - {name: ppo, trainer: ppo, timesteps: 400000}             # controls: [mode, torque] (default)
       - {name: ppo_bc, trainer: ppo_bc, timesteps: 200000, hyperparams: {learning_rate: 1.0e-4},
          bc: {demos: 200, dagger: 4}, warmstart_std: 0.3}        # cloning trainers act in bc.expert's control
-      - {name: ppo-best, trainer: ppo, keep_best: true,          # the policy of the best evaluation (TrainConfig),
-         train: {eval_episodes: 50}}                             # its own TrainConfig fields over the sweep's train
+      - {name: ppo-best, trainer: ppo,                           # its own TrainConfig fields over the sweep's
+         train: {keep_best: true, eval_episodes: 50}}            # train: here the policy of the best evaluation
       - {name: bc-dynamic, trainer: bc, bc: {expert: dynamic, demos: 1000, dagger: 0}}   # torque control
       - {name: sac, trainer: sac, timesteps: 300000}             # agents/hyperparams/sac.yml
       - {name: sac_her, trainer: sac, obs_formats: [goal]}       # HER on envs with kwargs {obs_format: goal}

@@ -14,7 +14,7 @@ TRAINERS = ("ppo", "ppo_bc", "bc", "sac", "td3", "offline")
 OFF_POLICY = ("sac", "td3")     # trainers of agents.train's off-policy algorithms (conf file agents/hyperparams/<trainer>.yml)
 TOP_KEYS = {"name", "out", "envs", "algorithms", "seeds", "train", "search", "evaluation", "resources"}
 ALGO_KEYS = {"name", "trainer", "timesteps", "hyperparams", "bc", "warmstart_std", "critic_warmup", "no_curriculum",
-             "controls", "guidance", "seeds", "envs", "offline", "obs_formats", "conf_file", "keep_best", "train"}
+             "controls", "guidance", "seeds", "envs", "offline", "obs_formats", "conf_file", "train"}
 CLONING = ("ppo_bc", "bc")      # trainers that clone an oracle (bc.expert), in the expert's control
 EVAL_KEYS = {"oracles", "random", "tasks", "task_set", "sampled", "max_steps"}
 RESOURCE_KEYS = {"cpu", "gpu"}
@@ -212,9 +212,10 @@ def _read_algorithms(raw_algos: list, envs: list[dict], path: str) -> list[dict]
             raise ValueError(f"{path}: {a['name']}: hyperparams must be a mapping of the algorithm's arguments")
         if a.get("conf_file") is not None:
             a["conf_file"] = _conf_file(a, path)
-        if not isinstance(a.get("keep_best", False), bool) or (a.get("keep_best") and a["trainer"] in ("bc", "offline")):
-            raise ValueError(f"{path}: {a['name']}: keep_best is true or false, for the ppo, ppo_bc, sac and td3 "
-                             f"trainers (TrainConfig.keep_best), got {a.get('keep_best')!r}")
+        keep_best = (a.get("train") or {}).get("keep_best", False)
+        if not isinstance(keep_best, bool) or (keep_best and a["trainer"] in ("bc", "offline")):
+            raise ValueError(f"{path}: {a['name']}: train.keep_best is true or false, for the ppo, ppo_bc, sac and "
+                             f"td3 trainers (TrainConfig.keep_best), got {keep_best!r}")
         if a.get("guidance") is not None:
             from agents.guidance import GuidanceConfig
             if a["trainer"] != "ppo" or not isinstance(a["guidance"], dict):
@@ -400,8 +401,7 @@ def trial_configs(spec: SweepSpec) -> list[dict]:
                     "critic_warmup": algo.get("critic_warmup"), "no_curriculum": bool(algo.get("no_curriculum",
                                                                                               algo["trainer"] == "ppo_bc")),
                     "guidance": algo.get("guidance"), "offline": dict(algo.get("offline") or {}),
-                    "conf_file": algo.get("conf_file"), "keep_best": bool(algo.get("keep_best", False)),
-                    "train": {**spec.train, **(algo.get("train") or {})}})
+                    "conf_file": algo.get("conf_file"), "train": {**spec.train, **(algo.get("train") or {})}})
     return out
 
 
@@ -445,7 +445,7 @@ def train_config(trial: dict, resume: bool = False, timesteps: int | None = None
                           guidance=trial.get("guidance"), env_kwargs=dict(trial["env_kwargs"]), seed=trial["seed"],
                           timesteps=timesteps or trial["timesteps"], out=os.path.join(trial["root"], "runs"),
                           tag=trial["tag"], overrides={} if resume else dict(trial["overrides"]), resume=resume,
-                          conf_file=trial.get("conf_file"), keep_best=bool(trial.get("keep_best", False)),
+                          conf_file=trial.get("conf_file"),
                           no_curriculum=trial["no_curriculum"], warmstart_std=trial["warmstart_std"],
                           progress_bar=False, **extra)
     except TypeError as err:

@@ -58,12 +58,13 @@ algorithms:
   # action peaked at 100-200k steps and then fell (R1: 90-100 % of the evaluation env's
   # tasks, then 35 % at 300k): the saved agent is the best evaluation's (keep_best)
   - {name: ppo-bc-dynamic, trainer: ppo_bc, warmstart_std: 0.1, bc: {expert: dynamic, demos: 200, dagger: 0},
-     hyperparams: {target_kl: 0.02}, keep_best: true, timesteps: 300000, seeds: [0, 1, 2],
+     hyperparams: {target_kl: 0.02}, train: {keep_best: true}, timesteps: 300000, seeds: [0, 1, 2],
      envs: [LMRobot-R1-v0, LMRobot-R2-v0]}
   # the same at a sixth of the learning rate (R1 seed 1: 65, 65, 90, 80, 85 % of the
   # evaluation env's tasks at 50-250k steps, against 65, 75, 65, 65, 10 % at 3e-4)
   - {name: ppo-bc-dynamic-lr, trainer: ppo_bc, warmstart_std: 0.1, bc: {expert: dynamic, demos: 200, dagger: 0},
-     hyperparams: {target_kl: 0.02, learning_rate: 5.0e-5}, keep_best: true, timesteps: 300000, seeds: [0, 1, 2],
+     hyperparams: {target_kl: 0.02, learning_rate: 5.0e-5}, train: {keep_best: true},
+     timesteps: 300000, seeds: [0, 1, 2],
      envs: [LMRobot-R1-v0, LMRobot-R2-v0]}
   # SB3 off-policy in mode control (agents/hyperparams/sac.yml, td3.yml)
   - {name: sac, trainer: sac, controls: [mode], seeds: [0, 1, 2],
